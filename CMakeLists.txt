@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.22)
+# C as well as CXX: VTK 9.1's package looks for MPI::MPI_C (design.md, "Known ground").
+project(rover_ops VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(ROVER_BUILD_GUI "Build the Qt/VTK ground station console" ON)
+option(ROVER_BUILD_TESTS "Build the tests" ON)
+option(ROVER_BUILD_BENCH "Build the benchmarks" ON)
+
+add_compile_options(-Wall -Wextra)
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+
+if(ROVER_BUILD_GUI)
+  find_package(Qt5 5.15 REQUIRED COMPONENTS Widgets Charts)
+  find_package(MPI COMPONENTS C)
+  find_package(VTK REQUIRED COMPONENTS GUISupportQt RenderingOpenGL2 RenderingCore
+               InteractionStyle RenderingFreeType CommonCore CommonDataModel FiltersCore)
+endif()
+
+# Where the binaries find the default configuration and worlds when no --config-dir is given.
+set(ROVER_SOURCE_DEPLOY_DIR "${CMAKE_SOURCE_DIR}/deploy")
+
+# Includes are rooted at the repository (and at the build tree for generated protobuf headers).
+include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+
+add_subdirectory(proto)
+add_subdirectory(common)
+add_subdirectory(rover_server)
+add_subdirectory(ground_station)
+
+if(ROVER_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(ROVER_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,2 @@
+add_library(common_framing frame_codec.cc)
+target_link_libraries(common_framing PUBLIC rover_proto common_status)

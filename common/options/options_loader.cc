@@ -1,0 +1,82 @@
+#include "common/options/options_loader.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/message.h>
+#include <google/protobuf/text_format.h>
+
+namespace rover {
+namespace {
+
+class CollectingErrors : public google::protobuf::io::ErrorCollector {
+ public:
+  explicit CollectingErrors(std::string path) : path_(std::move(path)) {}
+  void AddError(int line, int column, const std::string& message) override {
+    if (!first_.empty()) return;
+    // The tokenizer counts from zero; editors count from one.
+    first_ = path_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " +
+             message;
+  }
+  const std::string& first() const { return first_; }
+
+ private:
+  std::string path_;
+  std::string first_;
+};
+
+}  // namespace
+
+std::string DefaultDeployDir() {
+  if (const char* env = std::getenv("ROVER_DEPLOY_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  return ROVER_SOURCE_DEPLOY_DIR;
+}
+
+Status MergeTextProtoFile(const std::string& path, google::protobuf::Message* message) {
+  std::ifstream in(path);
+  if (!in) return Status::Error(path + ": cannot open the file");
+  std::stringstream text;
+  text << in.rdbuf();
+  google::protobuf::TextFormat::Parser parser;
+  CollectingErrors errors(path);
+  parser.RecordErrorsTo(&errors);
+  std::unique_ptr<google::protobuf::Message> layer(message->New());
+  if (!parser.ParseFromString(text.str(), layer.get())) {
+    return Status::Error(errors.first().empty() ? path + ": not a valid " +
+                                                      message->GetTypeName() + " text file"
+                                                : errors.first());
+  }
+  message->MergeFrom(*layer);
+  return Status::Ok();
+}
+
+Status LoadLayeredOptions(const std::string& config_dir, const std::vector<std::string>& extra_files,
+                          google::protobuf::Message* message) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  if (!config_dir.empty()) {
+    std::error_code ec;
+    if (!fs::is_directory(config_dir, ec)) {
+      return Status::Error(config_dir + ": not a configuration directory");
+    }
+    for (const auto& entry : fs::directory_iterator(config_dir, ec)) {
+      if (entry.is_regular_file() && entry.path().extension() == ".textproto") {
+        files.push_back(entry.path().string());
+      }
+    }
+    std::sort(files.begin(), files.end());
+  }
+  files.insert(files.end(), extra_files.begin(), extra_files.end());
+  for (const auto& file : files) {
+    if (Status status = MergeTextProtoFile(file, message); !status.ok()) return status;
+  }
+  return Status::Ok();
+}
+
+}  // namespace rover

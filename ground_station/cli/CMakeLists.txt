@@ -1,0 +1,5 @@
+add_library(ground_cli_steps cli_steps.cc)
+target_link_libraries(ground_cli_steps PUBLIC rover_proto common_status)
+
+add_executable(rover_cli rover_cli.cc)
+target_link_libraries(rover_cli PRIVATE ground_cli_steps ground_link CLI11::CLI11)

@@ -1,0 +1,280 @@
+// rover_cli: drives rover_server from the shell and from scripts.
+// Exit codes: 0 done, 1 a command failed or was rejected, 2 usage, 3 no connection, 130 interrupted.
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <google/protobuf/util/json_util.h>
+
+#include "common/geometry/pose2.h"
+#include "ground_station/cli/cli_steps.h"
+#include "ground_station/link/rover_link.h"
+
+namespace {
+
+constexpr int kExitDone = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitNoConnection = 3;
+constexpr int kExitInterrupted = 130;
+
+std::atomic<bool> g_interrupted{false};
+std::mutex g_output_mutex;
+
+void OnSignal(int) { g_interrupted = true; }
+
+std::string ToJson(const google::protobuf::Message& message) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  options.always_print_primitive_fields = true;
+  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
+  return out;
+}
+
+std::string JsonString(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+std::string StateName(rover::proto::AckState state) {
+  std::string name = rover::proto::AckState_Name(state);
+  return name.rfind("ACK_", 0) == 0 ? name.substr(4) : name;
+}
+
+std::string DescribeTelemetry(const rover::proto::Telemetry& t) {
+  char text[256];
+  std::snprintf(text, sizeof(text), "t=%.1fs estimate x=%.3f m y=%.3f m yaw=%.1f deg  odometer %.2f m",
+                t.rover_time_s(), t.estimate().x_m(), t.estimate().y_m(),
+                rover::RadToDeg(t.estimate().yaw_rad()), t.odometer_m());
+  std::string out = text;
+  if (t.has_ground_truth()) {
+    std::snprintf(text, sizeof(text), "  truth x=%.3f y=%.3f yaw=%.1f", t.ground_truth().x_m(),
+                  t.ground_truth().y_m(), rover::RadToDeg(t.ground_truth().yaw_rad()));
+    out += text;
+  }
+  if (!t.active_command().empty()) {
+    out += "  [" + t.active_command() + " " + std::to_string(t.active_progress_pct()) + "%]";
+  }
+  return out;
+}
+
+struct CliContext {
+  rover::RoverLink* link;
+  bool json;
+  double command_timeout_s;
+  double wait_s;
+  int watch_count;
+  double watch_duration_s;
+};
+
+int RunStatus(const CliContext& cli, const rover::CliStep& step) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(cli.wait_s);
+  std::optional<rover::proto::Telemetry> telemetry;
+  while (!(telemetry = cli.link->latest_telemetry()) && std::chrono::steady_clock::now() < deadline &&
+         !g_interrupted) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (!telemetry) {
+    std::cerr << "rover_cli: no telemetry from the rover within " << cli.wait_s << " s\n";
+    return kExitNoConnection;
+  }
+  const rover::proto::Welcome welcome = cli.link->welcome();
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  if (cli.json) {
+    std::cout << "{\"step\":" << JsonString(step.text) << ",\"welcome\":" << ToJson(welcome)
+              << ",\"telemetry\":" << ToJson(*telemetry) << "}\n";
+  } else {
+    std::cout << "rover '" << welcome.server_name() << "', this client " << welcome.client_id()
+              << " (" << (welcome.role() == rover::proto::ROLE_COMMANDER ? "commander" : "observer")
+              << "), " << telemetry->connected_clients() << " client(s) connected\n"
+              << DescribeTelemetry(*telemetry) << "\n";
+  }
+  return kExitDone;
+}
+
+int RunWatch(const CliContext& cli) {
+  std::atomic<int> printed{0};
+  auto print = [&](const std::string& json_key, const google::protobuf::Message& m,
+                   const std::string& human) {
+    std::lock_guard<std::mutex> lock(g_output_mutex);
+    if (cli.json) {
+      std::cout << "{\"" << json_key << "\":" << ToJson(m) << "}" << std::endl;
+    } else {
+      std::cout << human << std::endl;
+    }
+    ++printed;
+  };
+  cli.link->OnTelemetry([&](const rover::proto::Telemetry& t) { print("telemetry", t, DescribeTelemetry(t)); });
+  cli.link->OnEvent([&](const rover::proto::Event& e) {
+    print("event", e, "event " + rover::proto::Severity_Name(e.severity()) + " [" + e.source() + "] " + e.text());
+  });
+  cli.link->OnAck([&](const rover::proto::CommandAck& a) {
+    print("ack", a, "ack client " + std::to_string(a.client_id()) + " " + a.command_name() + " #" +
+                        std::to_string(a.sequence()) + " " + StateName(a.state()) + " " +
+                        std::to_string(a.progress_pct()) + "% " + a.message());
+  });
+  const auto start = std::chrono::steady_clock::now();
+  while (!g_interrupted) {
+    if (cli.watch_count > 0 && printed >= cli.watch_count) break;
+    if (cli.watch_duration_s > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(cli.watch_duration_s)) {
+      break;
+    }
+    if (cli.link->state() != rover::LinkState::kConnected) {
+      std::cerr << "rover_cli: link closed: " << cli.link->state_detail() << "\n";
+      return kExitNoConnection;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  cli.link->OnTelemetry(nullptr);
+  return kExitDone;
+}
+
+int RunCommand(const CliContext& cli, const rover::CliStep& step) {
+  rover::StatusOr<std::uint32_t> sequence = cli.link->Send(step.command);
+  if (!sequence.ok()) {
+    std::cerr << "rover_cli: " << sequence.status().message() << "\n";
+    return kExitNoConnection;
+  }
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(cli.command_timeout_s);
+  std::optional<rover::proto::CommandAck> ack;
+  while (!ack) {
+    ack = cli.link->AwaitFinal(*sequence, 0.1);
+    if (ack) break;
+    if (g_interrupted) {
+      rover::proto::Command stop;
+      stop.mutable_stop();
+      (void)cli.link->Execute(stop, 2.0);
+      std::cerr << "rover_cli: interrupted; stop sent to the rover\n";
+      return kExitInterrupted;
+    }
+    if (cli.link->state() != rover::LinkState::kConnected) {
+      std::cerr << "rover_cli: the link dropped during '" << step.text << "': " << cli.link->state_detail() << "\n";
+      return kExitNoConnection;
+    }
+    if (std::chrono::steady_clock::now() > deadline) {
+      std::cerr << "rover_cli: no final acknowledgement for '" << step.text << "' within "
+                << cli.command_timeout_s << " s\n";
+      return kExitFailed;
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(g_output_mutex);
+    if (cli.json) {
+      std::cout << "{\"step\":" << JsonString(step.text) << ",\"ack\":" << ToJson(*ack) << "}" << std::endl;
+    } else {
+      std::cout << step.text << ": " << StateName(ack->state());
+      if (ack->reason() != rover::proto::REASON_NONE) {
+        std::cout << " (" << rover::proto::Reason_Name(ack->reason()) << ")";
+      }
+      if (!ack->message().empty()) std::cout << ": " << ack->message();
+      std::cout << std::endl;
+    }
+  }
+  return ack->state() == rover::proto::ACK_COMPLETED ? kExitDone : kExitFailed;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"rover_cli: commands the rover server from the shell and from scripts.\n"
+               "Exit codes: 0 done, 1 a command failed or was rejected, 2 usage, 3 no connection, "
+               "130 interrupted (a stop is sent)."};
+  app.footer(rover::CliStepHelp());
+  rover::LinkOptions options;
+  options.client_name = "rover_cli";
+  bool observe = false;
+  CliContext cli{nullptr, false, 900.0, 5.0, 0, 0.0};
+  std::vector<std::string> words;
+  app.add_option("--host", options.host, "rover server host")->capture_default_str();
+  app.add_option("--port", options.port, "rover server port")->capture_default_str();
+  app.add_flag("--json", cli.json, "print one JSON object a line instead of text");
+  app.add_option("--timeout", cli.command_timeout_s, "seconds to wait for each command's final ack")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--connect-timeout", options.connect_timeout_s, "seconds to wait for the connection")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_flag("--observe", observe, "connect without asking for command authority");
+  app.add_option("--count", cli.watch_count, "watch: stop after this many messages")->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", cli.watch_duration_s, "watch: stop after this many seconds")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("command", words, "the command and its arguments (see Commands below)")->required();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitDone : kExitUsage;
+  }
+  options.request_authority = !observe;
+  cli.wait_s = options.connect_timeout_s;
+
+  std::vector<rover::CliStep> steps;
+  if (words[0] == "script") {
+    if (words.size() != 2) {
+      std::cerr << "rover_cli: usage: script FILE\n";
+      return kExitUsage;
+    }
+    auto parsed = rover::ParseCliScript(words[1]);
+    if (!parsed.ok()) {
+      std::cerr << "rover_cli: " << parsed.status().message() << "\n";
+      return kExitUsage;
+    }
+    steps = std::move(parsed).value();
+  } else {
+    auto parsed = rover::ParseCliStep(words);
+    if (!parsed.ok()) {
+      std::cerr << "rover_cli: " << parsed.status().message() << "\n";
+      return kExitUsage;
+    }
+    steps.push_back(std::move(parsed).value());
+  }
+
+  rover::RoverLink link(options);
+  cli.link = &link;
+  if (rover::Status s = link.Connect(); !s.ok()) {
+    std::cerr << "rover_cli: cannot reach the rover at " << options.host << ":" << options.port
+              << ": " << s.message() << "\n";
+    return kExitNoConnection;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+
+  for (const rover::CliStep& step : steps) {
+    int code = kExitDone;
+    switch (step.kind) {
+      case rover::CliStep::Kind::kStatus: code = RunStatus(cli, step); break;
+      case rover::CliStep::Kind::kWatch: code = RunWatch(cli); break;
+      case rover::CliStep::Kind::kCommand: code = RunCommand(cli, step); break;
+    }
+    if (code != kExitDone) {
+      if (steps.size() > 1) std::cerr << "rover_cli: script stopped at '" << step.text << "'\n";
+      return code;
+    }
+    if (g_interrupted) return kExitInterrupted;
+  }
+  return kExitDone;
+}

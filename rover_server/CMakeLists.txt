@@ -1,0 +1,10 @@
+# The rover: autonomy, hardware seams, the simulated Mars yard and the server, one library a folder.
+add_subdirectory(hardware)
+add_subdirectory(sim)
+add_subdirectory(behaviors)
+add_subdirectory(server)
+add_subdirectory(lab)
+
+add_executable(rover_server main.cpp)
+target_link_libraries(rover_server PRIVATE rover_server_core rover_sim rover_behaviors common_options
+                      CLI11::CLI11 spdlog::spdlog)

@@ -1,0 +1,46 @@
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "proto/commands.pb.h"
+#include "rover_server/behaviors/rover_state.h"
+#include "rover_server/hardware/rover_hardware.h"
+
+namespace rover {
+
+// How a behavior ended: COMPLETED, FAILED or CANCELLED, with the reason and a sentence.
+struct Outcome {
+  proto::AckState state = proto::ACK_COMPLETED;
+  proto::Reason reason = proto::REASON_NONE;
+  std::string message;
+
+  static Outcome Completed(std::string message) {
+    return {proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)};
+  }
+  static Outcome Failed(proto::Reason reason, std::string message) {
+    return {proto::ACK_FAILED, reason, std::move(message)};
+  }
+  static Outcome Cancelled(std::string message) {
+    return {proto::ACK_CANCELLED, proto::REASON_STOPPED, std::move(message)};
+  }
+};
+
+// What a running behavior may touch. Behaviors poll `cancelled` between steps and report progress
+// as a fraction in [0, 1]; the executor turns both into acks.
+struct BehaviorContext {
+  RoverHardware* hardware = nullptr;
+  RoverStateStore* state = nullptr;
+  std::function<void(double fraction)> report_progress;
+  std::function<bool()> cancelled;
+};
+
+// One long-running action on the rover (drive, rotate, later: navigate, acquire, trench...).
+class Behavior {
+ public:
+  virtual ~Behavior() = default;
+  virtual std::string Name() const = 0;
+  virtual Outcome Run(BehaviorContext& context) = 0;
+};
+
+}  // namespace rover

@@ -1,0 +1,79 @@
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "proto/commands.pb.h"
+#include "rover_server/behaviors/behavior.h"
+
+namespace rover {
+
+// Runs behaviors one at a time on its own thread, in the order submitted, and reports each one's
+// life cycle as acks: QUEUED, EXECUTING with progress, then COMPLETED | FAILED | CANCELLED (or
+// REJECTED when the queue is full). The rover never waits on a client: acks go to a sink that
+// must not block.
+class CommandExecutor {
+ public:
+  using AckSink = std::function<void(const proto::CommandAck& ack)>;
+
+  struct Activity {
+    std::string active_command;  // empty when idle
+    std::uint32_t progress_pct = 0;
+    std::size_t queued = 0;
+  };
+
+  CommandExecutor(RoverHardware* hardware, RoverStateStore* state, std::size_t max_queued,
+                  AckSink sink);
+  ~CommandExecutor();
+  CommandExecutor(const CommandExecutor&) = delete;
+  CommandExecutor& operator=(const CommandExecutor&) = delete;
+
+  void Submit(std::uint32_t client_id, std::uint32_t sequence, std::unique_ptr<Behavior> behavior);
+
+  // Cancels the active behavior (stopping the drive) and every queued one. `why` goes in the acks.
+  void CancelAll(const std::string& why);
+
+  // True while a command with this client and sequence is queued or executing.
+  bool IsPending(std::uint32_t client_id, std::uint32_t sequence) const;
+
+  Activity Current() const;
+
+  // Cancels everything and joins the worker. Idempotent; the destructor calls it.
+  void Shutdown();
+
+ private:
+  struct Job {
+    std::uint32_t client_id;
+    std::uint32_t sequence;
+    std::unique_ptr<Behavior> behavior;
+    std::string name;
+  };
+
+  void WorkerLoop();
+  void Emit(const Job& job, proto::AckState state, std::uint32_t progress_pct,
+            proto::Reason reason, const std::string& message) const;
+
+  RoverHardware* hardware_;
+  RoverStateStore* state_;
+  std::size_t max_queued_;
+  AckSink sink_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<Job> queue_;
+  std::unique_ptr<Job> active_;
+  std::uint32_t active_progress_pct_ = 0;
+  std::atomic<bool> cancel_active_{false};
+  std::string cancel_reason_;
+  bool shutting_down_ = false;
+  std::thread worker_;
+};
+
+}  // namespace rover

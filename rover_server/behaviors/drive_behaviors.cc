@@ -1,0 +1,84 @@
+#include "rover_server/behaviors/drive_behaviors.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "common/geometry/pose2.h"
+
+namespace rover {
+namespace {
+
+std::string Format(const char* format, double a, double b = 0.0) {
+  char text[160];
+  std::snprintf(text, sizeof(text), format, a, b);
+  return text;
+}
+
+// What one motion is measured in: `rate` is the drive's nominal rate in the motion's own unit
+// (m or rad) per second; messages show amounts times `display_scale` in `display_unit`.
+struct MotionUnits {
+  const char* done_verb;  // "moved", "turned"
+  double rate;
+  double display_scale;
+  const char* display_unit;
+};
+
+// Shared loop for both motions: `total` and `step` are in the motion's own unit, `move` runs one
+// increment for a duration and returns what the drive did.
+template <typename MoveFn>
+Outcome RunIncrements(BehaviorContext& context, double total, double step, MotionUnits units,
+                      MoveFn move) {
+  const double rate = units.rate;
+  const double k = units.display_scale;
+  const std::string unit = std::string(" ") + units.display_unit;
+  double done = 0.0;
+  context.report_progress(0.0);
+  while (total - done > 1e-9) {
+    if (context.cancelled()) {
+      return Outcome::Cancelled(Format("stopped after %.3f of %.3f", done * k, total * k) + unit);
+    }
+    const double increment = std::min(step, total - done);
+    const DriveResult result = move(increment / rate);
+    context.state->ApplyOdometry(result);
+    if (!result.fault.empty()) {
+      return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "drive fault: " + result.fault);
+    }
+    const double moved = result.duration_s * rate;
+    done += moved;
+    context.report_progress(std::clamp(done / total, 0.0, 1.0));
+    if (result.collided) {
+      return Outcome::Failed(proto::REASON_COLLISION,
+                             Format("collision after %.3f of %.3f", done * k, total * k) + unit);
+    }
+    if (result.stopped || context.cancelled()) {
+      return Outcome::Cancelled(Format("stopped after %.3f of %.3f", done * k, total * k) + unit);
+    }
+    if (moved <= 0.0) {
+      return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "the drive did not move");
+    }
+  }
+  return Outcome::Completed(std::string(units.done_verb) + Format(" %.3f", done * k) + unit);
+}
+
+}  // namespace
+
+Outcome DriveDistanceBehavior::Run(BehaviorContext& context) {
+  DriveInterface* drive = context.hardware->drive;
+  const bool forward = distance_m_ >= 0.0;
+  return RunIncrements(context, std::abs(distance_m_), increment_m_,
+                       {"moved", drive->NominalSpeedMPerS(), 1.0, "m"}, [&](double duration_s) {
+                         return forward ? drive->Forward(duration_s) : drive->Backward(duration_s);
+                       });
+}
+
+Outcome RotateBehavior::Run(BehaviorContext& context) {
+  DriveInterface* drive = context.hardware->drive;
+  const TurnDirection direction = angle_deg_ >= 0.0 ? TurnDirection::kLeft : TurnDirection::kRight;
+  return RunIncrements(
+      context, DegToRad(std::abs(angle_deg_)), DegToRad(increment_deg_),
+      {"turned", drive->NominalTurnRateRadPerS(), RadToDeg(1.0), "deg"},
+      [&](double duration_s) { return drive->TurnInPlace(duration_s, direction); });
+}
+
+}  // namespace rover

@@ -1,0 +1,46 @@
+// rover_lab: runs the rover's algorithms offline on files, for researchers with their own data
+// and for evaluation. Each tool is a subcommand.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <google/protobuf/util/json_util.h>
+
+#include "common/options/options_loader.h"
+#include "proto/options.pb.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"rover_lab: the rover's algorithms, offline, on files"};
+  app.require_subcommand(1);
+
+  auto* check = app.add_subcommand(
+      "check-config", "load RoverConfig text files the way rover_server does and print the result");
+  std::string config_dir = rover::DefaultDeployDir() + "/config";
+  std::vector<std::string> files;
+  bool json = false;
+  check->add_option("--config-dir", config_dir, "directory whose *.textproto files load first")
+      ->capture_default_str();
+  check->add_option("--config", files, "more files, merged in order");
+  check->add_flag("--json", json, "print the merged configuration as JSON");
+
+  CLI11_PARSE(app, argc, argv);
+
+  if (check->parsed()) {
+    rover::proto::RoverConfig config;
+    if (auto s = rover::LoadLayeredOptions(config_dir, files, &config); !s.ok()) {
+      std::cerr << "rover_lab check-config: " << s.message() << "\n";
+      return 2;
+    }
+    if (json) {
+      std::string out;
+      google::protobuf::util::JsonPrintOptions options;
+      options.add_whitespace = true;
+      options.preserve_proto_field_names = true;
+      (void)google::protobuf::util::MessageToJsonString(config, &out, options);
+      std::cout << out;
+    } else {
+      std::cout << config.DebugString();
+    }
+    return 0;
+  }
+  return 0;
+}

@@ -1,0 +1,127 @@
+// Composition root: loads the options, wires a hardware backend (the simulated Mars yard), the
+// autonomy and the server, and runs until SIGINT or SIGTERM.
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "common/options/options_loader.h"
+#include "proto/options.pb.h"
+#include "rover_server/behaviors/drive_options.h"
+#include "rover_server/behaviors/rover_state.h"
+#include "rover_server/server/rover_server.h"
+#include "rover_server/server/server_options.h"
+#include "rover_server/sim/kinematic_drive.h"
+#include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_options.h"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitConfig = 2;
+constexpr int kExitListen = 3;
+
+rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
+  if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
+  if (auto s = rover::ValidateDriveOptions(config.drive()); !s.ok()) return s;
+  return rover::ValidateSimOptions(config.sim());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"rover_server: runs the rover's autonomy and serves ground stations over TCP "
+               "(length-framed Protobuf). Prints 'listening on HOST:PORT' once ready."};
+  std::string bind_address = "127.0.0.1";
+  int port = 47800;
+  std::string config_dir = rover::DefaultDeployDir() + "/config";
+  std::vector<std::string> config_files;
+  std::string log_level = "info";
+  double real_time_factor = -1.0;
+  long long seed = -1;
+  app.add_option("--bind", bind_address,
+                 "address to listen on; the default listens on this machine only")
+      ->capture_default_str();
+  app.add_option("--port", port, "TCP port; 0 picks any free port")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--config-dir", config_dir, "directory whose *.textproto files are loaded first")
+      ->capture_default_str();
+  app.add_option("--config", config_files,
+                 "RoverConfig text file(s) merged after --config-dir, later ones winning");
+  app.add_option("--real-time", real_time_factor,
+                 "simulated-time pace: 0 = as fast as possible, 1 = wall clock (overrides config)")
+      ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--seed", seed, "simulator seed (overrides config)")->check(CLI::NonNegativeNumber);
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  // Logs go to stderr: stdout carries only the 'listening on' line scripts wait for.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("rover_server"));
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
+
+  rover::proto::RoverConfig config;
+  if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
+    std::cerr << "rover_server: configuration error: " << s.message() << "\n";
+    return kExitConfig;
+  }
+  if (real_time_factor >= 0.0) config.mutable_sim()->set_real_time_factor(real_time_factor);
+  if (seed >= 0) config.mutable_sim()->set_seed(static_cast<std::uint64_t>(seed));
+  if (auto s = ValidateConfig(config); !s.ok()) {
+    std::cerr << "rover_server: invalid configuration: " << s.message() << "\n";
+    return kExitConfig;
+  }
+
+  // Hardware: the simulated rover.
+  const auto& sim = config.sim();
+  rover::SimClock clock(sim.real_time_factor());
+  const rover::Pose2 start{sim.start_x_m(), sim.start_y_m(), rover::DegToRad(sim.start_yaw_deg())};
+  rover::KinematicDrive drive(&clock, sim.forward_speed_m_per_s(),
+                              rover::DegToRad(sim.turn_rate_deg_per_s()), start);
+  rover::RoverHardware hardware;
+  hardware.clock = &clock;
+  hardware.drive = &drive;
+  hardware.ground_truth = &drive;
+
+  // Autonomy and server.
+  rover::RoverStateStore state(start);
+  boost::asio::io_context io;
+  rover::RoverServer server(io, config, &hardware, &state);
+  if (auto s = server.Listen(bind_address, static_cast<std::uint16_t>(port)); !s.ok()) {
+    std::cerr << "rover_server: " << s.message() << "\n";
+    return kExitListen;
+  }
+  std::printf("listening on %s:%u\n", bind_address.c_str(), static_cast<unsigned>(server.port()));
+  std::fflush(stdout);
+  spdlog::info("rover_server ready on {}:{} (simulated rover, real-time factor {})", bind_address,
+               server.port(), sim.real_time_factor());
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  boost::asio::steady_timer backstop(io);
+  signals.async_wait([&](boost::system::error_code ec, int signal_number) {
+    if (ec) return;
+    spdlog::info("signal {} received, shutting down", signal_number);
+    server.Stop("the rover server is shutting down");
+    // Sessions flush their goodbyes; a client that does not read does not hold us up for long.
+    backstop.expires_after(std::chrono::seconds(2));
+    backstop.async_wait([&](boost::system::error_code) { io.stop(); });
+  });
+
+  std::vector<std::thread> threads;
+  const unsigned extra = std::max(1u, std::thread::hardware_concurrency()) - 1;
+  for (unsigned i = 0; i < std::min(extra, 3u); ++i) threads.emplace_back([&] { io.run(); });
+  io.run();
+  for (auto& t : threads) t.join();
+  spdlog::info("rover_server stopped");
+  return kExitOk;
+}

@@ -1,0 +1,290 @@
+#include "rover_server/server/rover_server.h"
+
+#include <chrono>
+
+#include <boost/asio/bind_executor.hpp>
+#include <boost/asio/dispatch.hpp>
+#include <spdlog/spdlog.h>
+
+#include "common/framing/frame_codec.h"
+#include "rover_server/behaviors/command_factory.h"
+
+namespace rover {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
+                         RoverHardware* hardware, RoverStateStore* state)
+    : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
+      acceptor_(strand_), telemetry_timer_(strand_) {
+  executor_ = std::make_unique<CommandExecutor>(
+      hardware_, state_, config_.server().max_queued_commands(),
+      [this](const proto::CommandAck& ack) { BroadcastAck(ack); });
+}
+
+RoverServer::~RoverServer() {
+  Stop("the server is shutting down");
+  executor_->Shutdown();
+}
+
+Status RoverServer::Listen(const std::string& bind_address, std::uint16_t port) {
+  boost::system::error_code ec;
+  const auto address = asio::ip::make_address(bind_address, ec);
+  if (ec) return Status::Error("'" + bind_address + "' is not an IP address: " + ec.message());
+  const tcp::endpoint endpoint(address, port);
+  acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor_.bind(endpoint, ec);
+  if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return Status::Error("cannot listen on " + bind_address + ":" + std::to_string(port) + ": " +
+                         ec.message());
+  }
+  bind_address_ = bind_address;
+  port_ = acceptor_.local_endpoint().port();
+  asio::dispatch(strand_, [this] {
+    Accept();
+    ScheduleTelemetry();
+  });
+  return Status::Ok();
+}
+
+void RoverServer::Accept() {
+  acceptor_.async_accept(asio::make_strand(io_), [this](boost::system::error_code ec,
+                                                        tcp::socket socket) {
+    if (ec) {
+      if (ec != asio::error::operation_aborted && !stopped_) {
+        spdlog::warn("accept failed: {}", ec.message());
+        Accept();
+      }
+      return;
+    }
+    if (stopped_) return;
+    const std::uint32_t id = next_client_id_++;
+    auto session = std::make_shared<Session>(std::move(socket), config_.server(), id, this);
+    spdlog::info("client {} connected from {}", id, session->remote_endpoint());
+    {
+      std::lock_guard<std::mutex> lock(sessions_mutex_);
+      sessions_[id] = session;
+    }
+    session->Start();
+    Accept();
+  });
+}
+
+void RoverServer::Stop(const std::string& why) {
+  if (stopped_.exchange(true)) return;
+  spdlog::info("stopping: {}", why);
+  asio::dispatch(strand_, [this] {
+    boost::system::error_code ignored;
+    acceptor_.close(ignored);
+    telemetry_timer_.cancel();
+  });
+  executor_->CancelAll(why);
+  std::map<std::uint32_t, std::shared_ptr<Session>> sessions;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    sessions = sessions_;
+  }
+  for (auto& [id, session] : sessions) session->Refuse(proto::REASON_SHUTTING_DOWN, why);
+}
+
+std::size_t RoverServer::session_count() const {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  return sessions_.size();
+}
+
+std::shared_ptr<Session> RoverServer::FindSession(std::uint32_t client_id) const {
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  auto it = sessions_.find(client_id);
+  return it == sessions_.end() ? nullptr : it->second;
+}
+
+std::string RoverServer::Describe(std::uint32_t client_id) const {
+  auto session = FindSession(client_id);
+  return "client " + std::to_string(client_id) +
+         (session && !session->client_name().empty() ? " (" + session->client_name() + ")" : "");
+}
+
+void RoverServer::BroadcastReliable(const proto::Envelope& envelope) {
+  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  for (auto& [id, session] : sessions_) {
+    if (session->welcomed()) session->SendReliable(frame);
+  }
+}
+
+void RoverServer::BroadcastAck(const proto::CommandAck& ack) {
+  proto::Envelope envelope = NewEnvelope();
+  *envelope.mutable_ack() = ack;
+  BroadcastReliable(envelope);
+}
+
+void RoverServer::PublishEvent(proto::Severity severity, const std::string& source,
+                               const std::string& text) {
+  if (severity >= proto::SEVERITY_WARNING_LO) {
+    spdlog::warn("[{}] {}", source, text);
+  } else {
+    spdlog::info("[{}] {}", source, text);
+  }
+  proto::Envelope envelope = NewEnvelope();
+  proto::Event* event = envelope.mutable_event();
+  event->set_severity(severity);
+  event->set_source(source);
+  event->set_text(text);
+  event->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
+  BroadcastReliable(envelope);
+}
+
+void RoverServer::AckNow(const Session& session, const proto::Command& command,
+                         proto::AckState state, proto::Reason reason, const std::string& message) {
+  proto::CommandAck ack;
+  ack.set_sequence(command.sequence());
+  ack.set_client_id(session.client_id());
+  ack.set_state(state);
+  ack.set_progress_pct(state == proto::ACK_COMPLETED ? 100 : 0);
+  ack.set_reason(reason);
+  ack.set_message(message);
+  ack.set_command_name(CommandName(command));
+  if (state == proto::ACK_REJECTED) {
+    spdlog::info("rejected {} #{} from client {}: {}", ack.command_name(), ack.sequence(),
+                 session.client_id(), message);
+  }
+  BroadcastAck(ack);
+}
+
+void RoverServer::OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) {
+  const std::uint32_t id = session.client_id();
+  const bool commander = hello.request_authority() && authority_.RequestIfFree(id);
+  welcome->set_role(commander ? proto::ROLE_COMMANDER : proto::ROLE_OBSERVER);
+  PublishEvent(proto::SEVERITY_ACTIVITY_HI, "server",
+               Describe(id) + " joined as " + (commander ? "commander" : "observer"));
+}
+
+void RoverServer::OnCommand(Session& session, const proto::Command& command) {
+  const std::uint32_t id = session.client_id();
+  if (executor_->IsPending(id, command.sequence())) {
+    AckNow(session, command, proto::ACK_REJECTED, proto::REASON_DUPLICATE_SEQUENCE,
+           "sequence " + std::to_string(command.sequence()) + " is still in use by this client");
+    return;
+  }
+  switch (command.kind_case()) {
+    case proto::Command::kTakeAuthority: {
+      const std::uint32_t previous = authority_.Take(id, command.take_authority().force());
+      if (previous == AuthorityRegistry::kRefused) {
+        AckNow(session, command, proto::ACK_REJECTED, proto::REASON_NO_AUTHORITY,
+               Describe(authority_.Holder()) + " holds command authority; take it with force");
+        return;
+      }
+      AckNow(session, command, proto::ACK_COMPLETED, proto::REASON_NONE, "this client commands the rover");
+      if (previous != id) {
+        PublishEvent(proto::SEVERITY_WARNING_LO, "server",
+                     Describe(id) + " took command authority" +
+                         (previous != AuthorityRegistry::kNobody ? " from " + Describe(previous) : ""));
+      }
+      return;
+    }
+    case proto::Command::kReleaseAuthority:
+      if (authority_.Release(id)) {
+        AckNow(session, command, proto::ACK_COMPLETED, proto::REASON_NONE, "authority released");
+        PublishEvent(proto::SEVERITY_ACTIVITY_HI, "server", Describe(id) + " released command authority");
+      } else {
+        AckNow(session, command, proto::ACK_REJECTED, proto::REASON_NO_AUTHORITY,
+               "this client does not hold command authority");
+      }
+      return;
+    case proto::Command::kStop:
+      // Anyone may stop the rover: an observer who sees it heading for trouble must not be
+      // helpless. Stop is the one command that needs no authority.
+      executor_->CancelAll("stop from " + Describe(id));
+      AckNow(session, command, proto::ACK_COMPLETED, proto::REASON_NONE, "rover stopped");
+      PublishEvent(proto::SEVERITY_COMMAND, "server", "stop from " + Describe(id));
+      return;
+    default:
+      break;
+  }
+  if (authority_.Holder() != id) {
+    const std::uint32_t holder = authority_.Holder();
+    AckNow(session, command, proto::ACK_REJECTED, proto::REASON_NO_AUTHORITY,
+           holder == AuthorityRegistry::kNobody
+               ? "this client observes; no one holds command authority, take it first"
+               : Describe(holder) + " holds command authority; this client observes");
+    return;
+  }
+  BehaviorOrRejection made = MakeBehavior(command, config_.drive());
+  if (!made.behavior) {
+    AckNow(session, command, proto::ACK_REJECTED, made.reason, made.message);
+    return;
+  }
+  executor_->Submit(id, command.sequence(), std::move(made.behavior));
+}
+
+void RoverServer::OnSessionClosed(Session& session, const std::string& reason, bool link_lost) {
+  const std::uint32_t id = session.client_id();
+  const std::string who = Describe(id);
+  std::shared_ptr<Session> keep_alive;
+  {
+    std::lock_guard<std::mutex> lock(sessions_mutex_);
+    auto it = sessions_.find(id);
+    if (it == sessions_.end()) return;
+    keep_alive = it->second;
+    sessions_.erase(it);
+  }
+  const bool was_commander = authority_.Release(id);
+  if (!session.welcomed()) {
+    spdlog::info("{} disconnected before its hello was accepted: {}", who, reason);
+    return;
+  }
+  PublishEvent(link_lost ? proto::SEVERITY_WARNING_HI : proto::SEVERITY_ACTIVITY_HI, "server",
+               who + (link_lost ? " lost: " : " left: ") + reason +
+                   (was_commander ? "; command authority is free" : ""));
+  if (was_commander && link_lost && config_.server().stop_on_commander_link_loss()) {
+    executor_->CancelAll("the commander's link was lost");
+  }
+}
+
+void RoverServer::ScheduleTelemetry() {
+  if (stopped_) return;
+  telemetry_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(config_.server().telemetry_period_s())));
+  telemetry_timer_.async_wait([this](boost::system::error_code ec) {
+    if (ec) return;
+    PublishTelemetry();
+    ScheduleTelemetry();
+  });
+}
+
+void RoverServer::PublishTelemetry() {
+  proto::Envelope envelope = NewEnvelope();
+  proto::Telemetry* t = envelope.mutable_telemetry();
+  const RoverStateSnapshot snapshot = state_->Snapshot();
+  t->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
+  t->mutable_estimate()->set_x_m(snapshot.T_world_rover.x_m);
+  t->mutable_estimate()->set_y_m(snapshot.T_world_rover.y_m);
+  t->mutable_estimate()->set_yaw_rad(snapshot.T_world_rover.yaw_rad);
+  t->set_odometer_m(snapshot.odometer_m);
+  if (hardware_->ground_truth) {
+    if (auto truth = hardware_->ground_truth->TruePose()) {
+      t->mutable_ground_truth()->set_x_m(truth->x_m);
+      t->mutable_ground_truth()->set_y_m(truth->y_m);
+      t->mutable_ground_truth()->set_yaw_rad(truth->yaw_rad);
+    }
+  }
+  const CommandExecutor::Activity activity = executor_->Current();
+  t->set_active_command(activity.active_command);
+  t->set_active_progress_pct(activity.progress_pct);
+  t->set_queued_commands(static_cast<std::uint32_t>(activity.queued));
+  t->set_commander_client_id(authority_.Holder());
+
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  std::size_t welcomed = 0;
+  for (auto& [id, session] : sessions_) welcomed += session->welcomed() ? 1 : 0;
+  t->set_connected_clients(static_cast<std::uint32_t>(welcomed));
+  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  for (auto& [id, session] : sessions_) {
+    if (session->welcomed()) session->SendLatest(proto::Envelope::kTelemetry, frame);
+  }
+}
+
+}  // namespace rover

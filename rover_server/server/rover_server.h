@@ -1,0 +1,86 @@
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+
+#include "common/status/status.h"
+#include "proto/envelope.pb.h"
+#include "proto/options.pb.h"
+#include "rover_server/behaviors/command_executor.h"
+#include "rover_server/behaviors/rover_state.h"
+#include "rover_server/hardware/rover_hardware.h"
+#include "rover_server/server/authority.h"
+#include "rover_server/server/session.h"
+
+namespace rover {
+
+// The rover's TCP server (listener / session, a strand per session, after Boost.Beast's async
+// server). Many clients at once; at most one holds command authority, the rest observe. Acks and
+// events go to every client reliably; telemetry keeps only the newest per client, so a slow client
+// never stalls the rover or the others.
+class RoverServer : public SessionHost {
+ public:
+  // `hardware` and `state` must outlive the server. Options must already be validated.
+  RoverServer(boost::asio::io_context& io, const proto::RoverConfig& config,
+              RoverHardware* hardware, RoverStateStore* state);
+  ~RoverServer() override;
+
+  // Binds and starts accepting. Port 0 picks a free port; port() then tells which.
+  Status Listen(const std::string& bind_address, std::uint16_t port);
+  std::uint16_t port() const { return port_; }
+  const std::string& bind_address() const { return bind_address_; }
+
+  // Stops accepting, cancels every command, says goodbye to every client. Idempotent.
+  void Stop(const std::string& why);
+
+  // Publishes an event to every connected client, and logs it.
+  void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text);
+
+  std::size_t session_count() const;
+
+  // SessionHost:
+  void OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) override;
+  void OnCommand(Session& session, const proto::Command& command) override;
+  void OnSessionClosed(Session& session, const std::string& reason, bool link_lost) override;
+
+ private:
+  void Accept();
+  void ScheduleTelemetry();
+  void PublishTelemetry();
+  void BroadcastReliable(const proto::Envelope& envelope);
+  void BroadcastAck(const proto::CommandAck& ack);
+  void AckNow(const Session& session, const proto::Command& command, proto::AckState state,
+              proto::Reason reason, const std::string& message);
+  std::shared_ptr<Session> FindSession(std::uint32_t client_id) const;
+  std::string Describe(std::uint32_t client_id) const;
+
+  boost::asio::io_context& io_;
+  proto::RoverConfig config_;
+  RoverHardware* hardware_;
+  RoverStateStore* state_;
+  boost::asio::strand<boost::asio::io_context::executor_type> strand_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  boost::asio::steady_timer telemetry_timer_;
+  std::string bind_address_;
+  std::uint16_t port_ = 0;
+  AuthorityRegistry authority_;
+  std::atomic<std::uint32_t> next_client_id_{1};
+  std::atomic<bool> stopped_{false};
+
+  mutable std::mutex sessions_mutex_;
+  std::map<std::uint32_t, std::shared_ptr<Session>> sessions_;
+
+  // Last, so it is destroyed first: its final acks still find the sessions above.
+  std::unique_ptr<CommandExecutor> executor_;
+};
+
+}  // namespace rover

@@ -1,0 +1,76 @@
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include "common/net/framed_channel.h"
+#include "proto/envelope.pb.h"
+#include "proto/options.pb.h"
+
+namespace rover {
+
+class Session;
+
+// What a session needs from the server it belongs to. Called on the session's strand.
+class SessionHost {
+ public:
+  virtual ~SessionHost() = default;
+  // Fills the welcome for an accepted hello (client id and role are decided by the host).
+  virtual void OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) = 0;
+  virtual void OnCommand(Session& session, const proto::Command& command) = 0;
+  // The session is over; the host drops it. `link_lost` when heartbeats stopped.
+  virtual void OnSessionClosed(Session& session, const std::string& reason, bool link_lost) = 0;
+};
+
+// One client connection: the hello handshake, heartbeats both ways and link-loss detection, and
+// turning frames into calls on the host. Everything here runs on the channel's strand.
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(boost::asio::ip::tcp::socket socket, const proto::ServerOptions& options,
+          std::uint32_t client_id, SessionHost* host);
+
+  void Start();
+
+  // Thread-safe senders. Reliable envelopes are never dropped; telemetry keeps only the newest.
+  void SendReliable(std::shared_ptr<const std::string> frame) { channel_->SendReliable(std::move(frame)); }
+  void SendLatest(int lane, std::shared_ptr<const std::string> frame) {
+    channel_->SendLatest(lane, std::move(frame));
+  }
+  void Send(const proto::Envelope& envelope);
+
+  // Sends a refusal with the reason, then closes. Thread-safe.
+  void Refuse(proto::Reason reason, const std::string& message);
+
+  std::uint32_t client_id() const { return client_id_; }
+  const std::string& client_name() const { return client_name_; }
+  const std::string& remote_endpoint() const { return channel_->remote_endpoint(); }
+  // Whether the hello was accepted: only welcomed sessions receive broadcasts.
+  bool welcomed() const { return welcomed_.load(); }
+
+ private:
+  void OnFrame(std::string payload);
+  void OnHelloFrame(const proto::Envelope& envelope);
+  void OnHeartbeatTick();
+  void SendEvent(proto::Severity severity, const std::string& text);
+
+  proto::ServerOptions options_;
+  std::uint32_t client_id_;
+  SessionHost* host_;
+  std::shared_ptr<FramedChannel> channel_;
+  boost::asio::steady_timer hello_timer_;
+  boost::asio::steady_timer heartbeat_timer_;
+  std::chrono::steady_clock::time_point last_heard_;
+  std::uint64_t heartbeats_sent_ = 0;
+  std::string client_name_;
+  std::atomic<bool> welcomed_{false};
+  bool link_lost_ = false;
+  bool closing_ = false;
+};
+
+}  // namespace rover
