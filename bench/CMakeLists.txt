@@ -1,0 +1,8 @@
+# Google Benchmark binaries, one core, peers measured in the same run. Not run by ctest: run them
+# by hand (build/bin/*_bench) and quote medians and ratios.
+# rover_add_bench(NAME name SOURCES a.cc ... LIBS lib ...)
+function(rover_add_bench)
+  cmake_parse_arguments(B "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(${B_NAME} ${B_SOURCES})
+  target_link_libraries(${B_NAME} PRIVATE ${B_LIBS} benchmark::benchmark)
+endfunction()
