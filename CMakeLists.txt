@@ -29,7 +29,8 @@ if(ROVER_BUILD_GUI)
   find_package(Qt5 5.15 REQUIRED COMPONENTS Widgets Charts)
   find_package(MPI COMPONENTS C)
   find_package(VTK REQUIRED COMPONENTS GUISupportQt RenderingOpenGL2 RenderingCore
-               InteractionStyle RenderingFreeType CommonCore CommonDataModel FiltersCore)
+               InteractionStyle RenderingFreeType RenderingAnnotation CommonCore CommonDataModel
+               FiltersCore FiltersSources)
 endif()
 
 # Where the binaries find the default configuration and worlds when no --config-dir is given.

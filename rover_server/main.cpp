@@ -1,6 +1,8 @@
 // Composition root: loads the options, wires a hardware backend (the simulated Mars yard), the
 // autonomy and the server, and runs until SIGINT or SIGTERM.
+#include <chrono>
 #include <csignal>
+#include <functional>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -108,13 +110,23 @@ int main(int argc, char** argv) {
 
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   boost::asio::steady_timer backstop(io);
+  std::function<void()> wait_for_sessions;  // outlives the signal handler that starts it
   signals.async_wait([&](boost::system::error_code ec, int signal_number) {
     if (ec) return;
     spdlog::info("signal {} received, shutting down", signal_number);
     server.Stop("the rover server is shutting down");
-    // Sessions flush their goodbyes; a client that does not read does not hold us up for long.
-    backstop.expires_after(std::chrono::seconds(2));
-    backstop.async_wait([&](boost::system::error_code) { io.stop(); });
+    // Sessions flush their goodbyes and close; a client that does not read holds us up for two
+    // seconds at most.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    wait_for_sessions = [&, deadline] {
+      if (server.session_count() == 0 || std::chrono::steady_clock::now() > deadline) {
+        io.stop();
+        return;
+      }
+      backstop.expires_after(std::chrono::milliseconds(20));
+      backstop.async_wait([&](boost::system::error_code) { wait_for_sessions(); });
+    };
+    wait_for_sessions();
   });
 
   std::vector<std::thread> threads;

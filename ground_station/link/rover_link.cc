@@ -340,6 +340,9 @@ class RoverLink::Impl {
         break;
       case proto::Envelope::kAck: {
         const proto::CommandAck& ack = envelope.ack();
+        // The handler sees the ack before any AwaitFinal caller wakes, so a caller can rely on
+        // its handler having recorded everything up to the final ack.
+        if (on_ack_) on_ack_(ack);
         bool mine;
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -354,7 +357,6 @@ class RoverLink::Impl {
           }
         }
         if (mine) cv_.notify_all();
-        if (on_ack_) on_ack_(ack);
         break;
       }
       default:

@@ -164,6 +164,11 @@ void RoverServer::OnHello(Session& session, const proto::Hello& hello, proto::We
 
 void RoverServer::OnCommand(Session& session, const proto::Command& command) {
   const std::uint32_t id = session.client_id();
+  if (command.kind_case() == proto::Command::KIND_NOT_SET) {
+    AckNow(session, command, proto::ACK_REJECTED, proto::REASON_UNKNOWN_COMMAND,
+           "command kind not recognized by this server (empty, or from a newer protocol)");
+    return;
+  }
   if (executor_->IsPending(id, command.sequence())) {
     AckNow(session, command, proto::ACK_REJECTED, proto::REASON_DUPLICATE_SEQUENCE,
            "sequence " + std::to_string(command.sequence()) + " is still in use by this client");

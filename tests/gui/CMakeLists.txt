@@ -1,0 +1,11 @@
+# Console tests under a virtual X display. Not discovered at build time (that would need a display
+# while building); each binary is one ctest entry run through xvfb-run.
+find_program(XVFB_RUN xvfb-run REQUIRED)
+add_executable(ground_station_test ground_station_test.cc)
+target_link_libraries(ground_station_test PRIVATE ground_gui test_support GTest::gtest)
+set_target_properties(ground_station_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_compile_definitions(ground_station_test PRIVATE
+  ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
+add_test(NAME gui.ground_station
+         COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:ground_station_test>)
+set_tests_properties(gui.ground_station PROPERTIES LABELS gui TIMEOUT 180)

@@ -1,0 +1,14 @@
+# The operators' console: Qt 5 widgets and a VTK 3D view, on the Qt-free link library.
+set(CMAKE_AUTOMOC ON)
+add_library(ground_gui STATIC
+  link_bridge.cc connection_bar.cc map_view.cc stereo_view.cc terrain_view.cc routines_panel.cc
+  event_log.cc main_window.cc)
+target_link_libraries(ground_gui PUBLIC ground_link ground_cli_steps Qt5::Widgets common_geometry
+                      VTK::GUISupportQt VTK::RenderingOpenGL2 VTK::RenderingCore VTK::InteractionStyle
+                      VTK::FiltersSources VTK::RenderingAnnotation VTK::RenderingFreeType
+                      VTK::CommonCore)
+vtk_module_autoinit(TARGETS ground_gui MODULES VTK::GUISupportQt VTK::RenderingOpenGL2
+                    VTK::InteractionStyle VTK::RenderingFreeType VTK::RenderingAnnotation)
+
+add_executable(ground_station main.cc)
+target_link_libraries(ground_station PRIVATE ground_gui CLI11::CLI11)

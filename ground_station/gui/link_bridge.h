@@ -1,0 +1,48 @@
+#pragma once
+
+#include <memory>
+
+#include <QObject>
+#include <QString>
+
+#include "ground_station/link/rover_link.h"
+
+namespace rover::gui {
+
+// Owns the console's RoverLink and re-emits what it hears as Qt signals on the GUI thread. The
+// link reconnects by itself; the console stays responsive whatever the link does.
+class LinkBridge : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit LinkBridge(QObject* parent = nullptr);
+  ~LinkBridge() override;
+
+  // Drops any current link and starts a new one to host:port (auto-reconnecting).
+  void ConnectTo(const QString& host, quint16 port);
+  void Disconnect();
+
+  // Sends a command; returns its sequence number, or 0 with `error` set when not connected.
+  quint32 Send(const proto::Command& command, QString* error = nullptr);
+
+  LinkState state() const;
+  double SecondsSinceHeard() const;
+  proto::Welcome welcome() const;
+  bool HasLink() const { return link_ != nullptr; }
+  // True while this console holds command authority, as the latest telemetry says (authority can
+  // move after the welcome: another client may take it).
+  bool IsCommander() const;
+
+ signals:
+  void telemetryReceived(const rover::proto::Telemetry& telemetry);
+  void eventReceived(const rover::proto::Event& event);
+  void ackReceived(const rover::proto::CommandAck& ack);
+  void linkStateChanged(rover::LinkState state, const QString& detail);
+
+ private:
+  std::unique_ptr<RoverLink> link_;
+  quint32 commander_client_id_ = 0;
+  bool heard_telemetry_ = false;
+};
+
+}  // namespace rover::gui

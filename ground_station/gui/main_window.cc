@@ -1,0 +1,85 @@
+#include "ground_station/gui/main_window.h"
+
+#include <QLabel>
+#include <QSplitter>
+#include <QStatusBar>
+#include <QTabWidget>
+#include <QVBoxLayout>
+
+#include "ground_station/gui/connection_bar.h"
+#include "ground_station/gui/event_log.h"
+#include "ground_station/gui/link_bridge.h"
+#include "ground_station/gui/map_view.h"
+#include "ground_station/gui/routines_panel.h"
+#include "ground_station/gui/stereo_view.h"
+#include "ground_station/gui/terrain_view.h"
+
+namespace rover::gui {
+namespace {
+Pose2 FromProto(const proto::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
+}  // namespace
+
+MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMainWindow(parent) {
+  setWindowTitle("LSR ground station");
+  link_ = new LinkBridge(this);
+  connection_bar_ = new ConnectionBar(link_, host, port);
+  map_view_ = new MapView;
+  stereo_view_ = new StereoView;
+  terrain_view_ = new TerrainView;
+  routines_ = new RoutinesPanel(link_);
+  event_log_ = new EventLog;
+
+  auto* views = new QTabWidget;
+  views->addTab(stereo_view_, "Stereo images");
+  views->addTab(terrain_view_, "3D terrain");
+  auto* top = new QSplitter(Qt::Horizontal);
+  top->addWidget(map_view_);
+  top->addWidget(views);
+  top->setStretchFactor(0, 1);
+  top->setStretchFactor(1, 1);
+  auto* bottom = new QSplitter(Qt::Horizontal);
+  bottom->addWidget(routines_);
+  bottom->addWidget(event_log_);
+  bottom->setSizes({700, 580});
+  auto* vertical = new QSplitter(Qt::Vertical);
+  vertical->addWidget(top);
+  vertical->addWidget(bottom);
+  vertical->setStretchFactor(0, 3);
+  vertical->setStretchFactor(1, 2);
+
+  auto* central = new QWidget;
+  auto* layout = new QVBoxLayout(central);
+  layout->setContentsMargins(0, 0, 0, 0);
+  layout->addWidget(connection_bar_);
+  layout->addWidget(vertical, 1);
+  setCentralWidget(central);
+  resize(1280, 860);
+
+  connect(link_, &LinkBridge::telemetryReceived, this, [this](const proto::Telemetry& t) {
+    const Pose2 estimate = FromProto(t.estimate());
+    map_view_->SetPose(estimate, t.has_ground_truth() ? std::optional<Pose2>(FromProto(t.ground_truth())) : std::nullopt);
+    terrain_view_->SetRoverPose(estimate);
+    statusBar()->showMessage(QString("rover time %1 s   odometer %2 m   %3 client(s)   %4")
+                                 .arg(t.rover_time_s(), 0, 'f', 1)
+                                 .arg(t.odometer_m(), 0, 'f', 2)
+                                 .arg(t.connected_clients())
+                                 .arg(t.active_command().empty()
+                                          ? QString("idle")
+                                          : QString("%1 %2%").arg(QString::fromStdString(t.active_command())).arg(t.active_progress_pct())));
+  });
+  connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
+  connect(link_, &LinkBridge::linkStateChanged, this, [this](LinkState state, const QString& detail) {
+    event_log_->AddNote(QString("link %1: %2").arg(LinkStateName(state)).arg(detail),
+                        state == LinkState::kDisconnected ? proto::SEVERITY_WARNING_LO : proto::SEVERITY_ACTIVITY_LO);
+  });
+  connect(routines_, &RoutinesPanel::requestFailed, this, [this](const QString& why) {
+    event_log_->AddNote("not sent: " + why, proto::SEVERITY_WARNING_LO);
+  });
+  connect(map_view_, &MapView::goalDesignated, this, [this](double x, double y) {
+    event_log_->AddNote(QString("goal designated at (%1, %2) m").arg(x, 0, 'f', 2).arg(y, 0, 'f', 2),
+                        proto::SEVERITY_COMMAND);
+  });
+  connection_bar_->ConnectNow();
+}
+
+}  // namespace rover::gui

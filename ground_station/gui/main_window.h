@@ -1,0 +1,41 @@
+#pragma once
+
+#include <QMainWindow>
+
+namespace rover::gui {
+
+class ConnectionBar;
+class EventLog;
+class LinkBridge;
+class MapView;
+class RoutinesPanel;
+class StereoView;
+class TerrainView;
+
+// The operator's console, after the thesis's GUI (fig. 2.4): the map with the rover and goals,
+// the stereo images, the 3D terrain, the routines with their progress, and the event log.
+class MainWindow : public QMainWindow {
+  Q_OBJECT
+
+ public:
+  MainWindow(const QString& host, quint16 port, QWidget* parent = nullptr);
+
+  LinkBridge* link() const { return link_; }
+  ConnectionBar* connection_bar() const { return connection_bar_; }
+  MapView* map_view() const { return map_view_; }
+  StereoView* stereo_view() const { return stereo_view_; }
+  TerrainView* terrain_view() const { return terrain_view_; }
+  RoutinesPanel* routines() const { return routines_; }
+  EventLog* event_log() const { return event_log_; }
+
+ private:
+  LinkBridge* link_;
+  ConnectionBar* connection_bar_;
+  MapView* map_view_;
+  StereoView* stereo_view_;
+  TerrainView* terrain_view_;
+  RoutinesPanel* routines_;
+  EventLog* event_log_;
+};
+
+}  // namespace rover::gui

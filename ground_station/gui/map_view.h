@@ -1,0 +1,52 @@
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <QPointF>
+#include <QWidget>
+
+#include "common/geometry/pose2.h"
+
+namespace rover::gui {
+
+// The operator's map: the yard seen from above, the rover's estimated pose and track, the ground
+// truth when the rover reports one, and designated goals. A left click designates a goal.
+class MapView : public QWidget {
+  Q_OBJECT
+
+ public:
+  explicit MapView(QWidget* parent = nullptr);
+
+  void SetYardSize(double size_x_m, double size_y_m);
+  void SetPose(const Pose2& estimate, const std::optional<Pose2>& truth);
+  std::optional<QPointF> goal_m() const { return goal_m_; }
+  std::size_t track_length() const { return track_.size(); }
+
+  // Widget pixel <-> yard metres, for tests and clicks.
+  QPointF ToWidget(double x_m, double y_m) const;
+  QPointF ToYard(const QPointF& widget_px) const;
+
+  QSize sizeHint() const override { return {420, 420}; }
+
+ signals:
+  void goalDesignated(double x_m, double y_m);
+
+ protected:
+  void paintEvent(QPaintEvent* event) override;
+  void mousePressEvent(QMouseEvent* event) override;
+
+ private:
+  double Scale() const;
+  void DrawRover(class QPainter& painter, const Pose2& pose, const QColor& color, bool filled) const;
+
+  double size_x_m_ = 6.0;
+  double size_y_m_ = 6.0;
+  std::optional<Pose2> estimate_;
+  std::optional<Pose2> truth_;
+  std::vector<QPointF> track_;
+  std::vector<QPointF> truth_track_;
+  std::optional<QPointF> goal_m_;
+};
+
+}  // namespace rover::gui

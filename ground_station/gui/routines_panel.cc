@@ -1,0 +1,144 @@
+#include "ground_station/gui/routines_panel.h"
+
+#include <QDoubleSpinBox>
+#include <QGridLayout>
+#include <QHeaderView>
+#include <QLabel>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QTableWidget>
+
+#include "ground_station/gui/link_bridge.h"
+
+namespace rover::gui {
+namespace {
+enum Column { kWho, kCommand, kState, kProgress, kMessage, kColumns };
+
+QString StateName(proto::AckState state) {
+  QString name = QString::fromStdString(proto::AckState_Name(state));
+  return name.startsWith("ACK_") ? name.mid(4) : name;
+}
+
+QColor StateColor(proto::AckState state) {
+  switch (state) {
+    case proto::ACK_COMPLETED: return QColor(200, 240, 200);
+    case proto::ACK_FAILED:
+    case proto::ACK_REJECTED: return QColor(250, 200, 200);
+    case proto::ACK_CANCELLED: return QColor(240, 230, 190);
+    default: return QColor(220, 230, 250);
+  }
+}
+}  // namespace
+
+RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent), link_(link) {
+  auto* layout = new QGridLayout(this);
+  distance_m_ = new QDoubleSpinBox;
+  distance_m_->setRange(-10.0, 10.0);
+  distance_m_->setSingleStep(0.2);
+  distance_m_->setValue(0.2);
+  distance_m_->setSuffix(" m");
+  angle_deg_ = new QDoubleSpinBox;
+  angle_deg_->setRange(-360.0, 360.0);
+  angle_deg_->setSingleStep(10.0);
+  angle_deg_->setValue(10.0);
+  angle_deg_->setSuffix(" deg");
+  auto* drive = new QPushButton("Drive");
+  auto* rotate = new QPushButton("Rotate");
+  auto* stop = new QPushButton("STOP");
+  stop->setStyleSheet("QPushButton { background: #c62828; color: white; font-weight: bold; padding: 4px 18px; }");
+  stop->setToolTip("Stops the rover and cancels every queued command (any client may stop)");
+  auto* take = new QPushButton("Take authority");
+
+  layout->addWidget(new QLabel("Drive"), 0, 0);
+  layout->addWidget(distance_m_, 0, 1);
+  layout->addWidget(drive, 0, 2);
+  layout->addWidget(new QLabel("Rotate (CCW +)"), 0, 3);
+  layout->addWidget(angle_deg_, 0, 4);
+  layout->addWidget(rotate, 0, 5);
+  layout->addWidget(take, 0, 6);
+  layout->addWidget(stop, 0, 7);
+
+  table_ = new QTableWidget(0, kColumns);
+  table_->setHorizontalHeaderLabels({"client #seq", "command", "state", "progress", "message"});
+  table_->horizontalHeader()->setSectionResizeMode(kMessage, QHeaderView::Stretch);
+  table_->verticalHeader()->setVisible(false);
+  table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  table_->setSelectionMode(QAbstractItemView::NoSelection);
+  layout->addWidget(table_, 1, 0, 1, 8);
+
+  connect(drive, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_drive_forward()->set_distance_m(distance_m_->value());
+    Request(c, QString("drive %1 m").arg(distance_m_->value()));
+  });
+  connect(rotate, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_rotate()->set_angle_deg(angle_deg_->value());
+    Request(c, QString("rotate %1 deg").arg(angle_deg_->value()));
+  });
+  connect(stop, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_stop();
+    Request(c, "stop");
+  });
+  connect(take, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_take_authority()->set_force(true);
+    Request(c, "take authority");
+  });
+  connect(link_, &LinkBridge::ackReceived, this, &RoutinesPanel::OnAck);
+}
+
+int RoutinesPanel::row_count() const { return table_->rowCount(); }
+
+quint32 RoutinesPanel::Request(const proto::Command& command, const QString& description) {
+  QString error;
+  const quint32 sequence = link_->Send(command, &error);
+  if (sequence == 0) {
+    emit requestFailed(description + ": " + error);
+    return 0;
+  }
+  RowFor(link_->welcome().client_id(), sequence, description);
+  return sequence;
+}
+
+int RoutinesPanel::RowFor(quint32 client_id, quint32 sequence, const QString& description) {
+  const auto key = std::make_pair(client_id, sequence);
+  if (auto it = rows_.find(key); it != rows_.end()) return it->second;
+  // Newest first, so the command in progress is where the eye goes.
+  table_->insertRow(0);
+  for (auto& [k, row] : rows_) ++row;
+  rows_[key] = 0;
+  table_->setItem(0, kWho, new QTableWidgetItem(QString("%1 #%2").arg(client_id).arg(sequence)));
+  table_->setItem(0, kCommand, new QTableWidgetItem(description));
+  table_->setItem(0, kState, new QTableWidgetItem("SENT"));
+  auto* bar = new QProgressBar;
+  bar->setRange(0, 100);
+  bar->setValue(0);
+  table_->setCellWidget(0, kProgress, bar);
+  table_->setItem(0, kMessage, new QTableWidgetItem(""));
+  return 0;
+}
+
+void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
+  const int row = RowFor(ack.client_id(), ack.sequence(), QString::fromStdString(ack.command_name()));
+  auto* state = table_->item(row, kState);
+  state->setText(StateName(ack.state()));
+  state->setBackground(StateColor(ack.state()));
+  if (auto* bar = qobject_cast<QProgressBar*>(table_->cellWidget(row, kProgress))) {
+    bar->setValue(static_cast<int>(ack.progress_pct()));
+  }
+  if (!ack.message().empty() || ack.reason() != proto::REASON_NONE) {
+    QString text = QString::fromStdString(ack.message());
+    if (ack.reason() != proto::REASON_NONE) text += QString(" [%1]").arg(QString::fromStdString(proto::Reason_Name(ack.reason())));
+    table_->item(row, kMessage)->setText(text);
+  }
+}
+
+QString RoutinesPanel::StateOf(quint32 sequence) const {
+  auto it = rows_.find({link_->welcome().client_id(), sequence});
+  if (it == rows_.end()) return {};
+  return table_->item(it->second, kState)->text();
+}
+
+}  // namespace rover::gui

@@ -1,0 +1,117 @@
+// The console against a loopback server under Xvfb: it connects, shows the rover, takes a goal
+// click, runs a command to completion, survives the server going away and reconnects by itself.
+// Saves screenshots for people to look at.
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include <QApplication>
+#include <QMouseEvent>
+#include <QSurfaceFormat>
+#include <QTabWidget>
+#include <QVTKOpenGLNativeWidget.h>
+#include <gtest/gtest.h>
+
+#include "ground_station/gui/connection_bar.h"
+#include "ground_station/gui/event_log.h"
+#include "ground_station/gui/link_bridge.h"
+#include "ground_station/gui/main_window.h"
+#include "ground_station/gui/map_view.h"
+#include "ground_station/gui/routines_panel.h"
+#include "ground_station/gui/stereo_view.h"
+#include "ground_station/gui/terrain_view.h"
+#include "tests/support/loopback_server.h"
+
+namespace rover {
+namespace {
+
+using gui::MainWindow;
+using testing::LoopbackServer;
+
+// Runs the Qt event loop until `condition` holds, for at most timeout_s.
+bool ProcessUntil(const std::function<bool()>& condition, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!condition()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    QApplication::processEvents(QEventLoop::AllEvents, 20);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+void Pump(double seconds) {
+  ProcessUntil([] { return false; }, seconds);
+}
+
+std::string Screenshot(QWidget& widget, const std::string& name) {
+  std::filesystem::create_directories(ROVER_SCREENSHOT_DIR);
+  const std::string path = std::string(ROVER_SCREENSHOT_DIR) + "/" + name;
+  EXPECT_TRUE(widget.grab().save(QString::fromStdString(path))) << path;
+  return path;
+}
+
+void Click(QWidget* widget, const QPointF& at) {
+  QMouseEvent press(QEvent::MouseButtonPress, at, Qt::LeftButton, Qt::LeftButton, Qt::NoModifier);
+  QMouseEvent release(QEvent::MouseButtonRelease, at, Qt::LeftButton, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(widget, &press);
+  QApplication::sendEvent(widget, &release);
+}
+
+TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
+  auto server = std::make_unique<LoopbackServer>();
+  const std::uint16_t port = server->port();
+  MainWindow window("127.0.0.1", port);
+  window.show();
+
+  ASSERT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
+  ASSERT_TRUE(ProcessUntil([&] { return window.map_view()->track_length() > 0; }, 5.0));
+  EXPECT_FALSE(window.stereo_view()->has_images());
+
+  // A click on the map designates a goal at the clicked yard position.
+  Click(window.map_view(), window.map_view()->ToWidget(4.0, 5.0));
+  ASSERT_TRUE(window.map_view()->goal_m().has_value());
+  EXPECT_NEAR(window.map_view()->goal_m()->x(), 4.0, 0.05);
+  EXPECT_NEAR(window.map_view()->goal_m()->y(), 5.0, 0.05);
+  EXPECT_NE(window.event_log()->TextAt(window.event_log()->count() - 1).indexOf("goal designated"), -1);
+
+  // A routine requested from the panel runs to COMPLETED and the map follows the rover.
+  proto::Command drive;
+  drive.mutable_drive_forward()->set_distance_m(1.0);
+  const quint32 sequence = window.routines()->Request(drive, "drive 1 m");
+  ASSERT_NE(sequence, 0u);
+  ASSERT_TRUE(ProcessUntil([&] { return window.routines()->StateOf(sequence) == "COMPLETED"; }, 10.0))
+      << window.routines()->StateOf(sequence).toStdString();
+  Pump(0.5);
+  const std::string main_shot = Screenshot(window, "ground_station.png");
+  EXPECT_TRUE(std::filesystem::file_size(main_shot) > 10000u);
+
+  // The 3D view renders (a uniform grab would mean an empty GL surface).
+  auto* tabs = window.findChild<QTabWidget*>();
+  ASSERT_NE(tabs, nullptr);
+  tabs->setCurrentWidget(window.terrain_view());
+  Pump(0.5);
+  const QImage view = window.terrain_view()->grab().toImage();
+  ASSERT_FALSE(view.isNull());
+  const QRgb corner = view.pixel(2, 2), centre = view.pixel(view.width() / 2, view.height() / 2);
+  EXPECT_NE(corner, centre) << "the 3D view looks empty";
+  Screenshot(window, "ground_station_3d.png");
+
+  // The server goes away: the console says so, stays responsive, and reconnects by itself.
+  server.reset();
+  ASSERT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() != "connected"; }, 5.0));
+  QString error;
+  EXPECT_EQ(window.link()->Send(drive, &error), 0u);
+  Screenshot(window, "ground_station_link_down.png");
+  server = std::make_unique<LoopbackServer>(testing::TestConfig(), port);
+  EXPECT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
+}
+
+}  // namespace
+}  // namespace rover
+
+int main(int argc, char** argv) {
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+  QApplication app(argc, argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

@@ -1,0 +1,161 @@
+// The real binaries: rover_server announces its port, rover_cli drives it, exit codes and JSON
+// mean what --help says, and SIGTERM shuts the server down cleanly.
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/child_process.h"
+
+namespace rover {
+namespace {
+
+using testing::ChildProcess;
+using testing::ProcessResult;
+using testing::RunProcess;
+
+const std::string kBin = ROVER_BIN_DIR;
+
+class CliProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<ChildProcess>(std::vector<std::string>{
+        kBin + "/rover_server", "--port", "0", "--log-level", "warn"});
+    const std::string line = server_->WaitForLine("listening on", 10.0);
+    ASSERT_FALSE(line.empty()) << "rover_server did not announce its port";
+    port_ = std::to_string(testing::PortFromListeningLine(line));
+    ASSERT_NE(port_, "0");
+  }
+  ProcessResult Cli(std::vector<std::string> args) {
+    std::vector<std::string> argv{kBin + "/rover_cli", "--port", port_};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunProcess(argv, 60.0);
+  }
+  std::string WriteScript(const std::string& text) {
+    const auto path = std::filesystem::temp_directory_path() /
+                      ("cli_script_" + std::to_string(getpid()) + "_" +
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt");
+    std::ofstream(path) << text;
+    return path.string();
+  }
+  std::unique_ptr<ChildProcess> server_;
+  std::string port_;
+};
+
+TEST_F(CliProcessTest, StatusReportsTheRoverAndExitsZero) {
+  const ProcessResult r = Cli({"status"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("rover 'lsr-sim'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("estimate x="), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, DriveAndRotateCompleteAndMoveThePose) {
+  ProcessResult r = Cli({"drive", "forward", "0.4"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("COMPLETED"), std::string::npos) << r.out;
+  r = Cli({"rotate", "90"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  r = Cli({"--json", "status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Default start (0.5, 3.0, 0 deg), then 0.4 m east.
+  EXPECT_NE(r.out.find("\"x_m\":0.9"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"odometer_m\":0.4"), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, JsonOutputCarriesTheFinalAck) {
+  const ProcessResult r = Cli({"--json", "rotate", "-10"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"step\":\"rotate -10\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"state\":\"ACK_COMPLETED\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"progress_pct\":100"), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, ARejectedCommandExitsOneWithTheReason) {
+  const ProcessResult r = Cli({"drive", "forward", "50"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("REJECTED"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("REASON_OUT_OF_RANGE"), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, AnObserverIsRejectedButCanStop) {
+  ProcessResult r = Cli({"--observe", "drive", "forward", "0.2"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("REASON_NO_AUTHORITY"), std::string::npos) << r.out;
+  r = Cli({"--observe", "stop"});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+TEST_F(CliProcessTest, UsageErrorsExitTwoWithoutConnecting) {
+  EXPECT_EQ(Cli({"drvie", "forward", "1"}).exit_code, 2);
+  EXPECT_EQ(Cli({"drive", "sideways", "1"}).exit_code, 2);
+  EXPECT_EQ(Cli({"drive", "forward", "one"}).exit_code, 2);
+  EXPECT_EQ(Cli({}).exit_code, 2);
+  const ProcessResult help = RunProcess({kBin + "/rover_cli", "--help"}, 10.0);
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("script FILE"), std::string::npos);
+}
+
+TEST_F(CliProcessTest, NoServerExitsThree) {
+  const ProcessResult r = RunProcess({kBin + "/rover_cli", "--port", "1", "--connect-timeout", "2", "status"}, 20.0);
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("cannot reach the rover"), std::string::npos) << r.err;
+}
+
+TEST_F(CliProcessTest, ScriptRunsInOrderAndStopsAtTheFirstFailure) {
+  const std::string script = WriteScript(
+      "# a short mission\n"
+      "drive forward 0.2   # first leg\n"
+      "\n"
+      "rotate 10\n"
+      "drive forward 99\n"
+      "rotate 10\n");
+  const ProcessResult r = Cli({"script", script});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("drive forward 0.2: COMPLETED"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rotate 10: COMPLETED"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("drive forward 99: REJECTED"), std::string::npos) << r.out;
+  // The last line never ran: exactly one rotate completed.
+  EXPECT_EQ(r.out.find("rotate 10: COMPLETED"), r.out.rfind("rotate 10: COMPLETED"));
+  EXPECT_NE(r.err.find("script stopped at 'drive forward 99'"), std::string::npos) << r.err;
+}
+
+TEST_F(CliProcessTest, AScriptWithABadLineRunsNothing) {
+  const std::string script = WriteScript("drive forward 0.2\nfly 3\n");
+  const ProcessResult r = Cli({"script", script});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(":2: unknown command 'fly'"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("COMPLETED"), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, WatchPrintsTelemetryAndStopsAtCount) {
+  const ProcessResult r = Cli({"--json", "--count", "3", "watch"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("{\"telemetry\":"), std::string::npos) << r.out;
+}
+
+TEST_F(CliProcessTest, SigtermShutsTheServerDownCleanly) {
+  server_->Signal(SIGTERM);
+  EXPECT_EQ(server_->Wait(5.0), 0);
+}
+
+TEST(ServerCommandLineTest, BadConfigurationExitsTwoWithTheReason) {
+  const auto path = std::filesystem::temp_directory_path() / ("bad_config_" + std::to_string(getpid()) + ".textproto");
+  std::ofstream(path) << "server { heartbeats_until_lost: 1 }\n";
+  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", "0", "--config", path.string()}, 10.0);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("heartbeats_until_lost"), std::string::npos) << r.err;
+  std::filesystem::remove(path);
+}
+
+TEST(ServerCommandLineTest, APortInUseExitsThree) {
+  ChildProcess first({kBin + "/rover_server", "--port", "0", "--log-level", "warn"});
+  const int port = testing::PortFromListeningLine(first.WaitForLine("listening on", 10.0));
+  ASSERT_GT(port, 0);
+  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", std::to_string(port)}, 10.0);
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("cannot listen"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace rover

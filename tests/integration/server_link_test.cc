@@ -1,0 +1,302 @@
+// The server and the link library together on loopback: handshake, the command life cycle,
+// authority, heartbeats, link loss in both directions, and a slow client.
+#include <arpa/inet.h>
+#include <atomic>
+#include <mutex>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "common/framing/frame_codec.h"
+#include "ground_station/link/rover_link.h"
+#include "tests/support/loopback_server.h"
+#include "tests/support/raw_client.h"
+#include "tests/support/wait_for.h"
+
+namespace rover {
+namespace {
+
+using testing::LoopbackServer;
+using testing::RawClient;
+using testing::WaitFor;
+
+LinkOptions Options(std::uint16_t port, const std::string& name, bool authority = true) {
+  LinkOptions o;
+  o.port = port;
+  o.client_name = name;
+  o.request_authority = authority;
+  o.connect_timeout_s = 3.0;
+  return o;
+}
+
+proto::Command Drive(double m) {
+  proto::Command c;
+  c.mutable_drive_forward()->set_distance_m(m);
+  return c;
+}
+
+class AckLog {
+ public:
+  void Add(const proto::CommandAck& a) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    acks_.push_back(a);
+  }
+  std::vector<proto::CommandAck> Of(std::uint32_t client, std::uint32_t sequence) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<proto::CommandAck> out;
+    for (const auto& a : acks_) {
+      if (a.client_id() == client && a.sequence() == sequence) out.push_back(a);
+    }
+    return out;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<proto::CommandAck> acks_;
+};
+
+TEST(ServerLinkTest, FirstClientCommandsLaterClientsObserve) {
+  LoopbackServer server;
+  RoverLink a(Options(server.port(), "a")), b(Options(server.port(), "b"));
+  ASSERT_TRUE(a.Connect().ok());
+  ASSERT_TRUE(b.Connect().ok());
+  EXPECT_EQ(a.welcome().role(), proto::ROLE_COMMANDER);
+  EXPECT_EQ(b.welcome().role(), proto::ROLE_OBSERVER);
+  EXPECT_NE(a.welcome().client_id(), b.welcome().client_id());
+  EXPECT_EQ(a.welcome().protocol_version(), proto::PROTOCOL_VERSION_CURRENT);
+  ASSERT_TRUE(WaitFor([&] {
+    auto t = b.latest_telemetry();
+    return t && t->commander_client_id() == a.welcome().client_id() && t->connected_clients() == 2;
+  }, 3.0));
+}
+
+TEST(ServerLinkTest, DriveRunsThroughTheLifeCycleAndMovesThePose) {
+  LoopbackServer server;
+  RoverLink link(Options(server.port(), "a"));
+  AckLog log;
+  link.OnAck([&](const proto::CommandAck& a) { log.Add(a); });
+  ASSERT_TRUE(link.Connect().ok());
+  const double x0 = server.state().Snapshot().T_world_rover.x_m;
+  auto ack = link.Execute(Drive(0.4), 10.0);
+  ASSERT_TRUE(ack.ok()) << ack.status().message();
+  EXPECT_EQ(ack->state(), proto::ACK_COMPLETED) << ack->message();
+  const auto acks = log.Of(link.welcome().client_id(), ack->sequence());
+  ASSERT_GE(acks.size(), 3u);
+  EXPECT_EQ(acks.front().state(), proto::ACK_QUEUED);
+  EXPECT_EQ(acks[1].state(), proto::ACK_EXECUTING);
+  EXPECT_EQ(acks.back().state(), proto::ACK_COMPLETED);
+  EXPECT_EQ(acks.back().command_name(), "drive_forward");
+  EXPECT_NEAR(server.state().Snapshot().T_world_rover.x_m - x0, 0.4, 1e-9);
+  ASSERT_TRUE(WaitFor([&] {
+    auto t = link.latest_telemetry();
+    return t && std::abs(t->estimate().x_m() - x0 - 0.4) < 1e-6 && t->odometer_m() > 0.39;
+  }, 3.0));
+}
+
+TEST(ServerLinkTest, ObserversAreRejectedButMayStopTheRover) {
+  LoopbackServer server;
+  RoverLink commander(Options(server.port(), "commander"));
+  RoverLink observer(Options(server.port(), "observer", false));
+  ASSERT_TRUE(commander.Connect().ok());
+  ASSERT_TRUE(observer.Connect().ok());
+  auto rejected = observer.Execute(Drive(0.2), 5.0);
+  ASSERT_TRUE(rejected.ok());
+  EXPECT_EQ(rejected->state(), proto::ACK_REJECTED);
+  EXPECT_EQ(rejected->reason(), proto::REASON_NO_AUTHORITY);
+  EXPECT_NE(rejected->message().find("commander"), std::string::npos) << rejected->message();
+  proto::Command stop;
+  stop.mutable_stop();
+  auto stopped = observer.Execute(stop, 5.0);
+  ASSERT_TRUE(stopped.ok());
+  EXPECT_EQ(stopped->state(), proto::ACK_COMPLETED);
+}
+
+TEST(ServerLinkTest, TakingAuthorityWithForceMovesCommandToTheTaker) {
+  LoopbackServer server;
+  RoverLink first(Options(server.port(), "first")), second(Options(server.port(), "second"));
+  ASSERT_TRUE(first.Connect().ok());
+  ASSERT_TRUE(second.Connect().ok());
+  proto::Command polite;
+  polite.mutable_take_authority();
+  auto refused = second.Execute(polite, 5.0);
+  ASSERT_TRUE(refused.ok());
+  EXPECT_EQ(refused->state(), proto::ACK_REJECTED);
+  proto::Command force;
+  force.mutable_take_authority()->set_force(true);
+  auto taken = second.Execute(force, 5.0);
+  ASSERT_TRUE(taken.ok());
+  EXPECT_EQ(taken->state(), proto::ACK_COMPLETED);
+  EXPECT_EQ(second.Execute(Drive(0.2), 10.0)->state(), proto::ACK_COMPLETED);
+  EXPECT_EQ(first.Execute(Drive(0.2), 5.0)->reason(), proto::REASON_NO_AUTHORITY);
+}
+
+TEST(ServerLinkTest, EveryClientSeesEveryAckAndEvent) {
+  LoopbackServer server;
+  RoverLink commander(Options(server.port(), "commander"));
+  RoverLink watcher(Options(server.port(), "watcher", false));
+  AckLog log;
+  std::atomic<int> events{0};
+  watcher.OnAck([&](const proto::CommandAck& a) { log.Add(a); });
+  watcher.OnEvent([&](const proto::Event&) { ++events; });
+  ASSERT_TRUE(watcher.Connect().ok());
+  ASSERT_TRUE(commander.Connect().ok());  // its joining is an event the watcher sees
+  auto ack = commander.Execute(Drive(0.2), 10.0);
+  ASSERT_TRUE(ack.ok());
+  ASSERT_TRUE(WaitFor([&] {
+    auto seen = log.Of(commander.welcome().client_id(), ack->sequence());
+    return !seen.empty() && seen.back().state() == proto::ACK_COMPLETED;
+  }, 3.0));
+  EXPECT_GE(events.load(), 1);
+}
+
+TEST(ServerLinkTest, HeartbeatsArriveAtTheConfiguredPeriod) {
+  LoopbackServer server;  // heartbeat period 0.2 s in tests
+  RawClient raw(server.port());
+  ASSERT_TRUE(raw.connected());
+  raw.SendHello();
+  int heartbeats = 0;
+  const auto start = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(1000)) {
+    auto e = raw.Read(0.5);
+    ASSERT_TRUE(e.has_value());
+    if (e->has_heartbeat()) {
+      ++heartbeats;
+      proto::Envelope beat = NewEnvelope();
+      beat.mutable_heartbeat()->set_count(heartbeats);
+      raw.SendEnvelope(beat);
+    }
+  }
+  EXPECT_GE(heartbeats, 4);
+  EXPECT_LE(heartbeats, 7);
+}
+
+TEST(ServerLinkTest, ASilentClientIsCutOffAsLinkLostAndOthersAreTold) {
+  LoopbackServer server;
+  RoverLink watcher(Options(server.port(), "watcher", false));
+  std::mutex mutex;
+  std::vector<std::string> texts;
+  watcher.OnEvent([&](const proto::Event& e) {
+    std::lock_guard<std::mutex> lock(mutex);
+    texts.push_back(e.text());
+  });
+  ASSERT_TRUE(watcher.Connect().ok());
+  RawClient silent(server.port());
+  silent.SendHello();
+  // Never answer: after 3 heartbeat periods (0.6 s) of silence the server gives up.
+  auto refusal = silent.ReadUntil([](const proto::Envelope& e) { return e.has_refusal(); }, 3.0);
+  ASSERT_TRUE(refusal.has_value());
+  EXPECT_EQ(refusal->refusal().reason(), proto::REASON_LINK_LOST);
+  EXPECT_TRUE(silent.WaitClosed(2.0));
+  EXPECT_TRUE(WaitFor([&] { return server.server().session_count() == 1; }, 2.0));
+  EXPECT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& t : texts) {
+      if (t.find("lost") != std::string::npos) return true;
+    }
+    return false;
+  }, 2.0));
+  EXPECT_EQ(watcher.state(), LinkState::kConnected);
+}
+
+// A server that welcomes and then says nothing more, to see the link notice.
+class MuteServer {
+ public:
+  MuteServer() {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+    listen(fd_, 1);
+    socklen_t len = sizeof(addr);
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    thread_ = std::thread([this] {
+      client_ = accept(fd_, nullptr, nullptr);
+      proto::Envelope welcome = NewEnvelope();
+      welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
+      welcome.mutable_welcome()->set_client_id(1);
+      welcome.mutable_welcome()->set_heartbeat_period_s(0.2);
+      welcome.mutable_welcome()->set_heartbeats_until_lost(3);
+      const std::string frame = EncodeFrame(welcome);
+      send(client_, frame.data(), frame.size(), MSG_NOSIGNAL);
+    });
+  }
+  ~MuteServer() {
+    thread_.join();
+    close(client_);
+    close(fd_);
+  }
+  std::uint16_t port() const { return port_; }
+
+ private:
+  int fd_ = -1, client_ = -1;
+  std::uint16_t port_ = 0;
+  std::thread thread_;
+};
+
+TEST(ServerLinkTest, TheLinkNoticesASilentServer) {
+  MuteServer mute;
+  RoverLink link(Options(mute.port(), "link"));
+  ASSERT_TRUE(link.Connect().ok());
+  ASSERT_TRUE(WaitFor([&] { return link.state() == LinkState::kDisconnected; }, 3.0));
+  EXPECT_NE(link.state_detail().find("link lost"), std::string::npos) << link.state_detail();
+  EXPECT_FALSE(link.Send(Drive(0.2)).ok());
+}
+
+TEST(ServerLinkTest, TheLinkReconnectsByItselfWhenTheServerReturns) {
+  auto server = std::make_unique<LoopbackServer>();
+  const std::uint16_t port = server->port();
+  LinkOptions options = Options(port, "console");
+  options.auto_reconnect = true;
+  options.reconnect_delay_s = 0.1;
+  RoverLink link(options);
+  link.Start();
+  ASSERT_TRUE(WaitFor([&] { return link.state() == LinkState::kConnected; }, 3.0));
+  server.reset();
+  ASSERT_TRUE(WaitFor([&] { return link.state() != LinkState::kConnected; }, 3.0));
+  // A new server on the same port (reuse_address lets it bind at once).
+  LoopbackServer again(testing::TestConfig(), port);
+  EXPECT_TRUE(WaitFor([&] { return link.state() == LinkState::kConnected; }, 5.0)) << link.state_detail();
+}
+
+TEST(ServerLinkTest, ASlowReaderDoesNotStallOtherClients) {
+  proto::RoverConfig config = testing::TestConfig();
+  config.mutable_server()->set_telemetry_period_s(0.002);  // flood the slow reader
+  LoopbackServer server(config);
+  RawClient slow(server.port());
+  slow.SendHello(false);  // then never reads (it keeps heartbeating so it is not "lost")
+  RoverLink link(Options(server.port(), "fast"));
+  ASSERT_TRUE(link.Connect().ok());
+  std::atomic<bool> done{false};
+  std::thread heartbeat([&] {
+    for (int i = 0; !done; ++i) {
+      proto::Envelope beat = NewEnvelope();
+      beat.mutable_heartbeat()->set_count(i);
+      slow.SendEnvelope(beat);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  for (int i = 0; i < 10; ++i) {
+    auto ack = link.Execute(Drive(0.2), 5.0);
+    ASSERT_TRUE(ack.ok()) << ack.status().message();
+    EXPECT_EQ(ack->state(), proto::ACK_COMPLETED);
+    EXPECT_LT(link.SecondsSinceHeard(), 0.5);
+  }
+  done = true;
+  heartbeat.join();
+}
+
+TEST(ServerLinkTest, StoppingTheServerTellsClientsWhy) {
+  LoopbackServer server;
+  RoverLink link(Options(server.port(), "a"));
+  ASSERT_TRUE(link.Connect().ok());
+  server.server().Stop("maintenance window");
+  ASSERT_TRUE(WaitFor([&] { return link.state() == LinkState::kDisconnected; }, 3.0));
+  EXPECT_NE(link.state_detail().find("maintenance window"), std::string::npos) << link.state_detail();
+}
+
+}  // namespace
+}  // namespace rover
