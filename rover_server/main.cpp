@@ -103,11 +103,8 @@ int main(int argc, char** argv) {
     std::cerr << "rover_server: " << s.message() << "\n";
     return kExitListen;
   }
-  std::printf("listening on %s:%u\n", bind_address.c_str(), static_cast<unsigned>(server.port()));
-  std::fflush(stdout);
-  spdlog::info("rover_server ready on {}:{} (simulated rover, real-time factor {})", bind_address,
-               server.port(), sim.real_time_factor());
-
+  // Signal handling is in place before the port is announced: a script that reads the line and
+  // sends SIGTERM at once must get a clean shutdown, not the default kill.
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   boost::asio::steady_timer backstop(io);
   std::function<void()> wait_for_sessions;  // outlives the signal handler that starts it
@@ -128,6 +125,11 @@ int main(int argc, char** argv) {
     };
     wait_for_sessions();
   });
+
+  std::printf("listening on %s:%u\n", bind_address.c_str(), static_cast<unsigned>(server.port()));
+  std::fflush(stdout);
+  spdlog::info("rover_server ready on {}:{} (simulated rover, real-time factor {})", bind_address,
+               server.port(), sim.real_time_factor());
 
   std::vector<std::thread> threads;
   const unsigned extra = std::max(1u, std::thread::hardware_concurrency()) - 1;

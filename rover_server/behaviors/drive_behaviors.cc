@@ -16,7 +16,8 @@ std::string Format(const char* format, double a, double b = 0.0) {
 }
 
 // What one motion is measured in: `rate` is the drive's nominal rate in the motion's own unit
-// (m or rad) per second; messages show amounts times `display_scale` in `display_unit`.
+// (m or rad) per second; messages show amounts times `display_scale` (negative for a backward or
+// clockwise motion, so messages carry the command's sign) in `display_unit`.
 struct MotionUnits {
   const char* done_verb;  // "moved", "turned"
   double rate;
@@ -67,7 +68,7 @@ Outcome DriveDistanceBehavior::Run(BehaviorContext& context) {
   DriveInterface* drive = context.hardware->drive;
   const bool forward = distance_m_ >= 0.0;
   return RunIncrements(context, std::abs(distance_m_), increment_m_,
-                       {"moved", drive->NominalSpeedMPerS(), 1.0, "m"}, [&](double duration_s) {
+                       {"moved", drive->NominalSpeedMPerS(), forward ? 1.0 : -1.0, "m"}, [&](double duration_s) {
                          return forward ? drive->Forward(duration_s) : drive->Backward(duration_s);
                        });
 }
@@ -77,7 +78,7 @@ Outcome RotateBehavior::Run(BehaviorContext& context) {
   const TurnDirection direction = angle_deg_ >= 0.0 ? TurnDirection::kLeft : TurnDirection::kRight;
   return RunIncrements(
       context, DegToRad(std::abs(angle_deg_)), DegToRad(increment_deg_),
-      {"turned", drive->NominalTurnRateRadPerS(), RadToDeg(1.0), "deg"},
+      {"turned", drive->NominalTurnRateRadPerS(), std::copysign(RadToDeg(1.0), angle_deg_), "deg"},
       [&](double duration_s) { return drive->TurnInPlace(duration_s, direction); });
 }
 
