@@ -6,3 +6,7 @@ function(rover_add_bench)
   add_executable(${B_NAME} ${B_SOURCES})
   target_link_libraries(${B_NAME} PRIVATE ${B_LIBS} benchmark::benchmark)
 endfunction()
+
+rover_add_bench(NAME stereo_bench SOURCES stereo_bench.cc
+  LIBS rover_perception opencv_calib3d opencv_imgcodecs opencv_imgproc)
+target_compile_definitions(stereo_bench PRIVATE ROVER_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")

@@ -1,5 +1,6 @@
 # The rover: autonomy, hardware seams, the simulated Mars yard and the server, one library a folder.
 add_subdirectory(hardware)
+add_subdirectory(perception)
 add_subdirectory(sim)
 add_subdirectory(behaviors)
 add_subdirectory(server)

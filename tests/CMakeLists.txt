@@ -17,6 +17,7 @@ endfunction()
 
 add_subdirectory(support)
 add_subdirectory(common)
+add_subdirectory(perception)
 add_subdirectory(server)
 add_subdirectory(link)
 add_subdirectory(integration)

@@ -1,2 +1,3 @@
-add_executable(rover_lab rover_lab.cc)
-target_link_libraries(rover_lab PRIVATE common_options rover_proto CLI11::CLI11)
+add_executable(rover_lab rover_lab.cc stereo_command.cc)
+target_link_libraries(rover_lab PRIVATE rover_perception common_options rover_proto CLI11::CLI11
+                      opencv_imgcodecs opencv_imgproc)

@@ -1,0 +1,108 @@
+// Terrain-map stereo against OpenCV's StereoBM and StereoSGBM on the real Middlebury "cones"
+// pair, one core, same run. Counters report points returned and the fraction off by > 1 px
+// among those with ground truth, so speed and accuracy are read side by side.
+//   build/bin/stereo_bench --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "rover_server/perception/terrain_mapper.h"
+
+namespace {
+
+struct Pair {
+  cv::Mat left, right, truth_x4;
+};
+
+const Pair& Cones() {
+  static const Pair pair = [] {
+    const std::string dir = std::string(ROVER_TEST_DATA_DIR) + "/middlebury-cones/";
+    Pair p{cv::imread(dir + "left.png", cv::IMREAD_GRAYSCALE), cv::imread(dir + "right.png", cv::IMREAD_GRAYSCALE),
+           cv::imread(dir + "disp_left_x4.png", cv::IMREAD_GRAYSCALE)};
+    if (p.left.empty() || p.right.empty() || p.truth_x4.empty()) std::abort();
+    return p;
+  }();
+  return pair;
+}
+
+// Counts returned pixels with truth and those more than one pixel off.
+template <typename DisparityAt>
+void Grade(benchmark::State& state, int returned, DisparityAt disparity_at) {
+  const Pair& p = Cones();
+  int with_truth = 0, bad = 0;
+  for (int v = 0; v < p.left.rows; ++v) {
+    for (int u = 0; u < p.left.cols; ++u) {
+      const float d = disparity_at(u, v);
+      const int gt = p.truth_x4.at<unsigned char>(v, u);
+      if (!(d > 0.f) || gt == 0) continue;
+      ++with_truth;
+      bad += std::abs(d - gt / 4.0f) > 1.0f;
+    }
+  }
+  state.counters["points"] = returned;
+  state.counters["bad_pct"] = with_truth ? 100.0 * bad / with_truth : 0.0;
+}
+
+void BM_OpenCvStereoBM(benchmark::State& state) {
+  const Pair& p = Cones();
+  auto bm = cv::StereoBM::create(64, 7);
+  cv::Mat disparity;
+  for (auto _ : state) {
+    bm->compute(p.left, p.right, disparity);
+    benchmark::DoNotOptimize(disparity.data);
+  }
+  int returned = 0;
+  for (int v = 0; v < disparity.rows; ++v)
+    for (int u = 0; u < disparity.cols; ++u) returned += disparity.at<short>(v, u) > 0;
+  Grade(state, returned, [&](int u, int v) { return disparity.at<short>(v, u) / 16.0f; });
+}
+
+void BM_OpenCvStereoSGBM(benchmark::State& state) {
+  const Pair& p = Cones();
+  auto sgbm = cv::StereoSGBM::create(0, 64, 5);
+  cv::Mat disparity;
+  for (auto _ : state) {
+    sgbm->compute(p.left, p.right, disparity);
+    benchmark::DoNotOptimize(disparity.data);
+  }
+  int returned = 0;
+  for (int v = 0; v < disparity.rows; ++v)
+    for (int u = 0; u < disparity.cols; ++u) returned += disparity.at<short>(v, u) > 0;
+  Grade(state, returned, [&](int u, int v) { return disparity.at<short>(v, u) / 16.0f; });
+}
+
+// Level 1 in rectified mode, every interesting point dangerous (as rover_lab stereo --rectified).
+// state.range(0) == 0: thesis-faithful (full-range search for every point);
+// state.range(0) == 1: refined points search near their parent's disparity, with a uniqueness test.
+void BM_TerrainMapperLevel1(benchmark::State& state) {
+  const Pair& p = Cones();
+  rover::proto::TerrainMapOptions options = rover::DefaultTerrainMapOptions();
+  options.set_final_step_px(1);
+  options.set_epipolar_band_rows(0);
+  options.set_max_row_offset_px(0);
+  options.set_epipolar_slack_cols(0);
+  if (state.range(0) == 1) {
+    options.set_refine_disparity_radius_px(2.0);
+    options.set_uniqueness_margin(0.05);
+  }
+  auto mapper = rover::TerrainMapper::Create(options);
+  rover::RectifiedGeometry geometry;
+  rover::TerrainMap map;
+  for (auto _ : state) {
+    map = std::move(mapper->Compute(p.left, p.right, geometry, {}).value());
+    benchmark::DoNotOptimize(map.points.data());
+  }
+  cv::Mat d(p.left.size(), CV_32F, cv::Scalar(0));
+  for (const auto& pt : map.points) d.at<float>(static_cast<int>(pt.v), static_cast<int>(pt.u)) = pt.disparity();
+  Grade(state, static_cast<int>(map.points.size()), [&](int u, int v) { return d.at<float>(v, u); });
+}
+
+BENCHMARK(BM_OpenCvStereoBM)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OpenCvStereoSGBM)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TerrainMapperLevel1)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,271 @@
+#include "rover_server/perception/ncc_matcher.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <emmintrin.h>
+
+#include <opencv2/core.hpp>
+
+namespace rover {
+
+namespace {
+
+constexpr int kMaxWindow = 11;  // keeps w^2 * 255 within int16 for the zero-mean patch
+constexpr int kMaxSpan = 512;  // columns scored at once on one row of a band
+
+// Patches are stored with each row padded to kPatchStride int16 lanes (zeros past the window), so
+// one candidate's score is a handful of 8-lane multiply-adds per row.
+constexpr int kPatchStride = 16;
+
+// acc[k] = sum over the window of patch[dy][dx] * image[dy][dx + k], for k in [0, n). Reads up to
+// kPatchStride - w bytes past each window row; the padded copies of the images make that safe.
+// SSE2 only (the x86-64 baseline): pmaddwd does eight products and four adds in one instruction.
+template <int kChunks>
+void DotCandidatesFixed(const std::int16_t* patch, int w, const unsigned char* image, std::size_t stride, int n,
+                        std::int32_t* acc) {
+  const __m128i zero = _mm_setzero_si128();
+  constexpr int chunks = kChunks;
+  for (int k = 0; k < n; ++k) {
+    __m128i sum = _mm_setzero_si128();
+    const unsigned char* row = image + k;
+    for (int dy = 0; dy < w; ++dy, row += stride) {
+      for (int c = 0; c < chunks; ++c) {
+        const __m128i pixels = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row + 8 * c)), zero);
+        const __m128i weights = _mm_loadu_si128(reinterpret_cast<const __m128i*>(patch + dy * kPatchStride + 8 * c));
+        sum = _mm_add_epi32(sum, _mm_madd_epi16(pixels, weights));
+      }
+    }
+    sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(1, 0, 3, 2)));
+    sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(2, 3, 0, 1)));
+    acc[k] = _mm_cvtsi128_si32(sum);
+  }
+}
+
+void DotCandidates(const std::int16_t* patch, int w, const unsigned char* image, std::size_t stride, int n,
+                   std::int32_t* acc) {
+  if (w > 8) {
+    DotCandidatesFixed<2>(patch, w, image, stride, n, acc);
+  } else {
+    DotCandidatesFixed<1>(patch, w, image, stride, n, acc);
+  }
+}
+
+// Vertex of the parabola through (-1, minus), (0, centre), (+1, plus): thesis eq. 3.5.
+float ParabolaOffset(float minus, float centre, float plus) {
+  const float denominator = 2.0f * (minus + plus - 2.0f * centre);
+  if (!(denominator < 0.0f)) return 0.0f;  // not a maximum: keep the integer position
+  return std::clamp((minus - plus) / denominator, -0.5f, 0.5f);
+}
+
+}  // namespace
+
+NccMatcher::ImageStats NccMatcher::MakeStats(const cv::Mat& image, int window) {
+  ImageStats s;
+  // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
+  // last column stay inside the buffer.
+  cv::Mat padded(image.rows + 1, image.cols + kPatchStride, CV_8UC1, cv::Scalar(0));
+  image.copyTo(padded(cv::Rect(0, 0, image.cols, image.rows)));
+  s.image = padded;
+  const int w = image.cols, h = image.rows, half = window / 2;
+  s.sum.assign(static_cast<std::size_t>(w) * h, 0);
+  s.inv_sqrt_var.assign(static_cast<std::size_t>(w) * h, 0.0f);
+  // Vertical window sums per column, slid down the image; horizontal sums as differences of a
+  // running prefix. Squares fit int32: 11 * 11 * 255^2 < 2^31. The loops over x vectorize.
+  std::vector<std::int32_t> col_sum(w, 0), col_sq(w, 0), prefix_sum(w + 1, 0), prefix_sq(w + 1, 0);
+  std::vector<float> var(w);
+  const float n = static_cast<float>(window * window);
+  for (int y = 0; y < h; ++y) {
+    const unsigned char* add = image.ptr<unsigned char>(y);
+    for (int x = 0; x < w; ++x) {
+      col_sum[x] += add[x];
+      col_sq[x] += add[x] * add[x];
+    }
+    if (y >= window) {
+      const unsigned char* drop = image.ptr<unsigned char>(y - window);
+      for (int x = 0; x < w; ++x) {
+        col_sum[x] -= drop[x];
+        col_sq[x] -= drop[x] * drop[x];
+      }
+    }
+    if (y < window - 1) continue;
+    for (int x = 0; x < w; ++x) {
+      prefix_sum[x + 1] = prefix_sum[x] + col_sum[x];
+      prefix_sq[x + 1] = prefix_sq[x] + col_sq[x];
+    }
+    const int cy = y - half;
+    std::int32_t* sum_row = s.sum.data() + static_cast<std::size_t>(cy) * w;
+    float* inv_row = s.inv_sqrt_var.data() + static_cast<std::size_t>(cy) * w;
+    const int count = w - window + 1;
+    for (int i = 0; i < count; ++i) {
+      const std::int32_t sum = prefix_sum[i + window] - prefix_sum[i];
+      const std::int32_t sq = prefix_sq[i + window] - prefix_sq[i];
+      sum_row[i + half] = sum;
+      var[i] = n * static_cast<float>(sq) - static_cast<float>(sum) * static_cast<float>(sum);
+    }
+    // Windows flatter than about one grey level of standard deviation carry no signal.
+    for (int i = 0; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
+  }
+  return s;
+}
+
+NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window)
+    : window_(window), half_(window / 2), width_(left.cols), height_(left.rows) {
+  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
+  CV_Assert(window >= 3 && window % 2 == 1 && window <= kMaxWindow);
+  stats_[kLeft] = MakeStats(left, window);
+  stats_[kRight] = MakeStats(right, window);
+}
+
+void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const {
+  const std::int32_t sum = s.sum[static_cast<std::size_t>(v) * width_ + u];
+  const __m128i n = _mm_set1_epi16(static_cast<short>(window_ * window_));
+  const __m128i mean_term = _mm_set1_epi16(static_cast<short>(sum));
+  const __m128i zero = _mm_setzero_si128();
+  // Lanes past the window must be zero so they add nothing to the dot products.
+  alignas(16) std::int16_t mask_lanes[kPatchStride];
+  for (int i = 0; i < kPatchStride; ++i) mask_lanes[i] = i < window_ ? -1 : 0;
+  const __m128i mask0 = _mm_load_si128(reinterpret_cast<const __m128i*>(mask_lanes));
+  const __m128i mask1 = _mm_load_si128(reinterpret_cast<const __m128i*>(mask_lanes + 8));
+  for (int dy = 0; dy < window_; ++dy) {
+    const unsigned char* row = s.image.ptr<unsigned char>(v - half_ + dy) + (u - half_);
+    std::int16_t* out = patch + dy * kPatchStride;
+    // w^2 * I - sum fits int16 for windows up to 11 (121 * 255 < 32768).
+    const __m128i p0 = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row)), zero);
+    const __m128i p1 = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row + 8)), zero);
+    _mm_store_si128(reinterpret_cast<__m128i*>(out), _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(p0, n), mean_term), mask0));
+    _mm_store_si128(reinterpret_cast<__m128i*>(out + 8), _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(p1, n), mean_term), mask1));
+  }
+}
+
+float NccMatcher::ScoreWithPatch(const std::int16_t* patch, float inv_a, Side other, int u2, int v2) const {
+  if (!Inside(u2, v2)) return -1.0f;
+  const ImageStats& b = stats_[other];
+  const float inv_b = b.inv_sqrt_var[static_cast<std::size_t>(v2) * width_ + u2];
+  if (inv_b == 0.0f) return -1.0f;
+  std::int32_t dot = 0;
+  DotCandidates(patch, window_, b.image.ptr<unsigned char>(v2 - half_) + (u2 - half_), b.image.step, 1, &dot);
+  return static_cast<float>(dot) * inv_a * inv_b;
+}
+
+float NccMatcher::Score(Side from, int u1, int v1, int u2, int v2) const {
+  if (!Inside(u1, v1) || !Inside(u2, v2)) return -1.0f;
+  const ImageStats& a = stats_[from];
+  const ImageStats& b = stats_[1 - from];
+  (void)b;
+  const float inv_a = a.inv_sqrt_var[static_cast<std::size_t>(v1) * width_ + u1];
+  if (inv_a == 0.0f) return -1.0f;
+  alignas(16) std::int16_t patch[kMaxWindow * kPatchStride];
+  Patch(a, u1, v1, patch);
+  return ScoreWithPatch(patch, inv_a, static_cast<Side>(1 - from), u2, v2);
+}
+
+NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool subpixel, bool runner_up) const {
+  NccMatch best;
+  if (!Inside(u, v)) return best;
+  const ImageStats& a = stats_[from];
+  const ImageStats& b = stats_[1 - from];
+  const float inv_a = a.inv_sqrt_var[static_cast<std::size_t>(v) * width_ + u];
+  if (inv_a == 0.0f || !(std::abs(band.line.b) > 1e-9)) return best;
+  alignas(16) std::int16_t patch[kMaxWindow * kPatchStride];
+  Patch(a, u, v, patch);
+  const Side other = static_cast<Side>(1 - from);
+
+  const int col_lo = std::max(half_, static_cast<int>(std::ceil(band.u_min)) - band.slack_cols);
+  const int col_hi = std::min(width_ - 1 - half_, static_cast<int>(std::floor(band.u_max)) + band.slack_cols);
+  if (col_lo > col_hi) return best;
+  // Rows the band touches: around the line at both ends of the column range.
+  const double r0 = band.line.RowAt(col_lo), r1 = band.line.RowAt(col_hi);
+  const int row_lo = std::max(std::max(half_, v - band.max_row_offset),
+                              static_cast<int>(std::floor(std::min(r0, r1))) - band.band_rows);
+  const int row_hi = std::min(std::min(height_ - 1 - half_, v + band.max_row_offset),
+                              static_cast<int>(std::ceil(std::max(r0, r1))) + band.band_rows);
+  const bool level_line = band.line.a == 0.0;  // rectified pairs: every column lies on one row
+
+  std::int32_t acc[kMaxSpan];
+  float scores[kMaxSpan];
+  float best_row_scores[kMaxSpan];
+  int best_row_start = 0, best_row_count = 0;
+  float best_score = -2.0f;
+  int best_u = 0, best_v = 0;
+  // The runner-up: the best score seen more than one pixel from the best. Tracked on the fly, so
+  // a score beside an earlier best that a later best displaced is not counted: the margin test it
+  // serves errs towards keeping a match, never towards inventing ambiguity.
+  float second = -2.0f;
+  for (int row = row_lo; row <= row_hi; ++row) {
+    int c0 = col_lo, c1 = col_hi;
+    if (level_line) {
+      if (std::abs(static_cast<int>(std::floor(band.line.RowAt(0) + 0.5)) - row) > band.band_rows) continue;
+    } else {
+      // Columns whose line row rounds to within band_rows of this row. The line is monotonic in
+      // u, so they form one interval; find its ends (the range is short).
+      auto off_band = [&](int c) {
+        return std::abs(static_cast<int>(std::floor(band.line.RowAt(c) + 0.5)) - row) > band.band_rows;
+      };
+      while (c0 <= c1 && off_band(c0)) ++c0;
+      while (c1 >= c0 && off_band(c1)) --c1;
+      if (c0 > c1) continue;
+    }
+    for (int start = c0; start <= c1; start += kMaxSpan) {
+      const int n = std::min(kMaxSpan, c1 - start + 1);
+      DotCandidates(patch, window_, b.image.ptr<unsigned char>(row - half_) + (start - half_), b.image.step, n, acc);
+      const float* inv_b = b.inv_sqrt_var.data() + static_cast<std::size_t>(row) * width_ + start;
+      int row_best = -1;
+      float row_best_score = best_score;
+      for (int k = 0; k < n; ++k) {
+        // A flat candidate window scores 0 * anything = 0: never above a real match's threshold.
+        scores[k] = static_cast<float>(acc[k]) * inv_a * inv_b[k];
+        if (scores[k] > row_best_score) {
+          row_best_score = scores[k];
+          row_best = k;
+        }
+      }
+      best.candidates += n;
+      if (runner_up) {
+        // Runner-up against this span's best, then against the overall best.
+        const int centre = row_best >= 0 ? row_best : -100;
+        for (int k = 0; k < n; ++k) {
+          if (std::abs(k - centre) > 1) second = std::max(second, scores[k]);
+        }
+        if (row_best >= 0 && (std::abs(best_u - (start + row_best)) > 1 || std::abs(best_v - row) > 1)) {
+          second = std::max(second, best_score);
+        }
+      }
+      if (row_best >= 0) {
+        best_score = row_best_score;
+        best_u = start + row_best;
+        best_v = row;
+        if (subpixel) {
+          std::copy(scores, scores + n, best_row_scores);
+          best_row_start = start;
+          best_row_count = n;
+        }
+      }
+    }
+  }
+  if (best_score < -1.5f) return best;
+  best.found = true;
+  best.u = best_u;
+  best.v = best_v;
+  best.score = best_score;
+  best.runner_up = second;
+  best.u_sub = static_cast<float>(best_u);
+  best.v_sub = static_cast<float>(best_v);
+  if (subpixel) {
+    // Neighbours along the row come from the scores already computed when they were candidates.
+    auto row_score = [&](int uu) {
+      const int k = uu - best_row_start;
+      return k >= 0 && k < best_row_count ? best_row_scores[k] : ScoreWithPatch(patch, inv_a, other, uu, best_v);
+    };
+    const float left = row_score(best_u - 1), right = row_score(best_u + 1);
+    if (left > -1.0f && right > -1.0f) best.u_sub += ParabolaOffset(left, best_score, right);
+    if (band.band_rows > 0 || band.max_row_offset > 0) {
+      const float up = ScoreWithPatch(patch, inv_a, other, best_u, best_v - 1);
+      const float down = ScoreWithPatch(patch, inv_a, other, best_u, best_v + 1);
+      if (up > -1.0f && down > -1.0f) best.v_sub += ParabolaOffset(up, best_score, down);
+    }
+  }
+  return best;
+}
+
+}  // namespace rover

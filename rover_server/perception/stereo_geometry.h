@@ -1,0 +1,48 @@
+#pragma once
+
+#include <Eigen/Core>
+
+namespace rover {
+
+// A line a*u + b*v + c = 0 in image pixel coordinates (u column, v row).
+struct EpipolarLine {
+  double a = 0.0, b = 1.0, c = 0.0;
+  // The line's row at column u; requires a line that is not vertical (|b| > 0).
+  double RowAt(double u) const { return -(a * u + c) / b; }
+};
+
+// What the correlator needs to know about the two cameras: where a pixel's match can lie in the
+// other image, and how a match becomes a 3-D point in the left camera's frame (OpenCV
+// convention: x right, y down, z forward).
+class StereoGeometry {
+ public:
+  virtual ~StereoGeometry() = default;
+  // The epipolar line in the right image of left pixel (u1, v1), and the reverse.
+  virtual EpipolarLine RightLineFor(double u1, double v1) const = 0;
+  virtual EpipolarLine LeftLineFor(double u2, double v2) const = 0;
+  // Triangulates a subpixel match. False when there is no sensible point (rays diverge, behind
+  // the cameras, or the geometry has no metric scale).
+  virtual bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
+                           float* range_sigma_m) const = 0;
+};
+
+// Rectified pairs: epipolar lines are rows, depth is focal * baseline / disparity. With
+// focal_px or baseline_m unset (0) the geometry has no scale and Triangulate returns false: the
+// pipeline still returns disparities.
+class RectifiedGeometry : public StereoGeometry {
+ public:
+  RectifiedGeometry(double focal_px = 0.0, double baseline_m = 0.0, double cx_px = 0.0, double cy_px = 0.0,
+                    double disparity_sigma_px = 0.25)
+      : focal_px_(focal_px), baseline_m_(baseline_m), cx_px_(cx_px), cy_px_(cy_px),
+        disparity_sigma_px_(disparity_sigma_px) {}
+
+  EpipolarLine RightLineFor(double, double v1) const override { return {0.0, 1.0, -v1}; }
+  EpipolarLine LeftLineFor(double, double v2) const override { return {0.0, 1.0, -v2}; }
+  bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
+                   float* range_sigma_m) const override;
+
+ private:
+  double focal_px_, baseline_m_, cx_px_, cy_px_, disparity_sigma_px_;
+};
+
+}  // namespace rover

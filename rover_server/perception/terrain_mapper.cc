@@ -1,0 +1,280 @@
+#include "rover_server/perception/terrain_mapper.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "rover_server/perception/haar_wavelet.h"
+#include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/texture_signature.h"
+
+namespace rover {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+bool IsPowerOfTwo(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
+
+PixelBox BoxFromFractions(const double* f, int width, int height) {
+  return {static_cast<int>(std::lround(f[0] * width)), static_cast<int>(std::lround(f[1] * height)),
+          static_cast<int>(std::lround(f[2] * width)), static_cast<int>(std::lround(f[3] * height))};
+}
+
+struct Candidate {
+  int u, v;
+  float parent_disparity;  // NaN at the first level
+};
+
+}  // namespace
+
+proto::TerrainMapOptions DefaultTerrainMapOptions() {
+  proto::TerrainMapOptions o;
+  o.set_wavelet_levels(2);
+  o.set_wavelet_threshold(4.0);
+  o.set_level1_window(8);
+  o.set_level2_window(4);
+  // Two soil patches low in the image, either side of the centre, between the front wheels.
+  for (double f : {0.30, 0.84, 0.46, 0.97, 0.54, 0.84, 0.70, 0.97}) o.add_ground_patch_fractions(f);
+  o.set_initial_step_px(16);
+  o.set_final_step_px(4);
+  o.set_interest_measure(proto::INTEREST_L1);
+  o.set_interest_threshold(0.15);
+  for (double f : {0.0, 0.0, 1.0, 1.0}) o.add_search_area_fractions(f);
+  o.set_correlation_window(7);
+  o.set_correlation_threshold(0.80);
+  o.set_epipolar_band_rows(0);
+  o.set_epipolar_slack_cols(8);
+  o.set_max_row_offset_px(10);
+  o.set_min_disparity_px(0.0);
+  o.set_max_disparity_px(64.0);
+  o.set_subpixel(true);
+  o.set_left_right_check(false);
+  o.set_left_right_tolerance_px(1.0);
+  o.set_refine_disparity_radius_px(0.0);
+  o.set_danger_distance_m(1.5);
+  o.set_uniqueness_margin(0.0);
+  return o;
+}
+
+Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
+  if (o.wavelet_levels() < 1 || o.wavelet_levels() > 4) return Status::Error("wavelet_levels must be in [1, 4] (thesis: 2)");
+  if (!(o.wavelet_threshold() >= 0.0)) return Status::Error("wavelet_threshold must be >= 0 (thesis: 4)");
+  if (o.level1_window() < 1 || (o.wavelet_levels() >= 2 && o.level2_window() < 1)) {
+    return Status::Error("level1_window and level2_window must be >= 1 (thesis: 8 and 4)");
+  }
+  if (o.ground_patch_fractions_size() == 0 || o.ground_patch_fractions_size() % 4 != 0) {
+    return Status::Error("ground_patch_fractions needs groups of four fractions x0, y0, x1, y1");
+  }
+  if (o.search_area_fractions_size() != 4) return Status::Error("search_area_fractions needs x0, y0, x1, y1");
+  for (double f : o.ground_patch_fractions()) {
+    if (!(f >= 0.0 && f <= 1.0)) return Status::Error("ground_patch_fractions must lie in [0, 1]");
+  }
+  for (double f : o.search_area_fractions()) {
+    if (!(f >= 0.0 && f <= 1.0)) return Status::Error("search_area_fractions must lie in [0, 1]");
+  }
+  if (!IsPowerOfTwo(o.initial_step_px()) || !IsPowerOfTwo(o.final_step_px()) ||
+      o.final_step_px() > o.initial_step_px() || o.initial_step_px() > 64) {
+    return Status::Error("initial_step_px and final_step_px must be powers of two, final <= initial <= 64 "
+                         "(thesis: 16 down to 4)");
+  }
+  if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
+  if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");
+  if (o.correlation_window() < 3 || o.correlation_window() > 11 || o.correlation_window() % 2 == 0) {
+    return Status::Error("correlation_window must be odd, in [3, 11] (thesis: 7)");
+  }
+  if (!(o.correlation_threshold() >= -1.0 && o.correlation_threshold() <= 1.0)) {
+    return Status::Error("correlation_threshold must be in [-1, 1] (thesis: 0.80)");
+  }
+  if (o.epipolar_band_rows() > 32 || o.epipolar_slack_cols() > 64 || o.max_row_offset_px() > 64) {
+    return Status::Error("epipolar band sizes above 32 rows / 64 columns are not sensible");
+  }
+  if (!(o.max_disparity_px() >= o.min_disparity_px()) || !(o.max_disparity_px() <= 1024)) {
+    return Status::Error("need min_disparity_px <= max_disparity_px <= 1024");
+  }
+  if (!(o.left_right_tolerance_px() >= 0.0) || !(o.refine_disparity_radius_px() >= 0.0) ||
+      !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0)) {
+    return Status::Error("tolerances, radii, margins and distances must be >= 0");
+  }
+  return Status::Ok();
+}
+
+StatusOr<TerrainMapper> TerrainMapper::Create(const proto::TerrainMapOptions& options) {
+  if (Status s = ValidateTerrainMapOptions(options); !s.ok()) return s;
+  return TerrainMapper(options);
+}
+
+bool TerrainMapper::IsInteresting(const TextureSignature& s, const TextureSignature& g) const {
+  double distance = 0.0;
+  for (int c = 0; c < kHaarChannels; ++c) {
+    const double d = std::abs(s.channel[c] - g.channel[c]);
+    switch (options_.interest_measure()) {
+      case proto::INTEREST_L2: distance += d * d; break;
+      case proto::INTEREST_MAX: distance = std::max(distance, d); break;
+      default: distance += d; break;
+    }
+  }
+  if (options_.interest_measure() == proto::INTEREST_L2) distance = std::sqrt(distance);
+  return distance > options_.interest_threshold();
+}
+
+StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right,
+                                            const StereoGeometry& geometry, const DangerRule& danger) {
+  if (left.empty() || right.empty()) return Status::Error("empty image");
+  if (left.type() != CV_8UC1 || right.type() != CV_8UC1) {
+    return Status::Error("images must be 8-bit single-channel (grey), got types " + std::to_string(left.type()) +
+                         " and " + std::to_string(right.type()));
+  }
+  if (left.size() != right.size()) {
+    return Status::Error("left and right differ in size: " + std::to_string(left.cols) + "x" +
+                         std::to_string(left.rows) + " vs " + std::to_string(right.cols) + "x" +
+                         std::to_string(right.rows));
+  }
+  const int min_side = std::max<int>(options_.correlation_window(), 1 << options_.wavelet_levels()) * 2;
+  if (left.cols < min_side || left.rows < min_side) {
+    return Status::Error("images of " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
+                         " are smaller than the windows need (" + std::to_string(min_side) + " px a side)");
+  }
+
+  const auto t0 = Clock::now();
+  TerrainMap map;
+  map.width = left.cols;
+  map.height = left.rows;
+
+  // 3.1.1-3.1.2: wavelet of the left image (the only one the interest operator reads), signatures.
+  const HaarPyramid pyramid =
+      ComputeHaarPyramid(left, static_cast<int>(options_.wavelet_levels()), options_.wavelet_threshold());
+  const auto t1 = Clock::now();
+  std::vector<int> windows{static_cast<int>(options_.level1_window()), static_cast<int>(options_.level2_window())};
+  for (std::uint32_t l = 2; l < options_.wavelet_levels(); ++l) windows.push_back(std::max(1, windows.back() / 2));
+  const TextureField field(pyramid, windows);
+  std::vector<PixelBox> ground_boxes;
+  for (int i = 0; i + 3 < options_.ground_patch_fractions_size(); i += 4) {
+    ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
+  }
+  map.ground = MeanSignature(field, ground_boxes, 4);
+  const auto t2 = Clock::now();
+
+  NccMatcher matcher(left, right, static_cast<int>(options_.correlation_window()));
+  const auto t3 = Clock::now();
+  map.times.wavelet_ms = Ms(t0, t1);
+  map.times.signature_ms = Ms(t1, t2);
+  map.times.correlation_ms = Ms(t2, t3);
+
+  const PixelBox area = BoxFromFractions(options_.search_area_fractions().data(), left.cols, left.rows);
+  visited_.assign(static_cast<std::size_t>(left.cols) * left.rows, 0);
+  auto visit = [&](int u, int v) {
+    if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return false;
+    unsigned char& seen = visited_[static_cast<std::size_t>(v) * left.cols + u];
+    if (seen) return false;
+    seen = 1;
+    return true;
+  };
+
+  std::vector<Candidate> candidates, next;
+  int step = static_cast<int>(options_.initial_step_px());
+  for (int v = area.y0 + step / 2; v < area.y1; v += step) {
+    for (int u = area.x0 + step / 2; u < area.x1; u += step) {
+      if (visit(u, v)) candidates.push_back({u, v, std::nanf("")});
+    }
+  }
+  map.points.reserve(candidates.size() * 4);
+
+  const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
+  std::vector<Candidate> interesting;
+  std::vector<std::pair<Candidate, NccMatch>> matched;
+  // Each level runs in passes (interest, correlation, triangulation and refinement) so the stage
+  // times cost a few clock reads per level, not per point.
+  for (;;) {
+    TerrainLevelStats stats;
+    stats.step_px = step;
+    stats.examined = static_cast<int>(candidates.size());
+    const bool last = step <= static_cast<int>(options_.final_step_px());
+
+    const auto ti = Clock::now();
+    interesting.clear();
+    for (const Candidate& c : candidates) {
+      if (IsInteresting(field.At(c.u, c.v), map.ground)) interesting.push_back(c);
+    }
+    stats.interesting = static_cast<int>(interesting.size());
+    const auto tc = Clock::now();
+
+    matched.clear();
+    for (const Candidate& c : interesting) {
+      SearchBand band;
+      band.line = geometry.RightLineFor(c.u, c.v);
+      double d_lo = options_.min_disparity_px(), d_hi = options_.max_disparity_px();
+      if (options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity)) {
+        d_lo = std::max(d_lo, c.parent_disparity - options_.refine_disparity_radius_px());
+        d_hi = std::min(d_hi, c.parent_disparity + options_.refine_disparity_radius_px());
+      }
+      band.u_min = c.u - d_hi;
+      band.u_max = c.u - d_lo;
+      band.band_rows = static_cast<int>(options_.epipolar_band_rows());
+      band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
+      band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
+      const NccMatch match = matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(),
+                                           options_.uniqueness_margin() > 0.0);
+      bool accepted = match.found && match.score >= options_.correlation_threshold();
+      if (accepted && options_.uniqueness_margin() > 0.0) {
+        accepted = match.score - match.runner_up >= options_.uniqueness_margin();
+      }
+      if (accepted && options_.left_right_check()) {
+        // The reverse search covers the whole disparity range: an occluded point's best match
+        // matches back to some other pixel, which is what the check is for.
+        SearchBand back = band;
+        back.line = geometry.LeftLineFor(match.u, match.v);
+        back.u_min = match.u + options_.min_disparity_px();
+        back.u_max = match.u + options_.max_disparity_px();
+        const NccMatch reverse = matcher.Match(NccMatcher::kRight, match.u, match.v, back, false);
+        accepted = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
+                   std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
+      }
+      if (accepted) matched.emplace_back(c, match);
+    }
+    stats.matched = static_cast<int>(matched.size());
+    const auto tt = Clock::now();
+
+    next.clear();
+    for (const auto& [c, match] : matched) {
+      TerrainPoint p;
+      p.u = static_cast<float>(c.u);
+      p.v = static_cast<float>(c.v);
+      p.u_right = match.u_sub;
+      p.v_right = match.v_sub;
+      p.score = match.score;
+      p.step_px = static_cast<std::uint8_t>(step);
+      p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+      map.points.push_back(p);
+      const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
+                             : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
+                                                            : true;
+      if (!dangerous) continue;
+      ++stats.dangerous;
+      if (last) continue;
+      // 3.1.6: search the (step)^2 area around the point at half the step.
+      const int half = step / 2;
+      for (int dy = -half; dy <= half; dy += half) {
+        for (int dx = -half; dx <= half; dx += half) {
+          if (visit(c.u + dx, c.v + dy)) next.push_back({c.u + dx, c.v + dy, p.disparity()});
+        }
+      }
+    }
+    const auto te = Clock::now();
+    map.times.interest_ms += Ms(ti, tc);
+    map.times.correlation_ms += Ms(tc, tt);
+    map.times.triangulation_ms += Ms(tt, te);
+    map.levels.push_back(stats);
+    if (last || next.empty()) break;
+    candidates.swap(next);
+    step /= 2;
+  }
+  map.times.total_ms = Ms(t0, Clock::now());
+  return map;
+}
+
+}  // namespace rover

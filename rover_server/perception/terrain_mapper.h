@@ -1,0 +1,51 @@
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "common/status/status.h"
+#include "proto/perception.pb.h"
+#include "rover_server/perception/stereo_geometry.h"
+#include "rover_server/perception/terrain_map.h"
+
+namespace rover {
+
+// The thesis's defaults for TerrainMapOptions (3.1): level-2 Haar at threshold 4, windows 8 and
+// 4, step 16 down to 4, 7x7 correlation at 0.80, a +/-10 row and +/-8 column band, subpixel on.
+proto::TerrainMapOptions DefaultTerrainMapOptions();
+Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& options);
+
+// Which points are "dangerous" and so refined at the next level (3.1.6). With metric geometry a
+// point is dangerous when closer than max_range_m; without it (or when min_disparity_px > 0),
+// when its disparity is at least min_disparity_px. With neither, every matched point is.
+struct DangerRule {
+  double max_range_m = 0.0;
+  double min_disparity_px = 0.0;
+};
+
+// Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
+// signature against the ground's, interest points from a coarse grid, epipolar correlation with
+// subpixel fits, triangulation, and refinement around dangerous points down to the final level.
+// Reuses its buffers from frame to frame, so a mapper serves one thread at a time.
+class TerrainMapper {
+ public:
+  static StatusOr<TerrainMapper> Create(const proto::TerrainMapOptions& options);
+
+  // Builds the map of one pair. Errors (not crashes) for images of different sizes, not 8-bit
+  // single-channel, or too small for the windows. A textureless pair gives an empty map.
+  StatusOr<TerrainMap> Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry,
+                               const DangerRule& danger);
+
+  const proto::TerrainMapOptions& options() const { return options_; }
+
+ private:
+  explicit TerrainMapper(const proto::TerrainMapOptions& options) : options_(options) {}
+  bool IsInteresting(const TextureSignature& s, const TextureSignature& ground) const;
+
+  proto::TerrainMapOptions options_;
+  std::vector<unsigned char> visited_;  // per pixel: already examined at some level
+};
+
+}  // namespace rover

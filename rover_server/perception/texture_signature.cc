@@ -1,0 +1,76 @@
+#include "rover_server/perception/texture_signature.h"
+
+#include <algorithm>
+
+namespace rover {
+
+TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows) {
+  const int n = std::min<int>(static_cast<int>(pyramid.levels.size()), static_cast<int>(windows.size()));
+  levels_.resize(static_cast<std::size_t>(n));
+  for (int l = 0; l < n; ++l) {
+    const HaarLevel& in = pyramid.levels[l];
+    Level& out = levels_[l];
+    out.width = in.width;
+    out.height = in.height;
+    out.window = std::max(1, windows[l]);
+    const int stride = in.width + 1;
+    for (int c = 0; c < kHaarChannels; ++c) {
+      std::vector<int>& integral = out.integral[c];
+      integral.assign(static_cast<std::size_t>(stride) * (in.height + 1), 0);
+      const unsigned char* bits = in.bits[c].data();
+      for (int y = 0; y < in.height; ++y) {
+        int row_sum = 0;
+        int* dst = integral.data() + static_cast<std::size_t>(y + 1) * stride + 1;
+        const int* above = dst - stride;
+        const unsigned char* src = bits + static_cast<std::size_t>(y) * in.width;
+        for (int x = 0; x < in.width; ++x) {
+          row_sum += src[x];
+          dst[x] = above[x] + row_sum;
+        }
+      }
+    }
+  }
+}
+
+TextureSignature TextureField::At(int x_px, int y_px) const {
+  TextureSignature signature;
+  if (levels_.empty()) return signature;
+  for (int l = 0; l < static_cast<int>(levels_.size()); ++l) {
+    const Level& level = levels_[l];
+    const int cx = x_px >> (l + 1), cy = y_px >> (l + 1);
+    const int half = level.window / 2;
+    const int x0 = std::clamp(cx - half, 0, level.width), x1 = std::clamp(cx - half + level.window, 0, level.width);
+    const int y0 = std::clamp(cy - half, 0, level.height), y1 = std::clamp(cy - half + level.window, 0, level.height);
+    const int area = (x1 - x0) * (y1 - y0);
+    if (area <= 0) continue;
+    const int stride = level.width + 1;
+    for (int c = 0; c < kHaarChannels; ++c) {
+      const int* I = level.integral[c].data();
+      const int sum = I[y1 * stride + x1] - I[y0 * stride + x1] - I[y1 * stride + x0] + I[y0 * stride + x0];
+      signature.channel[c] += static_cast<double>(sum) / area;
+    }
+  }
+  for (double& v : signature.channel) v /= static_cast<double>(levels_.size());
+  return signature;
+}
+
+TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
+  TextureSignature mean;
+  int count = 0;
+  step_px = std::max(1, step_px);
+  for (const PixelBox& box : boxes) {
+    for (int y = box.y0; y < box.y1; y += step_px) {
+      for (int x = box.x0; x < box.x1; x += step_px) {
+        const TextureSignature s = field.At(x, y);
+        for (int c = 0; c < kHaarChannels; ++c) mean.channel[c] += s.channel[c];
+        ++count;
+      }
+    }
+  }
+  if (count > 0) {
+    for (double& v : mean.channel) v /= count;
+  }
+  return mean;
+}
+
+}  // namespace rover

@@ -1,0 +1,61 @@
+#include "rover_server/perception/texture_signature.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+namespace rover {
+namespace {
+
+TextureField Field(const cv::Mat& image) {
+  return TextureField(ComputeHaarPyramid(image, 2, 4.0), {8, 4});
+}
+
+TEST(TextureSignatureTest, FlatImageHasZeroSignature) {
+  const cv::Mat flat(64, 64, CV_8UC1, cv::Scalar(120));
+  const TextureSignature s = Field(flat).At(32, 32);
+  for (double c : s.channel) EXPECT_DOUBLE_EQ(c, 0.0);
+}
+
+TEST(TextureSignatureTest, OnePixelCheckerboardFiresOnlyTheDiagonalChannelAtLevelOne) {
+  cv::Mat board(64, 64, CV_8UC1);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) board.at<unsigned char>(y, x) = ((x + y) % 2) ? 200 : 50;
+  const TextureSignature s = Field(board).At(32, 32);
+  // Level 1: D = (a - b - c + d) / 2 = 150 everywhere; H = V = 0. Level 2 sees flat LL: nothing.
+  // Eq. 3.1 averages the two levels: D = (1 + 0) / 2.
+  EXPECT_DOUBLE_EQ(s.channel[kHaarD], 0.5);
+  EXPECT_DOUBLE_EQ(s.channel[kHaarH], 0.0);
+  EXPECT_DOUBLE_EQ(s.channel[kHaarV], 0.0);
+}
+
+TEST(TextureSignatureTest, HorizontalStripesFireTheHorizontalChannel) {
+  cv::Mat stripes(64, 64, CV_8UC1);
+  for (int y = 0; y < 64; ++y) stripes.row(y).setTo((y % 2) ? 200 : 50);
+  const TextureSignature s = Field(stripes).At(30, 30);
+  EXPECT_GT(s.channel[kHaarH], 0.4);
+  EXPECT_DOUBLE_EQ(s.channel[kHaarV], 0.0);
+}
+
+TEST(TextureSignatureTest, WindowsSpanSixteenPixelsAtBothLevels) {
+  // Texture only in x in [40, 56): a point 9 px left of it sees none of it, 8 px left sees some.
+  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
+  for (int y = 0; y < 64; ++y)
+    for (int x = 40; x < 56; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
+  const TextureField field = Field(image);
+  EXPECT_DOUBLE_EQ(field.At(24, 32).channel[kHaarD], 0.0);  // window [16, 32) pixels
+  EXPECT_GT(field.At(34, 32).channel[kHaarD], 0.0);         // window [26, 42)
+}
+
+TEST(TextureSignatureTest, MeanSignatureAveragesThePatches) {
+  cv::Mat image(64, 64, CV_8UC1, cv::Scalar(100));
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 32; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
+  const TextureField field = Field(image);
+  const TextureSignature textured = MeanSignature(field, {{0, 0, 16, 64}}, 4);
+  const TextureSignature plain = MeanSignature(field, {{48, 0, 64, 64}}, 4);
+  EXPECT_GT(textured.channel[kHaarD], 0.4);
+  EXPECT_DOUBLE_EQ(plain.channel[kHaarD], 0.0);
+}
+
+}  // namespace
+}  // namespace rover
