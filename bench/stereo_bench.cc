@@ -61,7 +61,8 @@ void BM_OpenCvStereoBM(benchmark::State& state) {
 
 void BM_OpenCvStereoSGBM(benchmark::State& state) {
   const Pair& p = Cones();
-  auto sgbm = cv::StereoSGBM::create(0, 64, 5);
+  // The usual smoothness penalties for a 5x5 block (8 and 32 x channels x block area).
+  auto sgbm = cv::StereoSGBM::create(0, 64, 5, 8 * 25, 32 * 25);
   cv::Mat disparity;
   for (auto _ : state) {
     sgbm->compute(p.left, p.right, disparity);
@@ -105,4 +106,10 @@ BENCHMARK(BM_TerrainMapperLevel1)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one core for every contestant
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

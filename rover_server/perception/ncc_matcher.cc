@@ -113,6 +113,7 @@ NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window)
     : window_(window), half_(window / 2), width_(left.cols), height_(left.rows) {
   CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
   CV_Assert(window >= 3 && window % 2 == 1 && window <= kMaxWindow);
+  for (int i = 0; i < 16; ++i) lane_mask_[i] = i < window ? -1 : 0;
   stats_[kLeft] = MakeStats(left, window);
   stats_[kRight] = MakeStats(right, window);
 }
@@ -122,19 +123,20 @@ void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) c
   const __m128i n = _mm_set1_epi16(static_cast<short>(window_ * window_));
   const __m128i mean_term = _mm_set1_epi16(static_cast<short>(sum));
   const __m128i zero = _mm_setzero_si128();
-  // Lanes past the window must be zero so they add nothing to the dot products.
-  alignas(16) std::int16_t mask_lanes[kPatchStride];
-  for (int i = 0; i < kPatchStride; ++i) mask_lanes[i] = i < window_ ? -1 : 0;
-  const __m128i mask0 = _mm_load_si128(reinterpret_cast<const __m128i*>(mask_lanes));
-  const __m128i mask1 = _mm_load_si128(reinterpret_cast<const __m128i*>(mask_lanes + 8));
-  for (int dy = 0; dy < window_; ++dy) {
-    const unsigned char* row = s.image.ptr<unsigned char>(v - half_ + dy) + (u - half_);
+  const __m128i mask0 = _mm_load_si128(reinterpret_cast<const __m128i*>(lane_mask_));
+  const std::size_t stride = s.image.step;
+  const unsigned char* row = s.image.data + static_cast<std::size_t>(v - half_) * stride + (u - half_);
+  // w^2 * I - sum fits int16 for windows up to 11 (121 * 255 < 32768). Lanes past the window are
+  // zeroed so they add nothing to the dot products; the second chunk exists only past 8 columns.
+  for (int dy = 0; dy < window_; ++dy, row += stride) {
     std::int16_t* out = patch + dy * kPatchStride;
-    // w^2 * I - sum fits int16 for windows up to 11 (121 * 255 < 32768).
     const __m128i p0 = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row)), zero);
-    const __m128i p1 = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row + 8)), zero);
     _mm_store_si128(reinterpret_cast<__m128i*>(out), _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(p0, n), mean_term), mask0));
-    _mm_store_si128(reinterpret_cast<__m128i*>(out + 8), _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(p1, n), mean_term), mask1));
+    if (window_ > 8) {
+      const __m128i mask1 = _mm_load_si128(reinterpret_cast<const __m128i*>(lane_mask_ + 8));
+      const __m128i p1 = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(row + 8)), zero);
+      _mm_store_si128(reinterpret_cast<__m128i*>(out + 8), _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(p1, n), mean_term), mask1));
+    }
   }
 }
 
@@ -267,5 +269,171 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
   }
   return best;
 }
+
+namespace {
+
+// table[(x + 1) * depth + j] = table[x * depth + j] + sum_dy left[dy][x] * right[dy][x + j]
+// for x in [0, span): running sums over columns of the column products at each right offset j
+// (disparity d_hi - j), laid out x-major so one window's cross terms for every disparity are the
+// difference of two contiguous rows. The inner loop runs over j, contiguous in the right image;
+// fixed depths unroll into whole vectors, and target_clones adds an AVX2 build picked at load
+// time.
+template <int kDepth>
+__attribute__((target_clones("avx2", "default")))
+void ColumnProductPrefixFixed(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
+                              std::size_t stride_r, int window, int span, std::int32_t* __restrict table) {
+  for (int j = 0; j < kDepth; ++j) table[j] = 0;
+  for (int x = 0; x < span; ++x) {
+    std::int32_t column[kDepth] = {};
+    for (int dy = 0; dy < window; ++dy) {
+      const std::int32_t l = left[dy * stride_l + x];
+      const unsigned char* __restrict r = right + dy * stride_r + x;
+      for (int j = 0; j < kDepth; ++j) column[j] += l * static_cast<std::int32_t>(r[j]);
+    }
+    const std::int32_t* __restrict previous = table + static_cast<std::size_t>(x) * kDepth;
+    std::int32_t* __restrict out = table + static_cast<std::size_t>(x + 1) * kDepth;
+    for (int j = 0; j < kDepth; ++j) out[j] = previous[j] + column[j];
+  }
+}
+
+__attribute__((target_clones("avx2", "default")))
+void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
+                            std::size_t stride_r, int window, int span, int depth, std::int32_t* __restrict table) {
+  for (int j = 0; j < depth; ++j) table[j] = 0;
+  std::int32_t column[1024];
+  for (int x = 0; x < span; ++x) {
+    for (int j = 0; j < depth; ++j) column[j] = 0;
+    for (int dy = 0; dy < window; ++dy) {
+      const std::int32_t l = left[dy * stride_l + x];
+      const unsigned char* __restrict r = right + dy * stride_r + x;
+      for (int j = 0; j < depth; ++j) column[j] += l * static_cast<std::int32_t>(r[j]);
+    }
+    const std::int32_t* __restrict previous = table + static_cast<std::size_t>(x) * depth;
+    std::int32_t* __restrict out = table + static_cast<std::size_t>(x + 1) * depth;
+    for (int j = 0; j < depth; ++j) out[j] = previous[j] + column[j];
+  }
+}
+
+// Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
+int TableDepth(int depth) { return depth <= 8 ? 8 : depth <= 16 ? 16 : depth; }
+
+void ColumnProductPrefix(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
+                         std::size_t stride_r, int window, int span, int table_depth, std::int32_t* table) {
+  switch (table_depth) {
+    case 8: ColumnProductPrefixFixed<8>(left, stride_l, right, stride_r, window, span, table); break;
+    case 16: ColumnProductPrefixFixed<16>(left, stride_l, right, stride_r, window, span, table); break;
+    default: ColumnProductPrefixAny(left, stride_l, right, stride_r, window, span, table_depth, table); break;
+  }
+}
+
+}  // namespace
+
+void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each,
+                             const int* d_hi_each, bool subpixel, bool runner_up, NccMatch* out) const {
+  for (int i = 0; i < count; ++i) out[i] = NccMatch();
+  if (count <= 0 || v < half_ || v >= height_ - half_ || d_lo > d_hi) return;
+  const ImageStats& L = stats_[kLeft];
+  const ImageStats& R = stats_[kRight];
+  // Columns x in [x0, x0 + span) cover every window of the run.
+  const int x0 = us[0] - half_;
+  const int span = us[count - 1] + half_ - x0 + 1;
+  const int depth = d_hi - d_lo + 1;
+  if (x0 < 0 || us[count - 1] + half_ >= width_ || depth > 1024) {
+    // Runs touching the image edge, or absurd ranges, go through the per-pixel path.
+    for (int i = 0; i < count; ++i) {
+      SearchBand band;
+      band.line = {0.0, 1.0, -static_cast<double>(v)};
+      band.u_min = us[i] - (d_hi_each ? d_hi_each[i] : d_hi);
+      band.u_max = us[i] - (d_lo_each ? d_lo_each[i] : d_lo);
+      band.max_row_offset = 0;
+      out[i] = Match(kLeft, us[i], v, band, subpixel, runner_up);
+    }
+    return;
+  }
+  // The table holds right offsets j = 0 .. table_depth - 1 from x - d_hi, i.e. disparities
+  // d_hi - j (rounded-up depths reach below d_lo; those entries are never read). Right columns
+  // left of the image read the padding at the end of the previous row; windows that would use
+  // them are excluded below, so those products never reach a score.
+  const int table_depth = TableDepth(depth);
+  column_products_.resize(static_cast<std::size_t>(span + 1) * table_depth);
+  const std::size_t stride_l = L.image.step, stride_r = R.image.step;
+  const unsigned char* left_top = L.image.data + static_cast<std::size_t>(v - half_) * stride_l + x0;
+  const std::ptrdiff_t right_offset =
+      static_cast<std::ptrdiff_t>(v - half_) * static_cast<std::ptrdiff_t>(stride_r) + x0 - d_hi;
+  if (right_offset < 0 || x0 + span - d_hi + table_depth > static_cast<int>(stride_r) * (height_ + 1)) {
+    // Reading before the first row of the buffer: the per-pixel path handles this corner.
+    for (int i = 0; i < count; ++i) {
+      SearchBand band;
+      band.line = {0.0, 1.0, -static_cast<double>(v)};
+      band.u_min = us[i] - (d_hi_each ? d_hi_each[i] : d_hi);
+      band.u_max = us[i] - (d_lo_each ? d_lo_each[i] : d_lo);
+      band.max_row_offset = 0;
+      out[i] = Match(kLeft, us[i], v, band, subpixel, runner_up);
+    }
+    return;
+  }
+  ColumnProductPrefix(left_top, stride_l, R.image.data + right_offset, stride_r, window_, span, table_depth,
+                      column_products_.data());
+
+  const std::int32_t n = window_ * window_;
+  const std::int32_t* sum_l = L.sum.data() + static_cast<std::size_t>(v) * width_;
+  const std::int32_t* sum_r = R.sum.data() + static_cast<std::size_t>(v) * width_;
+  const float* inv_l = L.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
+  const float* inv_r = R.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
+  run_scores_.resize(static_cast<std::size_t>(depth));
+  float* scores = run_scores_.data();
+  for (int i = 0; i < count; ++i) {
+    const int u = us[i];
+    const float il = inv_l[u];
+    if (il == 0.0f) continue;
+    // This pixel's own range, clipped so its right window stays inside the image.
+    const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width_ - 1 - half_)));
+    const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half_));
+    if (lo > hi) continue;
+    const std::int32_t* upper = column_products_.data() + static_cast<std::size_t>(u + half_ + 1 - x0) * table_depth;
+    const std::int32_t* lower = column_products_.data() + static_cast<std::size_t>(u - half_ - x0) * table_depth;
+    const std::int32_t sl = sum_l[u];
+    int best = -1;
+    float best_score = -1.5f;
+    for (int d = lo; d <= hi; ++d) {
+      const int di = d - d_lo;
+      const int j = d_hi - d;
+      const int u2 = u - d;
+      // n * sum(LR) - sum(L) sum(R) = n^2 * covariance, exact in int32 for windows up to 11:
+      // the same quantity Match() computes. A flat right window has inverse 0 and scores 0.
+      const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+      scores[di] = static_cast<float>(covariance) * il * inv_r[u2];
+      if (scores[di] > best_score) {
+        best_score = scores[di];
+        best = di;
+      }
+    }
+    if (best < 0) continue;
+    NccMatch& m = out[i];
+    m.found = true;
+    m.u = u - (d_lo + best);
+    m.v = v;
+    m.score = best_score;
+    m.candidates = hi - lo + 1;
+    m.u_sub = static_cast<float>(m.u);
+    m.v_sub = static_cast<float>(v);
+    if (runner_up) {
+      float second = -2.0f;
+      for (int di = lo - d_lo; di <= hi - d_lo; ++di) {
+        if (std::abs(di - best) > 1) second = std::max(second, scores[di]);
+      }
+      m.runner_up = second;
+    }
+    if (subpixel) {
+      // Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1; outside this pixel's range
+      // they were not scored here, so score them directly.
+      const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : ScoreWithPatchAt(u, v, m.u - 1);
+      const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : ScoreWithPatchAt(u, v, m.u + 1);
+      if (minus > -1.0f && plus > -1.0f) m.u_sub += ParabolaOffset(minus, best_score, plus);
+    }
+  }
+}
+
+float NccMatcher::ScoreWithPatchAt(int u1, int v1, int u2) const { return Score(kLeft, u1, v1, u2, v1); }
 
 }  // namespace rover

@@ -48,6 +48,15 @@ class NccMatcher {
   // when asked for (it costs a comparison per candidate).
   NccMatch Match(Side from, int u, int v, const SearchBand& band, bool subpixel, bool runner_up = false) const;
 
+  // Matches a run of left pixels on row v, columns us[0] < us[1] < ... (count of them), against
+  // the right image along the same row, disparities d in [d_lo, d_hi] (right column u - d);
+  // pixel i searches only [d_lo_each[i], d_hi_each[i]] when those are given. For rectified pairs
+  // only. Windows of nearby pixels share columns, so a column's products are computed once for
+  // the whole run rather than once per window: the same scores as Match(), a fraction of the work
+  // when points are dense.
+  void MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each,
+                   const int* d_hi_each, bool subpixel, bool runner_up, NccMatch* out) const;
+
   // The score between pixel (u1, v1) of `from` and (u2, v2) of the other image (-1 when either
   // window leaves its image or has no variance).
   float Score(Side from, int u1, int v1, int u2, int v2) const;
@@ -68,9 +77,14 @@ class NccMatcher {
   // Zero-mean patch (w^2 * I - sum), so its dot product with raw pixels is w^2 * covariance.
   void Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const;
   float ScoreWithPatch(const std::int16_t* patch, float inv_a, Side other, int u2, int v2) const;
+  float ScoreWithPatchAt(int u1, int v1, int u2) const;  // left (u1, v1) against right (u2, v1)
 
   int window_, half_, width_, height_;
   ImageStats stats_[2];
+  alignas(16) std::int16_t lane_mask_[16];  // -1 for lanes inside the window, 0 past it
+  // Scratch for MatchRowRun, reused between calls (a matcher serves one thread).
+  mutable std::vector<std::int32_t> column_products_;
+  mutable std::vector<float> run_scores_;
 };
 
 }  // namespace rover

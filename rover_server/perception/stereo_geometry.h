@@ -24,6 +24,8 @@ class StereoGeometry {
   // the cameras, or the geometry has no metric scale).
   virtual bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                            float* range_sigma_m) const = 0;
+  // True when every epipolar line is the image row of its point (rectified pairs).
+  virtual bool RowsAreEpipolar() const { return false; }
 };
 
 // Rectified pairs: epipolar lines are rows, depth is focal * baseline / disparity. With
@@ -40,6 +42,7 @@ class RectifiedGeometry : public StereoGeometry {
   EpipolarLine LeftLineFor(double, double v2) const override { return {0.0, 1.0, -v2}; }
   bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                    float* range_sigma_m) const override;
+  bool RowsAreEpipolar() const override { return true; }
 
  private:
   double focal_px_, baseline_m_, cx_px_, cy_px_, disparity_sigma_px_;

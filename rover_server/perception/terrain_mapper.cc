@@ -108,18 +108,14 @@ StatusOr<TerrainMapper> TerrainMapper::Create(const proto::TerrainMapOptions& op
   return TerrainMapper(options);
 }
 
-bool TerrainMapper::IsInteresting(const TextureSignature& s, const TextureSignature& g) const {
-  double distance = 0.0;
-  for (int c = 0; c < kHaarChannels; ++c) {
-    const double d = std::abs(s.channel[c] - g.channel[c]);
-    switch (options_.interest_measure()) {
-      case proto::INTEREST_L2: distance += d * d; break;
-      case proto::INTEREST_MAX: distance = std::max(distance, d); break;
-      default: distance += d; break;
-    }
+bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kHaarChannels]) const {
+  const float d0 = std::abs(s[0] - g[0]), d1 = std::abs(s[1] - g[1]), d2 = std::abs(s[2] - g[2]);
+  const float threshold = static_cast<float>(options_.interest_threshold());
+  switch (options_.interest_measure()) {
+    case proto::INTEREST_L2: return d0 * d0 + d1 * d1 + d2 * d2 > threshold * threshold;
+    case proto::INTEREST_MAX: return std::max(d0, std::max(d1, d2)) > threshold;
+    default: return d0 + d1 + d2 > threshold;
   }
-  if (options_.interest_measure() == proto::INTEREST_L2) distance = std::sqrt(distance);
-  return distance > options_.interest_threshold();
 }
 
 StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right,
@@ -157,6 +153,9 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
   }
   map.ground = MeanSignature(field, ground_boxes, 4);
+  const float ground[kHaarChannels] = {static_cast<float>(map.ground.channel[0]),
+                                       static_cast<float>(map.ground.channel[1]),
+                                       static_cast<float>(map.ground.channel[2])};
   const auto t2 = Clock::now();
 
   NccMatcher matcher(left, right, static_cast<int>(options_.correlation_window()));
@@ -166,27 +165,70 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   map.times.correlation_ms = Ms(t2, t3);
 
   const PixelBox area = BoxFromFractions(options_.search_area_fractions().data(), left.cols, left.rows);
-  visited_.assign(static_cast<std::size_t>(left.cols) * left.rows, 0);
-  auto visit = [&](int u, int v) {
-    if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return false;
-    unsigned char& seen = visited_[static_cast<std::size_t>(v) * left.cols + u];
-    if (seen) return false;
-    seen = 1;
-    return true;
+  // Per pixel: the level (1-based) that examined it, 0 if none yet, and the disparity of the
+  // point whose refinement scheduled it. Candidates of a level are read back in raster order,
+  // which keeps memory access local and lets dense rows be matched as runs.
+  const std::size_t pixels = static_cast<std::size_t>(left.cols) * left.rows;
+  level_of_.assign(pixels, 0);
+  parent_disparity_.assign(pixels, std::nanf(""));
+  int level_index = 1;  // the level being scheduled: candidates of level k carry level_of_ == k
+  auto schedule = [&](int u, int v, float parent) {
+    if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
+    const std::size_t i = static_cast<std::size_t>(v) * left.cols + u;
+    if (level_of_[i]) return;
+    level_of_[i] = static_cast<unsigned char>(level_index);
+    parent_disparity_[i] = parent;
   };
 
-  std::vector<Candidate> candidates, next;
+  std::vector<Candidate> candidates;
   int step = static_cast<int>(options_.initial_step_px());
   for (int v = area.y0 + step / 2; v < area.y1; v += step) {
     for (int u = area.x0 + step / 2; u < area.x1; u += step) {
-      if (visit(u, v)) candidates.push_back({u, v, std::nanf("")});
+      const std::size_t i = static_cast<std::size_t>(v) * left.cols + u;
+      level_of_[i] = 1;
+      candidates.push_back({u, v, std::nanf("")});
     }
   }
   map.points.reserve(candidates.size() * 4);
 
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
+  const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
+                         options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
+  const bool want_runner_up = options_.uniqueness_margin() > 0.0;
   std::vector<Candidate> interesting;
   std::vector<std::pair<Candidate, NccMatch>> matched;
+  std::vector<NccMatch> run_matches;
+  std::vector<int> run_u, run_lo, run_hi;
+  auto disparity_range = [&](const Candidate& c, double* lo, double* hi) {
+    *lo = options_.min_disparity_px();
+    *hi = options_.max_disparity_px();
+    if (options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity)) {
+      *lo = std::max(*lo, c.parent_disparity - options_.refine_disparity_radius_px());
+      *hi = std::min(*hi, c.parent_disparity + options_.refine_disparity_radius_px());
+    }
+  };
+  auto accept = [&](const Candidate& c, const NccMatch& match, double d_lo, double d_hi) {
+    bool ok = match.found && match.score >= options_.correlation_threshold();
+    if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
+    if (ok && options_.left_right_check()) {
+      // The reverse search covers the whole disparity range: an occluded point's best match
+      // matches back to some other pixel, which is what the check is for.
+      SearchBand back;
+      back.line = geometry.LeftLineFor(match.u, match.v);
+      back.u_min = match.u + options_.min_disparity_px();
+      back.u_max = match.u + options_.max_disparity_px();
+      back.band_rows = static_cast<int>(options_.epipolar_band_rows());
+      back.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
+      back.max_row_offset = static_cast<int>(options_.max_row_offset_px());
+      const NccMatch reverse = matcher.Match(NccMatcher::kRight, match.u, match.v, back, false);
+      ok = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
+           std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
+    }
+    (void)d_lo;
+    (void)d_hi;
+    if (ok) matched.emplace_back(c, match);
+  };
+
   // Each level runs in passes (interest, correlation, triangulation and refinement) so the stage
   // times cost a few clock reads per level, not per point.
   for (;;) {
@@ -197,49 +239,71 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
 
     const auto ti = Clock::now();
     interesting.clear();
+    float signature[kHaarChannels];
     for (const Candidate& c : candidates) {
-      if (IsInteresting(field.At(c.u, c.v), map.ground)) interesting.push_back(c);
+      field.AtFloat(c.u, c.v, signature);
+      if (IsInteresting(signature, ground)) interesting.push_back(c);
     }
     stats.interesting = static_cast<int>(interesting.size());
     const auto tc = Clock::now();
 
     matched.clear();
-    for (const Candidate& c : interesting) {
-      SearchBand band;
-      band.line = geometry.RightLineFor(c.u, c.v);
-      double d_lo = options_.min_disparity_px(), d_hi = options_.max_disparity_px();
-      if (options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity)) {
-        d_lo = std::max(d_lo, c.parent_disparity - options_.refine_disparity_radius_px());
-        d_hi = std::min(d_hi, c.parent_disparity + options_.refine_disparity_radius_px());
+    if (rows_only && step <= 2) {
+      // Dense levels of a rectified pair: nearby points of a row share column products. A run
+      // tolerates small gaps (pixels examined at earlier levels) and a bounded disparity union.
+      const double radius = options_.refine_disparity_radius_px();
+      // Near-parent searches share a run while their union fits one vector of eight disparities
+      // (sixteen for wider radii); full-range searches always share.
+      const int own = static_cast<int>(2 * radius) + 1;
+      const int max_union = radius > 0.0 ? (own <= 8 ? 8 : std::max(16, own)) : 1 << 20;
+      constexpr int kMaxGap = 4;
+      constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
+      for (std::size_t i = 0; i < interesting.size();) {
+        double lo, hi;
+        disparity_range(interesting[i], &lo, &hi);
+        int run_d_lo = static_cast<int>(std::ceil(lo)), run_d_hi = static_cast<int>(std::floor(hi));
+        run_u.assign(1, interesting[i].u);
+        run_lo.assign(1, run_d_lo);
+        run_hi.assign(1, run_d_hi);
+        std::size_t j = i;
+        while (j + 1 < interesting.size() && interesting[j + 1].v == interesting[i].v &&
+               interesting[j + 1].u - interesting[j].u <= kMaxGap &&
+               interesting[j + 1].u - interesting[i].u < kMaxRunColumns) {
+          double nlo, nhi;
+          disparity_range(interesting[j + 1], &nlo, &nhi);
+          const int a = static_cast<int>(std::ceil(nlo)), b = static_cast<int>(std::floor(nhi));
+          if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
+          run_d_lo = std::min(run_d_lo, a);
+          run_d_hi = std::max(run_d_hi, b);
+          run_u.push_back(interesting[j + 1].u);
+          run_lo.push_back(a);
+          run_hi.push_back(b);
+          ++j;
+        }
+        run_matches.resize(j - i + 1);
+        matcher.MatchRowRun(interesting[i].v, run_u.data(), static_cast<int>(run_u.size()), run_d_lo, run_d_hi,
+                            run_lo.data(), run_hi.data(), options_.subpixel(), want_runner_up, run_matches.data());
+        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i], run_lo[k - i], run_hi[k - i]);
+        i = j + 1;
       }
-      band.u_min = c.u - d_hi;
-      band.u_max = c.u - d_lo;
-      band.band_rows = static_cast<int>(options_.epipolar_band_rows());
-      band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
-      band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
-      const NccMatch match = matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(),
-                                           options_.uniqueness_margin() > 0.0);
-      bool accepted = match.found && match.score >= options_.correlation_threshold();
-      if (accepted && options_.uniqueness_margin() > 0.0) {
-        accepted = match.score - match.runner_up >= options_.uniqueness_margin();
+    } else {
+      for (const Candidate& c : interesting) {
+        SearchBand band;
+        band.line = geometry.RightLineFor(c.u, c.v);
+        double d_lo, d_hi;
+        disparity_range(c, &d_lo, &d_hi);
+        band.u_min = c.u - d_hi;
+        band.u_max = c.u - d_lo;
+        band.band_rows = static_cast<int>(options_.epipolar_band_rows());
+        band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
+        band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
+        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up), d_lo, d_hi);
       }
-      if (accepted && options_.left_right_check()) {
-        // The reverse search covers the whole disparity range: an occluded point's best match
-        // matches back to some other pixel, which is what the check is for.
-        SearchBand back = band;
-        back.line = geometry.LeftLineFor(match.u, match.v);
-        back.u_min = match.u + options_.min_disparity_px();
-        back.u_max = match.u + options_.max_disparity_px();
-        const NccMatch reverse = matcher.Match(NccMatcher::kRight, match.u, match.v, back, false);
-        accepted = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
-                   std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
-      }
-      if (accepted) matched.emplace_back(c, match);
     }
     stats.matched = static_cast<int>(matched.size());
     const auto tt = Clock::now();
 
-    next.clear();
+    ++level_index;
     for (const auto& [c, match] : matched) {
       TerrainPoint p;
       p.u = static_cast<float>(c.u);
@@ -259,9 +323,7 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
       // 3.1.6: search the (step)^2 area around the point at half the step.
       const int half = step / 2;
       for (int dy = -half; dy <= half; dy += half) {
-        for (int dx = -half; dx <= half; dx += half) {
-          if (visit(c.u + dx, c.v + dy)) next.push_back({c.u + dx, c.v + dy, p.disparity()});
-        }
+        for (int dx = -half; dx <= half; dx += half) schedule(c.u + dx, c.v + dy, p.disparity());
       }
     }
     const auto te = Clock::now();
@@ -269,8 +331,17 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     map.times.correlation_ms += Ms(tc, tt);
     map.times.triangulation_ms += Ms(tt, te);
     map.levels.push_back(stats);
-    if (last || next.empty()) break;
-    candidates.swap(next);
+    if (last || stats.dangerous == 0) break;
+    // The next level's candidates, in raster order.
+    candidates.clear();
+    const unsigned char mark = static_cast<unsigned char>(level_index);
+    for (int v = area.y0; v < area.y1; ++v) {
+      const unsigned char* row = level_of_.data() + static_cast<std::size_t>(v) * left.cols;
+      for (int u = area.x0; u < area.x1; ++u) {
+        if (row[u] == mark) candidates.push_back({u, v, parent_disparity_[static_cast<std::size_t>(v) * left.cols + u]});
+      }
+    }
+    if (candidates.empty()) break;
     step /= 2;
   }
   map.times.total_ms = Ms(t0, Clock::now());

@@ -42,10 +42,11 @@ class TerrainMapper {
 
  private:
   explicit TerrainMapper(const proto::TerrainMapOptions& options) : options_(options) {}
-  bool IsInteresting(const TextureSignature& s, const TextureSignature& ground) const;
+  bool IsInteresting(const float signature[kHaarChannels], const float ground[kHaarChannels]) const;
 
   proto::TerrainMapOptions options_;
-  std::vector<unsigned char> visited_;  // per pixel: already examined at some level
+  std::vector<unsigned char> level_of_;   // per pixel: the level that examined it (0 = none yet)
+  std::vector<float> parent_disparity_;  // per pixel: disparity of the point that scheduled it
 };
 
 }  // namespace rover

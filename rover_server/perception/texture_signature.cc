@@ -13,6 +13,7 @@ TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& w
     out.width = in.width;
     out.height = in.height;
     out.window = std::max(1, windows[l]);
+    out.inverse_area = 1.0f / static_cast<float>(out.window * out.window);
     const int stride = in.width + 1;
     for (int c = 0; c < kHaarChannels; ++c) {
       std::vector<int>& integral = out.integral[c];
@@ -52,6 +53,34 @@ TextureSignature TextureField::At(int x_px, int y_px) const {
   }
   for (double& v : signature.channel) v /= static_cast<double>(levels_.size());
   return signature;
+}
+
+void TextureField::AtFloat(int x_px, int y_px, float out[kHaarChannels]) const {
+  out[0] = out[1] = out[2] = 0.f;
+  for (int l = 0; l < static_cast<int>(levels_.size()); ++l) {
+    const Level& level = levels_[l];
+    const int half = level.window / 2;
+    int x0 = (x_px >> (l + 1)) - half, y0 = (y_px >> (l + 1)) - half;
+    int x1 = x0 + level.window, y1 = y0 + level.window;
+    float inverse_area = level.inverse_area;
+    if (x0 < 0 || y0 < 0 || x1 > level.width || y1 > level.height) {
+      x0 = std::clamp(x0, 0, level.width);
+      x1 = std::clamp(x1, 0, level.width);
+      y0 = std::clamp(y0, 0, level.height);
+      y1 = std::clamp(y1, 0, level.height);
+      const int area = (x1 - x0) * (y1 - y0);
+      if (area <= 0) continue;
+      inverse_area = 1.0f / static_cast<float>(area);
+    }
+    const int stride = level.width + 1;
+    const int i11 = y1 * stride + x1, i01 = y0 * stride + x1, i10 = y1 * stride + x0, i00 = y0 * stride + x0;
+    for (int c = 0; c < kHaarChannels; ++c) {
+      const int* I = level.integral[c].data();
+      out[c] += static_cast<float>(I[i11] - I[i01] - I[i10] + I[i00]) * inverse_area;
+    }
+  }
+  const float inverse_levels = 1.0f / static_cast<float>(levels_.size());
+  for (int c = 0; c < kHaarChannels; ++c) out[c] *= inverse_levels;
 }
 
 TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {

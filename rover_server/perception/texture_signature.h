@@ -25,12 +25,15 @@ class TextureField {
   // divided by the number of levels. Windows are clipped at the borders (dividing by the clipped
   // area), so border points are not biased towards "smooth".
   TextureSignature At(int x_px, int y_px) const;
+  // The same as At() in single precision, for the hot loop of the interest operator.
+  void AtFloat(int x_px, int y_px, float out[kHaarChannels]) const;
 
   int levels() const { return static_cast<int>(levels_.size()); }
 
  private:
   struct Level {
     int width = 0, height = 0, window = 0;
+    float inverse_area = 0.f;  // of an unclipped window
     // (width + 1) x (height + 1) inclusive prefix sums per channel.
     std::array<std::vector<int>, kHaarChannels> integral;
   };
