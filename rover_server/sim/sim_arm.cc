@@ -1,0 +1,843 @@
+#include "rover_server/sim/sim_arm.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <thread>
+
+namespace rover {
+namespace {
+
+constexpr double kAbrasionReachM = 0.003;    // abrader face this close to a rock works it
+constexpr double kMaxPushN = 200.0;          // cap when no joint feels a push (singular pose)
+constexpr double kCacheMouthDepthM = 0.15;   // the scoop counts as over the cache up to this high
+
+bool Finite(double v) { return std::isfinite(v); }
+bool InRange(double v, double lo, double hi) { return Finite(v) && v >= lo && v <= hi; }
+
+std::string Deg(double rad) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f", RadToDeg(rad));
+  return buf;
+}
+
+// The rock's implicit ellipsoid value at a point: < 1 inside, 1 on the surface.
+double Implicit(const RockModel& r, const Eigen::Vector3d& p) {
+  const double dx = p.x() - r.center_m.x(), dy = p.y() - r.center_m.y();
+  const double c = std::cos(r.yaw_rad), s = std::sin(r.yaw_rad);
+  const double u = (c * dx + s * dy) / r.radii_m.x();
+  const double v = (-s * dx + c * dy) / r.radii_m.y();
+  const double w = (p.z() - r.center_m.z()) / r.radii_m.z();
+  return u * u + v * v + w * w;
+}
+
+double SolidVolumeM3(const RockModel& r) {
+  return 4.0 / 3.0 * kPi * r.radii_m.x() * r.radii_m.y() * r.radii_m.z();
+}
+
+double DistanceToSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-18), 0.0, 1.0);
+  return (a + t * ab - p).norm();
+}
+
+const char* ToolName(ArmTool tool) {
+  switch (tool) {
+    case ArmTool::kGripperScoop:
+      return "scoop";
+    case ArmTool::kAbrader:
+      return "abrader";
+    case ArmTool::kMicroCamera:
+      return "micro-camera";
+  }
+  return "tool";
+}
+
+// Smooth value noise in [0, 1): a hashed lattice, bilinearly blended.
+double Hash(std::int64_t ix, std::int64_t iy, std::uint64_t seed) {
+  std::uint64_t z = seed ^ (static_cast<std::uint64_t>(ix) * 0x9e3779b97f4a7c15ull) ^
+                    (static_cast<std::uint64_t>(iy) * 0xc2b2ae3d27d4eb4full);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+double ValueNoise(double x, double y, double scale, std::uint64_t seed) {
+  const double fx = x / scale, fy = y / scale;
+  const double x0 = std::floor(fx), y0 = std::floor(fy);
+  const double tx = fx - x0, ty = fy - y0;
+  const double sx = tx * tx * (3 - 2 * tx), sy = ty * ty * (3 - 2 * ty);
+  const auto ix = static_cast<std::int64_t>(x0), iy = static_cast<std::int64_t>(y0);
+  const double a = Hash(ix, iy, seed), b = Hash(ix + 1, iy, seed);
+  const double c = Hash(ix, iy + 1, seed), d = Hash(ix + 1, iy + 1, seed);
+  return (a + (b - a) * sx) + ((c + (d - c) * sx) - (a + (b - a) * sx)) * sy;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Defaults.
+//  Joints: Shinsei ultrasonic motors (~100 rpm under load) through 200:1 harmonic drives turn a
+//    joint at ~3 rpm at best; 4 deg/s for joints 1-4 and 10 deg/s for the light jaw keep moves
+//    deliberate, as the thesis's arm was. Limits follow the branches appendix A's IK keeps
+//    (theta1 in [0, 180], theta2 in [-90, 90], theta3 in [0, 180)); the stow/home pose
+//    (90, -80, 170, 0, 0) folds the arm in front of the bench with the scoop 0.14 m above flat
+//    ground. Home windows 2 deg wide, centres within +-0.5 deg, and a +-10 deg power-up encoder
+//    offset: homing is needed and lands within ~1 deg (thesis 2.2.3).
+//  Mount: frame 0 on the front bench at (0.30, -0.148, 0.25) m, its x to the rover's right
+//    (yaw -90 deg), so theta1 = 90 deg points the arm forward and the arm's plane, D2 + D3 + D4 =
+//    0.148 m to the side of joint 1, runs along the rover's centre line; theta1 in [0, 180] sweeps
+//    the front half-plane, as the IK's branch choice implies.
+//  Strain: a 25 mm x 1.5 mm carbon tube (E ~ 70 GPa, section modulus 6.1e-7 m^3) strains 23
+//    microstrain per N m of bending. Amplified and filtered, 0.5 microstrain noise; saturation at
+//    +-1000. Stall: 1 in-lb (0.113 N m) x 200 x ~60% efficiency = 13.5 N m at a joint.
+//  Soil: 100 + 600 x hardness N per m of depth: a 3 cm deep cut in the yard's typical soil
+//    (hardness 0.65) pushes back ~15 N, ~7 N m at the shoulder (~170 microstrain), and the arm
+//    stalls near 5 cm, so a force-adaptive trench has room to feel its way.
+//  Scoop 4 cm wide; excavation on a 5 mm grid. Gripper open 60 deg (a 6 cm sample needs 52);
+//    samples up to 7 cm. Cache: a 0.5 l cylinder (r 4 cm) on the bench at (0.20, 0.15, 0.30),
+//    rocks filling 60% of it. Micro-camera: 128 px over 4 cm, up to 0.3 m.
+//  Tray: pivot under the front of the body at (0.25, 0, 0.12) m, 0.18 m links, 0-90 deg at
+//    10 deg/s, 2.5 cm pad: on flat ground it touches down at ~42 deg, under the front of the body.
+// ---------------------------------------------------------------------------------------------
+proto::SimArmOptions DefaultSimArmOptions() {
+  proto::SimArmOptions o;
+  struct J {
+    double speed, min, max, home;
+  };
+  const J joints[kArmJoints] = {{4.0, 0.0, 180.0, 90.0},
+                                {4.0, -90.0, 90.0, -80.0},
+                                {4.0, -10.0, 175.0, 170.0},
+                                {4.0, -170.0, 170.0, 0.0},
+                                {10.0, -10.0, 100.0, 0.0}};
+  for (const J& j : joints) {
+    auto* joint = o.add_joints();
+    joint->set_max_speed_deg_per_s(j.speed);
+    joint->set_min_deg(j.min);
+    joint->set_max_deg(j.max);
+    joint->set_home_deg(j.home);
+    joint->set_home_window_deg(2.0);
+  }
+  o.set_seed(1);
+  o.set_step_s(0.05);
+  o.set_encoder_offset_max_deg(10.0);
+  o.set_home_window_bias_max_deg(0.5);
+  o.set_mount_x_m(0.30);
+  o.set_mount_y_m(-0.1478);
+  o.set_mount_z_m(0.25);
+  o.set_mount_yaw_deg(-90.0);
+  o.set_link2_microstrain_per_n_m(23.0);
+  o.set_link3_microstrain_per_n_m(23.0);
+  o.set_strain_noise_microstrain(0.5);
+  o.set_strain_limit_microstrain(1000.0);
+  o.set_max_joint_torque_n_m(13.5);
+  o.set_soil_resistance_base_n_per_m(100.0);
+  o.set_soil_resistance_hardness_n_per_m(600.0);
+  o.set_scoop_width_m(0.04);
+  o.set_excavation_cell_m(0.005);
+  o.set_gripper_open_deg(60.0);
+  o.set_gripper_closed_deg(0.0);
+  o.set_grasp_tolerance_m(0.015);
+  o.set_max_sample_diameter_m(0.07);
+  o.set_cache_x_m(0.20);
+  o.set_cache_y_m(0.15);
+  o.set_cache_z_m(0.30);
+  o.set_cache_radius_m(0.04);
+  o.set_cache_volume_m3(5.0e-4);
+  o.set_cache_packing_fraction(0.6);
+  o.set_micro_image_size_px(128);
+  o.set_micro_image_field_m(0.04);
+  o.set_micro_camera_max_range_m(0.30);
+  o.set_tray_pivot_x_m(0.25);
+  o.set_tray_pivot_z_m(0.12);
+  o.set_tray_link_m(0.18);
+  o.set_tray_max_deg(90.0);
+  o.set_tray_speed_deg_per_s(10.0);
+  o.set_tray_pad_radius_m(0.025);
+  return o;
+}
+
+Status ValidateSimArmOptions(const proto::SimArmOptions& o) {
+  if (o.joints_size() != kArmJoints) return Status::Error("sim_arm.joints must list exactly 5 joints");
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = o.joints(i);
+    const std::string name = "sim_arm.joints[" + std::to_string(i) + "]";
+    if (!InRange(j.max_speed_deg_per_s(), 1e-3, 180.0)) {
+      return Status::Error(name + ".max_speed_deg_per_s must be in (0, 180]");
+    }
+    if (!InRange(j.min_deg(), -360.0, 360.0) || !InRange(j.max_deg(), j.min_deg() + 1e-6, 360.0)) {
+      return Status::Error(name + ": need -360 <= min_deg < max_deg <= 360");
+    }
+    if (!InRange(j.home_window_deg(), 1e-3, 20.0)) {
+      return Status::Error(name + ".home_window_deg must be in (0, 20]");
+    }
+    const double margin = 0.5 * j.home_window_deg() + o.home_window_bias_max_deg();
+    if (!InRange(j.home_deg(), j.min_deg() + margin, j.max_deg() - margin)) {
+      return Status::Error(name + ".home_deg must lie inside the limits with its whole window");
+    }
+  }
+  if (!InRange(o.step_s(), 1e-4, 0.1)) return Status::Error("sim_arm.step_s must be in (0, 0.1]");
+  if (!InRange(o.encoder_offset_max_deg(), 0.0, 90.0)) {
+    return Status::Error("sim_arm.encoder_offset_max_deg must be in [0, 90]");
+  }
+  if (!InRange(o.home_window_bias_max_deg(), 0.0, 5.0)) {
+    return Status::Error("sim_arm.home_window_bias_max_deg must be in [0, 5]");
+  }
+  for (double v : {o.mount_x_m(), o.mount_y_m(), o.mount_z_m()}) {
+    if (!InRange(v, -2.0, 2.0)) return Status::Error("sim_arm.mount_*_m must be in [-2, 2]");
+  }
+  if (!InRange(o.mount_yaw_deg(), -360.0, 360.0)) {
+    return Status::Error("sim_arm.mount_yaw_deg must be in [-360, 360]");
+  }
+  if (!InRange(o.link2_microstrain_per_n_m(), 1e-6, 1e4) || !InRange(o.link3_microstrain_per_n_m(), 1e-6, 1e4)) {
+    return Status::Error("sim_arm.link*_microstrain_per_n_m must be in (0, 1e4]");
+  }
+  if (!InRange(o.strain_noise_microstrain(), 0.0, 1e3)) {
+    return Status::Error("sim_arm.strain_noise_microstrain must be in [0, 1000]");
+  }
+  if (!InRange(o.strain_limit_microstrain(), 1.0, 1e5)) {
+    return Status::Error("sim_arm.strain_limit_microstrain must be in [1, 1e5]");
+  }
+  if (!InRange(o.max_joint_torque_n_m(), 1e-3, 1e3)) {
+    return Status::Error("sim_arm.max_joint_torque_n_m must be in (0, 1000]");
+  }
+  if (!InRange(o.soil_resistance_base_n_per_m(), 0.0, 1e5) ||
+      !InRange(o.soil_resistance_hardness_n_per_m(), 0.0, 1e5)) {
+    return Status::Error("sim_arm.soil_resistance_*_n_per_m must be in [0, 1e5]");
+  }
+  if (!InRange(o.scoop_width_m(), 1e-3, 0.2)) return Status::Error("sim_arm.scoop_width_m must be in (0, 0.2]");
+  if (!InRange(o.excavation_cell_m(), 1e-3, o.scoop_width_m())) {
+    return Status::Error("sim_arm.excavation_cell_m must be in [0.001, scoop_width_m]");
+  }
+  const auto& jaw = o.joints(4);
+  if (!InRange(o.gripper_closed_deg(), jaw.min_deg(), jaw.max_deg()) ||
+      !InRange(o.gripper_open_deg(), o.gripper_closed_deg() + 1e-6, jaw.max_deg())) {
+    return Status::Error("sim_arm: need joint-5 min <= gripper_closed_deg < gripper_open_deg <= max");
+  }
+  if (!InRange(o.grasp_tolerance_m(), 0.0, 0.1)) return Status::Error("sim_arm.grasp_tolerance_m must be in [0, 0.1]");
+  if (!InRange(o.max_sample_diameter_m(), 1e-3, 0.3)) {
+    return Status::Error("sim_arm.max_sample_diameter_m must be in (0, 0.3]");
+  }
+  for (double v : {o.cache_x_m(), o.cache_y_m(), o.cache_z_m()}) {
+    if (!InRange(v, -2.0, 2.0)) return Status::Error("sim_arm.cache_*_m must be in [-2, 2]");
+  }
+  if (!InRange(o.cache_radius_m(), 1e-3, 0.5)) return Status::Error("sim_arm.cache_radius_m must be in (0, 0.5]");
+  if (!InRange(o.cache_volume_m3(), 1e-7, 0.1)) return Status::Error("sim_arm.cache_volume_m3 must be in (0, 0.1]");
+  if (!InRange(o.cache_packing_fraction(), 0.05, 1.0)) {
+    return Status::Error("sim_arm.cache_packing_fraction must be in [0.05, 1]");
+  }
+  if (o.micro_image_size_px() < 8 || o.micro_image_size_px() > 2048) {
+    return Status::Error("sim_arm.micro_image_size_px must be in [8, 2048]");
+  }
+  if (!InRange(o.micro_image_field_m(), 1e-3, 1.0)) return Status::Error("sim_arm.micro_image_field_m must be in (0, 1]");
+  if (!InRange(o.micro_camera_max_range_m(), 0.01, 2.0)) {
+    return Status::Error("sim_arm.micro_camera_max_range_m must be in [0.01, 2]");
+  }
+  if (!InRange(o.tray_pivot_x_m(), -1.0, 1.0) || !InRange(o.tray_pivot_z_m(), 0.0, 1.0)) {
+    return Status::Error("sim_arm.tray_pivot_x_m must be in [-1, 1] and tray_pivot_z_m in [0, 1]");
+  }
+  if (!InRange(o.tray_link_m(), 0.01, 1.0)) return Status::Error("sim_arm.tray_link_m must be in [0.01, 1]");
+  if (!InRange(o.tray_max_deg(), 1.0, 180.0)) return Status::Error("sim_arm.tray_max_deg must be in [1, 180]");
+  if (!InRange(o.tray_speed_deg_per_s(), 1e-3, 180.0)) {
+    return Status::Error("sim_arm.tray_speed_deg_per_s must be in (0, 180]");
+  }
+  if (!InRange(o.tray_pad_radius_m(), 0.0, 0.2)) return Status::Error("sim_arm.tray_pad_radius_m must be in [0, 0.2]");
+  return Status::Ok();
+}
+
+Eigen::Isometry3d RoverPoseOnGround(const SimWorld& world, const Pose2& pose) {
+  const Eigen::Vector3d z = world.GroundNormal(pose.x_m, pose.y_m);
+  const Eigen::Vector3d heading(std::cos(pose.yaw_rad), std::sin(pose.yaw_rad), 0.0);
+  const Eigen::Vector3d x = (heading - heading.dot(z) * z).normalized();
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear().col(0) = x;
+  t.linear().col(1) = z.cross(x);
+  t.linear().col(2) = z;
+  t.translation() = Eigen::Vector3d(pose.x_m, pose.y_m, world.GroundHeight(pose.x_m, pose.y_m));
+  return t;
+}
+
+RoverPoseProvider FollowTruePose(const SimWorld* world, const GroundTruthInterface* truth) {
+  return [world, truth] {
+    const std::optional<Pose2> pose = truth->TruePose();
+    return RoverPoseOnGround(*world, pose ? *pose : world->start_pose());
+  };
+}
+
+// ---------------------------------------------------------------------------------------------
+
+SampleCache::SampleCache(double volume_m3, double packing_fraction)
+    : volume_m3_(volume_m3), packing_fraction_(packing_fraction) {}
+
+Status SampleCache::Deposit(std::uint32_t rock_id, double solid_volume_m3) {
+  const double bulk = BulkVolumeM3(solid_volume_m3);
+  if (used_m3_ + bulk > volume_m3_) {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf),
+                  "the cache is full: sample %u needs %.0f cm^3, %.0f of %.0f cm^3 are free",
+                  rock_id, bulk * 1e6, (volume_m3_ - used_m3_) * 1e6, volume_m3_ * 1e6);
+    return Status::Error(buf);
+  }
+  used_m3_ += bulk;
+  ids_.push_back(rock_id);
+  return Status::Ok();
+}
+
+double ExcavationMap::LoweringM(double x, double y) const {
+  const auto it = lowering_m_.find(Key(std::lround(std::floor(x / cell_m_)), std::lround(std::floor(y / cell_m_))));
+  return it == lowering_m_.end() ? 0.0 : it->second;
+}
+
+double ExcavationMap::Cut(const SimWorld& world, double x, double y, double radius, double z) {
+  double removed = 0.0;
+  const long c0 = std::lround(std::floor((x - radius) / cell_m_));
+  const long c1 = std::lround(std::floor((x + radius) / cell_m_));
+  const long r0 = std::lround(std::floor((y - radius) / cell_m_));
+  const long r1 = std::lround(std::floor((y + radius) / cell_m_));
+  for (long iy = r0; iy <= r1; ++iy) {
+    for (long ix = c0; ix <= c1; ++ix) {
+      const double cx = (ix + 0.5) * cell_m_, cy = (iy + 0.5) * cell_m_;
+      if (std::hypot(cx - x, cy - y) > radius) continue;
+      double& lowering = lowering_m_[Key(ix, iy)];
+      const double surface = world.GroundHeight(cx, cy) - lowering;
+      if (z >= surface) continue;
+      removed += (surface - z) * cell_m_ * cell_m_;
+      lowering += surface - z;
+    }
+  }
+  removed_m3_ += removed;
+  return removed;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+SimArm::SimArm(SimWorld* world, SimClock* clock, RoverPoseProvider T_world_rover,
+               const proto::SimArmOptions& options)
+    : world_(world), clock_(clock), T_world_rover_(std::move(T_world_rover)), options_(options),
+      excavation_(options.excavation_cell_m()),
+      cache_(options.cache_volume_m3(), options.cache_packing_fraction()),
+      noise_rng_(options.seed() ^ 0x6a09e667f3bcc909ull),
+      image_rng_(options.seed() ^ 0xbb67ae8584caa73bull) {
+  T_rover_arm0_ = Eigen::Translation3d(options_.mount_x_m(), options_.mount_y_m(), options_.mount_z_m()) *
+                  Eigen::AngleAxisd(DegToRad(options_.mount_yaw_deg()), Eigen::Vector3d::UnitZ());
+  std::mt19937_64 rng(options_.seed());
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int i = 0; i < kArmJoints; ++i) {
+    const auto& j = options_.joints(i);
+    offset_rad_[i] = DegToRad(options_.encoder_offset_max_deg()) * unit(rng);
+    home_center_rad_[i] = DegToRad(j.home_deg() + options_.home_window_bias_max_deg() * unit(rng));
+    q_true_[i] = DegToRad(j.home_deg());
+  }
+}
+
+JointAngles SimArm::Encoder(const JointAngles& q) const {
+  JointAngles e;
+  for (int i = 0; i < kArmJoints; ++i) e[i] = q[i] + offset_rad_[i];
+  return e;
+}
+
+JointAngles SimArm::ReadJoints() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return Encoder(q_true_);
+}
+
+JointAngles SimArm::TrueJoints() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return q_true_;
+}
+
+JointAngles SimArm::EncoderOffsetsRad() const { return offset_rad_; }
+
+void SimArm::Stop() { stop_generation_.fetch_add(1); }
+
+Eigen::Isometry3d SimArm::T_world_arm0() const { return T_world_rover_() * T_rover_arm0_; }
+
+ToolPose SimArm::ToolInWorld(ArmTool tool) const {
+  const Eigen::Isometry3d t = T_world_arm0();
+  const ToolPose local = kinematics_.Tool(tool, TrueJoints());
+  return {t * local.position_m, t.linear() * local.pointing};
+}
+
+Eigen::Vector3d SimArm::TipForceWorldN() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return force_world_n_;
+}
+
+std::array<double, kArmJoints> SimArm::JointTorquesNm() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return torque_nm_;
+}
+
+double SimArm::SoilSurfaceZ(double x, double y) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return world_->GroundHeight(x, y) - excavation_.LoweringM(x, y);
+}
+
+double SimArm::ExcavatedVolumeM3() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return excavation_.removed_m3();
+}
+
+SampleCache SimArm::cache() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return cache_;
+}
+
+std::optional<std::uint32_t> SimArm::HeldSampleId() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!held_) return std::nullopt;
+  return held_->id;
+}
+
+std::vector<std::uint32_t> SimArm::DroppedSampleIds() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return dropped_;
+}
+
+bool SimArm::abrader_on() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return abrader_on_;
+}
+
+std::vector<std::uint32_t> SimArm::AbradedRockIds() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return abraded_;
+}
+
+std::array<double, 2> SimArm::ReadMicrostrain() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::normal_distribution<double> noise(0.0, options_.strain_noise_microstrain());
+  const double limit = options_.strain_limit_microstrain();
+  const double link2 = options_.link2_microstrain_per_n_m() * torque_nm_[1] + noise(noise_rng_);
+  const double link3 = options_.link3_microstrain_per_n_m() * torque_nm_[2] + noise(noise_rng_);
+  return {std::clamp(link2, -limit, limit), std::clamp(link3, -limit, limit)};
+}
+
+std::array<bool, kArmJoints> SimArm::ReadHomeSensors() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::array<bool, kArmJoints> on{};
+  for (int i = 0; i < kArmJoints; ++i) {
+    on[i] = std::abs(q_true_[i] - home_center_rad_[i]) <=
+            0.5 * DegToRad(options_.joints(i).home_window_deg());
+  }
+  return on;
+}
+
+Eigen::Vector3d SimArm::PointInFrame4(const Probe& probe, double theta5) const {
+  if (probe.is_wrist) return Eigen::Vector3d::Zero();
+  return kinematics_.ToolInFrame4(probe.tool, theta5).position_m;
+}
+
+std::array<double, kArmJoints> SimArm::Torques(const JointAngles& q, const Eigen::Vector3d& p4,
+                                               bool jaw_point, const Eigen::Vector3d& f_arm0) const {
+  const Eigen::Matrix<double, 3, 5> j = jaw_point ? kinematics_.PositionJacobian(ArmTool::kGripperScoop, q)
+                                                  : kinematics_.PointJacobian(q, p4);
+  const Eigen::Matrix<double, 5, 1> tau = j.transpose() * f_arm0;
+  std::array<double, kArmJoints> out{};
+  for (int i = 0; i < kArmJoints; ++i) out[i] = tau(i);
+  return out;
+}
+
+SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next,
+                                 const Eigen::Isometry3d& T_world_arm0) const {
+  static const Probe kProbes[] = {{ArmTool::kGripperScoop, false},
+                                  {ArmTool::kAbrader, false},
+                                  {ArmTool::kMicroCamera, false},
+                                  {ArmTool::kGripperScoop, true}};
+  const auto t_now = kinematics_.FrameTransforms(q);
+  const auto t_next = kinematics_.FrameTransforms(q_next);
+  const Eigen::Matrix3d R_arm0_world = T_world_arm0.linear().transpose();
+  const double stall = options_.max_joint_torque_n_m();
+  auto max_abs = [](const std::array<double, kArmJoints>& t) {
+    double m = 0.0;
+    for (double v : t) m = std::max(m, std::abs(v));
+    return m;
+  };
+  Contact c;
+  for (const Probe& probe : kProbes) {
+    const bool jaw_point = probe.tool == ArmTool::kGripperScoop && !probe.is_wrist;
+    const Eigen::Vector3d p4_next = PointInFrame4(probe, q_next[4]);
+    const Eigen::Vector3d p_now = T_world_arm0 * (t_now[4] * PointInFrame4(probe, q[4]));
+    const Eigen::Vector3d p_next = T_world_arm0 * (t_next[4] * p4_next);
+    const Eigen::Vector3d disp = p_next - p_now;
+    const Eigen::Vector3d dir = disp.norm() > 1e-12 ? Eigen::Vector3d(disp.normalized())
+                                                    : Eigen::Vector3d(-Eigen::Vector3d::UnitZ());
+    const std::string name = probe.is_wrist ? std::string("wrist") : ToolName(probe.tool);
+    // A rigid contact: the motors push until one stalls, the load along -dir on the probe.
+    auto stall_against = [&](const std::string& what) {
+      const Eigen::Vector3d unit_arm0 = R_arm0_world * (-dir);
+      const auto tau_unit = Torques(q, p4_next, jaw_point, unit_arm0);
+      const double m = max_abs(tau_unit);
+      const double f = m > stall / kMaxPushN ? stall / m : kMaxPushN;
+      c.blocked = true;
+      c.why = "the " + name + " stalled against " + what;
+      c.force_world_n = -dir * f;
+      for (int i = 0; i < kArmJoints; ++i) c.torque_nm[i] = f * tau_unit[i];
+    };
+    for (const RockModel* rock : world_->RocksNear(p_next.x(), p_next.y(), 0.0)) {
+      const double f_next = Implicit(*rock, p_next);
+      if (f_next < 1.0 && f_next < Implicit(*rock, p_now) - 1e-12) {
+        stall_against("rock " + std::to_string(rock->id));
+        return c;
+      }
+    }
+    const double surface_next =
+        world_->GroundHeight(p_next.x(), p_next.y()) - excavation_.LoweringM(p_next.x(), p_next.y());
+    if (!jaw_point) {
+      if (p_next.z() < surface_next && p_next.z() < p_now.z()) {
+        stall_against("the ground");
+        return c;
+      }
+      continue;
+    }
+    // The scoop in soil: the soil around it, a scoop width out, sets how deep it is buried.
+    double depth = 0.0;
+    constexpr int kRing = 8;
+    for (int k = 0; k < kRing; ++k) {
+      const double a = 2.0 * kPi * k / kRing;
+      const double x = p_next.x() + options_.scoop_width_m() * std::cos(a);
+      const double y = p_next.y() + options_.scoop_width_m() * std::sin(a);
+      const double surface = world_->GroundHeight(x, y) - excavation_.LoweringM(x, y);
+      depth += std::max(0.0, surface - p_next.z()) / kRing;
+    }
+    // In air inside its own cut (above the floor it left), the scoop feels nothing.
+    if (depth <= 0.0 || p_next.z() > surface_next + 1e-3) continue;
+    const double hardness = 1.0 - world_->Softness(p_next.x(), p_next.y());
+    const double magnitude =
+        depth * (options_.soil_resistance_base_n_per_m() + options_.soil_resistance_hardness_n_per_m() * hardness);
+    const Eigen::Vector3d force = -dir * magnitude;
+    auto tau = Torques(q_next, p4_next, jaw_point, R_arm0_world * force);
+    const double m = max_abs(tau);
+    if (m > stall) {
+      const double scale = stall / m;
+      c.blocked = true;
+      c.why = "the scoop stalled in the soil";
+      c.force_world_n = force * scale;
+      for (int i = 0; i < kArmJoints; ++i) c.torque_nm[i] = tau[i] * scale;
+      return c;
+    }
+    c.force_world_n += force;
+    for (int i = 0; i < kArmJoints; ++i) c.torque_nm[i] += tau[i];
+  }
+  return c;
+}
+
+ArmMotionResult SimArm::MoveTo(const JointAngles& target_rad) {
+  JointAngles target{};
+  std::string limit_fault;
+  for (int i = 0; i < kArmJoints; ++i) {
+    if (!Finite(target_rad[i])) {
+      ArmMotionResult r;
+      r.reached = ReadJoints();
+      r.fault = "joint " + std::to_string(i + 1) + ": target is not a number";
+      return r;
+    }
+    const auto& j = options_.joints(i);
+    const double lo = DegToRad(j.min_deg()), hi = DegToRad(j.max_deg());
+    target[i] = target_rad[i] - offset_rad_[i];
+    if (target[i] < lo || target[i] > hi) {
+      if (limit_fault.empty()) {
+        limit_fault = "joint " + std::to_string(i + 1) + " stopped at its limit (" + Deg(lo) + " to " +
+                      Deg(hi) + " deg)";
+      }
+      target[i] = std::clamp(target[i], lo, hi);
+    }
+  }
+  return MoveTrue(target, limit_fault);
+}
+
+ArmMotionResult SimArm::MoveTrue(JointAngles target, const std::string& limit_fault) {
+  const unsigned generation = stop_generation_.load();
+  std::lock_guard<std::mutex> motion_lock(motion_mutex_);
+  return MoveLocked(target, limit_fault, generation);
+}
+
+ArmMotionResult SimArm::MoveLocked(JointAngles target, const std::string& limit_fault,
+                                   unsigned generation) {
+  ArmMotionResult result;
+  const Eigen::Isometry3d T_world_arm0 = this->T_world_arm0();
+  const double pace = clock_->real_time_factor();
+  const double dt = options_.step_s();
+  while (true) {
+    if (stop_generation_.load() != generation) {
+      result.stopped = true;
+      break;
+    }
+    JointAngles q, q_next;
+    double jaw_floor;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      q = q_true_;
+      jaw_floor = held_ ? jaw_floor_rad_ : -1e9;
+    }
+    // Coordinated: a straight line in joint space, the slowest joint at its speed limit, so
+    // small moves keep the tool on a nearly straight path.
+    JointAngles remaining{};
+    double time_left = 0.0;
+    for (int i = 0; i < kArmJoints; ++i) {
+      const double goal = i == 4 ? std::max(target[i], jaw_floor) : target[i];
+      remaining[i] = goal - q[i];
+      time_left = std::max(time_left, std::abs(remaining[i]) / DegToRad(options_.joints(i).max_speed_deg_per_s()));
+    }
+    if (time_left < 1e-9) break;  // there
+    const double step_time = std::min(dt, time_left);
+    for (int i = 0; i < kArmJoints; ++i) q_next[i] = q[i] + remaining[i] * (step_time / time_left);
+    const Contact contact = Evaluate(q, q_next, T_world_arm0);
+    std::lock_guard<std::mutex> lock(mutex_);
+    force_world_n_ = contact.force_world_n;
+    torque_nm_ = contact.torque_nm;
+    if (contact.blocked) {
+      result.fault = contact.why;
+      break;
+    }
+    q_true_ = q_next;
+    // The scoop cuts the soil it passes through.
+    const Eigen::Vector3d tip =
+        T_world_arm0 * kinematics_.Tool(ArmTool::kGripperScoop, q_next).position_m;
+    const double surface = world_->GroundHeight(tip.x(), tip.y()) - excavation_.LoweringM(tip.x(), tip.y());
+    if (tip.z() < surface) excavation_.Cut(*world_, tip.x(), tip.y(), 0.5 * options_.scoop_width_m(), tip.z());
+    if (pace > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(step_time / pace));
+    clock_->Advance(step_time);
+  }
+  result.reached = ReadJoints();
+  if (result.fault.empty() && !result.stopped) result.fault = limit_fault;
+  return result;
+}
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> SimArm::MouthWorld(const JointAngles& q) const {
+  const Eigen::Isometry3d t = T_world_arm0() * kinematics_.FrameTransforms(q)[4];
+  const auto& c = kinematics_.constants();
+  return {t * Eigen::Vector3d(c.a4_m, 0, 0), t * Eigen::Vector3d(c.a4_m + c.l5_m, 0, 0)};
+}
+
+Status SimArm::SetGripperOpen(bool open) {
+  const unsigned generation = stop_generation_.load();
+  // Held for the whole of it: a grasp changes the world, which a move reads.
+  std::lock_guard<std::mutex> motion_lock(motion_mutex_);
+  JointAngles target = TrueJoints();
+  const double l5 = kinematics_.constants().l5_m;
+  if (!open) {
+    // A sample lying in the open mouth is caught as the jaw closes.
+    const auto [base, tip] = MouthWorld(target);
+    const Eigen::Vector3d middle = 0.5 * (base + tip);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!held_) {
+      for (const RockModel* rock : world_->RocksNear(middle.x(), middle.y(), 0.5 * l5)) {
+        const double radius = rock->footprint_radius_m();
+        if (!rock->sample || 2.0 * radius > options_.max_sample_diameter_m()) continue;
+        if (DistanceToSegment(rock->center_m, base, tip) > radius + options_.grasp_tolerance_m()) continue;
+        const double needed = std::asin(std::min(1.0, 2.0 * radius / l5));
+        if (target[4] < needed) continue;  // the jaw was not open wide enough to take it in
+        held_ = *rock;
+        jaw_floor_rad_ = 0.9 * needed;
+        world_->RemoveRock(rock->id);
+        break;
+      }
+    }
+    target[4] = DegToRad(options_.gripper_closed_deg());
+  } else {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (held_) {
+      const auto [base, tip] = MouthWorld(target);
+      const Eigen::Vector3d middle_rover = T_world_rover_().inverse() * (0.5 * (base + tip));
+      const bool over_cache =
+          std::hypot(middle_rover.x() - options_.cache_x_m(), middle_rover.y() - options_.cache_y_m()) <=
+              options_.cache_radius_m() &&
+          middle_rover.z() >= options_.cache_z_m() &&
+          middle_rover.z() <= options_.cache_z_m() + kCacheMouthDepthM;
+      if (over_cache) {
+        if (Status s = cache_.Deposit(held_->id, SolidVolumeM3(*held_)); !s.ok()) {
+          return Status::Error("sample kept in the gripper: " + s.message());
+        }
+      } else {
+        dropped_.push_back(held_->id);
+      }
+      held_.reset();
+    }
+    target[4] = DegToRad(options_.gripper_open_deg());
+  }
+  const ArmMotionResult r = MoveLocked(target, "", generation);
+  if (r.stopped) return Status::Error("the gripper was stopped before it finished");
+  if (!r.fault.empty()) return Status::Error(r.fault);
+  return Status::Ok();
+}
+
+Status SimArm::SetAbraderOn(bool on) {
+  const ToolPose face = ToolInWorld(ArmTool::kAbrader);
+  std::lock_guard<std::mutex> lock(mutex_);
+  abrader_on_ = on;
+  if (!on) return Status::Ok();
+  for (const RockModel* rock : world_->RocksNear(face.position_m.x(), face.position_m.y(), kAbrasionReachM)) {
+    const double reach = 1.0 + kAbrasionReachM / std::min({rock->radii_m.x(), rock->radii_m.y(), rock->radii_m.z()});
+    if (Implicit(*rock, face.position_m) <= reach * reach &&
+        std::find(abraded_.begin(), abraded_.end(), rock->id) == abraded_.end()) {
+      abraded_.push_back(rock->id);
+    }
+  }
+  return Status::Ok();
+}
+
+StatusOr<cv::Mat> SimArm::CaptureMicroImage() {
+  const ToolPose cam = ToolInWorld(ArmTool::kMicroCamera);
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto surface_at = [&](double x, double y, std::uint32_t* rock_id) {
+    const double soil = world_->GroundHeight(x, y) - excavation_.LoweringM(x, y);
+    std::uint32_t id = 0;
+    const double top = world_->SurfaceHeight(x, y, &id);
+    if (id != 0 && top > soil) {
+      *rock_id = id;
+      return top;
+    }
+    *rock_id = 0;
+    return soil;
+  };
+  // March along the view until the ray goes under the surface.
+  constexpr double kMarchM = 0.001;
+  std::optional<Eigen::Vector3d> hit;
+  for (double s = 0.0; s <= options_.micro_camera_max_range_m(); s += kMarchM) {
+    const Eigen::Vector3d p = cam.position_m + s * cam.pointing;
+    std::uint32_t id;
+    if (p.z() <= surface_at(p.x(), p.y(), &id)) {
+      hit = p;
+      break;
+    }
+  }
+  if (!hit) {
+    return Status::Error("micro-camera: no surface within " +
+                         std::to_string(options_.micro_camera_max_range_m()) + " m of the lens");
+  }
+  // Image axes across the view; the patch is the surface under a square centred on the hit.
+  Eigen::Vector3d u = cam.pointing.cross(Eigen::Vector3d::UnitZ());
+  if (u.norm() < 1e-6) u = cam.pointing.cross(Eigen::Vector3d::UnitX());
+  u.normalize();
+  const Eigen::Vector3d v = cam.pointing.cross(u).normalized();
+  const int n = static_cast<int>(options_.micro_image_size_px());
+  const double field = options_.micro_image_field_m();
+  const Eigen::Vector3d sun = world_->SunDirection();
+  const std::uint64_t soil_seed = world_->spec().random().seed() * 0x2545f4914f6cdd1dull + 17;
+  std::normal_distribution<double> sensor(0.0, 2.0);
+  cv::Mat image(n, n, CV_8UC3);
+  for (int row = 0; row < n; ++row) {
+    for (int col = 0; col < n; ++col) {
+      const Eigen::Vector3d p = *hit + ((col + 0.5) / n - 0.5) * field * u + ((row + 0.5) / n - 0.5) * field * v;
+      std::uint32_t id = 0;
+      const double z = surface_at(p.x(), p.y(), &id);
+      double albedo, grain;
+      Eigen::Vector3d normal;
+      Eigen::Vector3d tint;  // B, G, R
+      if (const RockModel* rock = id ? world_->FindRock(id) : nullptr) {
+        grain = 0.55 * ValueNoise(p.x(), p.y(), rock->texture_scale_m, rock->texture_seed) +
+                0.45 * ValueNoise(p.x(), p.y(), 0.25 * rock->texture_scale_m, rock->texture_seed + 1);
+        albedo = rock->albedo;
+        normal = rock->NormalAt({p.x(), p.y(), z});
+        tint = {0.80, 0.86, 1.0};
+      } else {
+        grain = 0.5 * ValueNoise(p.x(), p.y(), 0.0015, soil_seed) + 0.5 * ValueNoise(p.x(), p.y(), 0.0004, soil_seed + 1);
+        albedo = world_->soil_albedo() * (excavation_.LoweringM(p.x(), p.y()) > 0.002 ? 0.8 : 1.0);
+        normal = world_->GroundNormal(p.x(), p.y());
+        tint = {0.55, 0.72, 1.0};
+      }
+      const double light = 0.35 + 0.65 * std::max(0.0, normal.dot(sun));
+      const double value = 255.0 * albedo * light * (0.6 + 0.8 * grain);
+      auto& px = image.at<cv::Vec3b>(row, col);
+      for (int ch = 0; ch < 3; ++ch) {
+        px[ch] = static_cast<unsigned char>(std::clamp(value * tint[ch] + sensor(image_rng_), 0.0, 255.0));
+      }
+    }
+  }
+  return image;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+SimInstrumentTray::SimInstrumentTray(const SimWorld* world, SimClock* clock,
+                                     RoverPoseProvider T_world_rover, const proto::SimArmOptions& options)
+    : world_(world), clock_(clock), T_world_rover_(std::move(T_world_rover)), options_(options) {}
+
+Eigen::Vector3d SimInstrumentTray::PadInRover(double a) const {
+  return {options_.tray_pivot_x_m() - options_.tray_link_m() * std::cos(a), 0.0,
+          options_.tray_pivot_z_m() - options_.tray_link_m() * std::sin(a)};
+}
+
+double SimInstrumentTray::AngleRad() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return angle_rad_;
+}
+
+std::optional<std::uint32_t> SimInstrumentTray::ContactId() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return contact_;
+}
+
+double SimInstrumentTray::Clearance(double a, const Eigen::Isometry3d& T_world_rover,
+                                    std::uint32_t* what) const {
+  const Eigen::Vector3d pad = T_world_rover * PadInRover(a);
+  double highest = -std::numeric_limits<double>::infinity();
+  constexpr int kRim = 6;
+  for (int k = 0; k <= kRim; ++k) {
+    double x = pad.x(), y = pad.y();
+    if (k > 0) {
+      const double b = 2.0 * kPi * k / kRim;
+      x += options_.tray_pad_radius_m() * std::cos(b);
+      y += options_.tray_pad_radius_m() * std::sin(b);
+    }
+    std::uint32_t id = 0;
+    const double z = world_->SurfaceHeight(x, y, &id);
+    if (z > highest) {
+      highest = z;
+      *what = id;
+    }
+  }
+  return pad.z() - highest;
+}
+
+StatusOr<bool> SimInstrumentTray::MoveTo(double angle_rad) {
+  const double max = DegToRad(options_.tray_max_deg());
+  if (!Finite(angle_rad) || angle_rad < 0.0 || angle_rad > max) {
+    return Status::Error("instrument tray: angle must be in [0, " + Deg(max) + "] deg");
+  }
+  const Eigen::Isometry3d T = T_world_rover_();
+  const double speed = DegToRad(options_.tray_speed_deg_per_s());
+  const double dt = 0.05;
+  const double pace = clock_->real_time_factor();
+  double a = AngleRad();
+  std::uint32_t what = 0;
+  double clearance = Clearance(a, T, &what);
+  bool pressed = false;
+  while (std::abs(angle_rad - a) > 1e-12 && !pressed) {
+    double next = a + std::clamp(angle_rad - a, -speed * dt, speed * dt);
+    std::uint32_t next_what = 0;
+    double next_clearance = Clearance(next, T, &next_what);
+    if (next_clearance < 0.0 && next_clearance < clearance) {
+      // It would press into the surface: close in on the contact and stop there.
+      double lo = a, hi = next;
+      for (int k = 0; k < 12; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        std::uint32_t mid_what = 0;
+        (Clearance(mid, T, &mid_what) < 0.0 ? hi : lo) = mid;
+      }
+      next = lo;
+      next_clearance = Clearance(next, T, &next_what);
+      Clearance(hi, T, &next_what);  // what it touches
+      pressed = true;
+    }
+    const double step_time = std::abs(next - a) / speed;
+    if (pace > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(step_time / pace));
+    clock_->Advance(step_time);
+    a = next;
+    clearance = next_clearance;
+    what = next_what;
+    std::lock_guard<std::mutex> lock(mutex_);
+    angle_rad_ = a;
+  }
+  const bool touching = pressed || clearance <= 0.0;
+  std::lock_guard<std::mutex> lock(mutex_);
+  contact_ = touching ? std::optional<std::uint32_t>(what) : std::nullopt;
+  return touching;
+}
+
+}  // namespace rover
