@@ -802,7 +802,7 @@ StatusOr<bool> SimInstrumentTray::MoveTo(double angle_rad) {
   }
   const Eigen::Isometry3d T = T_world_rover_();
   const double speed = DegToRad(options_.tray_speed_deg_per_s());
-  const double dt = 0.05;
+  const double dt = options_.step_s();
   const double pace = clock_->real_time_factor();
   double a = AngleRad();
   std::uint32_t what = 0;
@@ -822,7 +822,7 @@ StatusOr<bool> SimInstrumentTray::MoveTo(double angle_rad) {
       }
       next = lo;
       next_clearance = Clearance(next, T, &next_what);
-      Clearance(hi, T, &next_what);  // what it touches
+      (void)Clearance(hi, T, &next_what);  // what it touches
       pressed = true;
     }
     const double step_time = std::abs(next - a) / speed;

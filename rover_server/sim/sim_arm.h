@@ -104,8 +104,13 @@ class ExcavationMap {
 // torques tau = J^T F (J the tool point's positional Jacobian), tau_2 and tau_3 being the bending
 // moments about the pitch axes at the links' roots, times a gain, plus noise, saturated.
 //
-// Closing the gripper-scoop on a sample rock lying in its mouth collects it (the rock leaves the
-// SimWorld); opening it with the scoop over the cache deposits it, unless the cache is full.
+// Closing the gripper-scoop collects a sample rock lying in its mouth: within grasp_tolerance_m
+// of the line from the end effector's centre to the closed jaw tip, small enough, and with the
+// jaw open wide enough to have taken it in. The rock leaves the SimWorld. Opening the jaw with
+// the mouth over the cache's opening deposits it, unless the cache is full: then the jaw stays
+// shut on it and the call fails with the reason. Opening anywhere else drops it (see
+// DroppedSampleIds). Only the open jaw's tip is a contact point of the scoop; the mouth line may
+// pass into soil and around a sample, as a clamshell's does.
 //
 // Not modelled: the arm hitting the rover's own body, gravity sag of the links, and the arm
 // blocking the drive (the drive's footprint does not include it).

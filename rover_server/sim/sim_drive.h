@@ -45,6 +45,9 @@ struct SimDriveStats {
 // DriveResult reports odometry, commanded rate x time run, not the truth: the gap is what the
 // estimator must close. TruePose() is the truth.
 //
+// Not modelled: slope-dependent slip and sinkage, the body's 3D attitude (the body model's
+// PoseOnTerrain gives it from the planar pose), and the arm: the footprint is body and wheels.
+//
 // Deterministic: the same seed, world, start and sequence of calls give the same poses. Motions
 // integrate in steps of at most options.step_s simulated seconds, check Stop() between steps, and
 // wait on the wall clock when the SimClock's real-time factor is positive.
