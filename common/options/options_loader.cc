@@ -46,13 +46,17 @@ Status MergeTextProtoFile(const std::string& path, google::protobuf::Message* me
   google::protobuf::TextFormat::Parser parser;
   CollectingErrors errors(path);
   parser.RecordErrorsTo(&errors);
-  std::unique_ptr<google::protobuf::Message> layer(message->New());
-  if (!parser.ParseFromString(text.str(), layer.get())) {
+  // The text is merged into a copy field by field as written, so a later file can set a field
+  // back to zero (Message::MergeFrom of a parsed layer would skip proto3 zeros). The copy keeps
+  // the message untouched when the file fails half-way.
+  std::unique_ptr<google::protobuf::Message> merged(message->New());
+  merged->CopyFrom(*message);
+  if (!parser.MergeFromString(text.str(), merged.get())) {
     return Status::Error(errors.first().empty() ? path + ": not a valid " +
                                                       message->GetTypeName() + " text file"
                                                 : errors.first());
   }
-  message->MergeFrom(*layer);
+  message->CopyFrom(*merged);
   return Status::Ok();
 }
 

@@ -40,6 +40,15 @@ TEST_F(OptionsLoaderTest, LaterFilesOverrideEarlierOnesFieldByField) {
   EXPECT_DOUBLE_EQ(config.drive().increment_m(), 0.1);
 }
 
+TEST_F(OptionsLoaderTest, ALaterFileCanSetAFieldBackToZero) {
+  Write("a.textproto", "sim { real_time_factor: 10 } server { stop_on_commander_link_loss: true }");
+  const std::string extra = Write("zero.cfg", "sim { real_time_factor: 0 } server { stop_on_commander_link_loss: false }");
+  proto::RoverConfig config;
+  ASSERT_TRUE(LoadLayeredOptions(dir_.string(), {extra}, &config).ok());
+  EXPECT_EQ(config.sim().real_time_factor(), 0.0);
+  EXPECT_FALSE(config.server().stop_on_commander_link_loss());
+}
+
 TEST_F(OptionsLoaderTest, ErrorNamesTheFileLineAndColumn) {
   const std::string path = Write("bad.textproto", "server {\n  no_such_field: 3\n}\n");
   proto::RoverConfig config;
