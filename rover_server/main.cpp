@@ -2,6 +2,7 @@
 // autonomy and the server, and runs until SIGINT or SIGTERM.
 #include <chrono>
 #include <csignal>
+#include <filesystem>
 #include <functional>
 #include <cstdio>
 #include <iostream>
@@ -22,9 +23,8 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
-#include "rover_server/sim/kinematic_drive.h"
-#include "rover_server/sim/sim_clock.h"
 #include "rover_server/sim/sim_options.h"
+#include "rover_server/sim/sim_rover.h"
 
 namespace {
 
@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   std::string log_level = "info";
   double real_time_factor = -1.0;
   long long seed = -1;
+  std::string world_file;
   app.add_option("--bind", bind_address,
                  "address to listen on; the default listens on this machine only")
       ->capture_default_str();
@@ -63,9 +64,19 @@ int main(int argc, char** argv) {
   app.add_option("--real-time", real_time_factor,
                  "simulated-time pace: 0 = as fast as possible, 1 = wall clock (overrides config)")
       ->check(CLI::Range(0.0, 1000.0));
-  app.add_option("--seed", seed, "simulator seed (overrides config)")->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "seed of the simulator's noise: drive slip, arm, cameras (overrides config)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--world", world_file, "World text file of the simulated yard (overrides config)")
+      ->check(CLI::ExistingFile);
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // a tool's own result, already reported
+  } catch (const CLI::ParseError& e) {
+    // --help exits 0; any usage error exits 2 (CLI11's own codes are not ours).
+    return app.exit(e) == 0 ? 0 : 2;
+  }
 
   // Logs go to stderr: stdout carries only the 'listening on' line scripts wait for.
   spdlog::set_default_logger(spdlog::stderr_color_mt("rover_server"));
@@ -79,21 +90,23 @@ int main(int argc, char** argv) {
   }
   if (real_time_factor >= 0.0) config.mutable_sim()->set_real_time_factor(real_time_factor);
   if (seed >= 0) config.mutable_sim()->set_seed(static_cast<std::uint64_t>(seed));
+  if (!world_file.empty()) {
+    config.mutable_sim()->set_world_file(std::filesystem::absolute(world_file).string());
+  }
   if (auto s = ValidateConfig(config); !s.ok()) {
     std::cerr << "rover_server: invalid configuration: " << s.message() << "\n";
     return kExitConfig;
   }
 
-  // Hardware: the simulated rover.
-  const auto& sim = config.sim();
-  rover::SimClock clock(sim.real_time_factor());
-  const rover::Pose2 start{sim.start_x_m(), sim.start_y_m(), rover::DegToRad(sim.start_yaw_deg())};
-  rover::KinematicDrive drive(&clock, sim.forward_speed_m_per_s(),
-                              rover::DegToRad(sim.turn_rate_deg_per_s()), start);
-  rover::RoverHardware hardware;
-  hardware.clock = &clock;
-  hardware.drive = &drive;
-  hardware.ground_truth = &drive;
+  // Hardware: the simulated Mars yard.
+  auto sim = rover::SimRover::Create(config, rover::DefaultDeployDir());
+  if (!sim.ok()) {
+    std::cerr << "rover_server: cannot build the simulated yard: " << sim.status().message() << "\n";
+    return kExitConfig;
+  }
+  rover::SimRover& yard = **sim;
+  rover::RoverHardware& hardware = yard.hardware();
+  const rover::Pose2 start = yard.start_pose();
 
   // Autonomy and server.
   rover::RoverStateStore state(start);
@@ -128,8 +141,9 @@ int main(int argc, char** argv) {
 
   std::printf("listening on %s:%u\n", bind_address.c_str(), static_cast<unsigned>(server.port()));
   std::fflush(stdout);
-  spdlog::info("rover_server ready on {}:{} (simulated rover, real-time factor {})", bind_address,
-               server.port(), sim.real_time_factor());
+  spdlog::info("rover_server ready on {}:{}: simulated rover in '{}' ({}), seed {}, real-time factor {}",
+               bind_address, server.port(), yard.world().spec().name(), yard.world_path(), config.sim().seed(),
+               config.sim().real_time_factor());
 
   std::vector<std::thread> threads;
   const unsigned extra = std::max(1u, std::thread::hardware_concurrency()) - 1;

@@ -25,7 +25,14 @@ int main(int argc, char** argv) {
 
   rover::AddStereoCommand(app);
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // a tool's own result, already reported
+  } catch (const CLI::ParseError& e) {
+    // --help exits 0; any usage error exits 2 (CLI11's own codes are not ours).
+    return app.exit(e) == 0 ? 0 : 2;
+  }
 
   if (check->parsed()) {
     rover::proto::RoverConfig config;

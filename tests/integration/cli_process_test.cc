@@ -1,5 +1,6 @@
 // The real binaries: rover_server announces its port, rover_cli drives it, exit codes and JSON
 // mean what --help says, and SIGTERM shuts the server down cleanly.
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -17,11 +18,19 @@ using testing::RunProcess;
 
 const std::string kBin = ROVER_BIN_DIR;
 
+// The number that follows `key` in `text` (NaN when absent): enough JSON for these tests.
+double NumberAfter(const std::string& text, const std::string& key) {
+  const auto at = text.find(key);
+  return at == std::string::npos ? std::nan("") : std::strtod(text.c_str() + at + key.size(), nullptr);
+}
+
 class CliProcessTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // The flat test yard: the rover starts at (0.5, 3.0) facing east with nothing to hit.
     server_ = std::make_unique<ChildProcess>(std::vector<std::string>{
-        kBin + "/rover_server", "--port", "0", "--log-level", "warn"});
+        kBin + "/rover_server", "--port", "0", "--log-level", "warn", "--world",
+        std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"});
     const std::string line = server_->WaitForLine("listening on", 10.0);
     ASSERT_FALSE(line.empty()) << "rover_server did not announce its port";
     port_ = std::to_string(testing::PortFromListeningLine(line));
@@ -58,9 +67,13 @@ TEST_F(CliProcessTest, DriveAndRotateCompleteAndMoveThePose) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   r = Cli({"--json", "status"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  // Default start (0.5, 3.0, 0 deg), then 0.4 m east.
-  EXPECT_NE(r.out.find("\"x_m\":0.9"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\"odometer_m\":0.4"), std::string::npos) << r.out;
+  // The test yard's start (0.5, 3.0, facing east), then 0.4 m east: the estimate is odometry,
+  // exact; the truth (the simulator's slip) is somewhere short of it.
+  EXPECT_NEAR(NumberAfter(r.out, "\"estimate\":{\"x_m\":"), 0.9, 1e-9) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "\"odometer_m\":"), 0.4, 1e-9) << r.out;
+  const double truth_x = NumberAfter(r.out, "\"ground_truth\":{\"x_m\":");
+  EXPECT_GT(truth_x, 0.7);
+  EXPECT_LT(truth_x, 0.91);
 }
 
 TEST_F(CliProcessTest, JsonOutputCarriesTheFinalAck) {

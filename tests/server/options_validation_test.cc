@@ -26,8 +26,8 @@ TEST(OptionsValidationTest, NonsenseIsRejectedNamingTheField) {
   config.mutable_drive()->set_increment_m(-1);
   EXPECT_NE(ValidateDriveOptions(config.drive()).message().find("increment_m"), std::string::npos);
   config = testing::TestConfig();
-  config.mutable_sim()->set_forward_speed_m_per_s(0);
-  EXPECT_NE(ValidateSimOptions(config.sim()).message().find("forward_speed"), std::string::npos);
+  config.mutable_sim()->set_real_time_factor(-1);
+  EXPECT_NE(ValidateSimOptions(config.sim()).message().find("real_time_factor"), std::string::npos);
 }
 
 }  // namespace

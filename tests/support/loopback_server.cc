@@ -16,21 +16,20 @@ proto::RoverConfig TestConfig() {
   config.mutable_server()->set_heartbeats_until_lost(3);
   config.mutable_server()->set_telemetry_period_s(0.05);
   config.mutable_server()->set_hello_timeout_s(2.0);
+  config.mutable_sim()->set_world_file(TestWorldPath());
+  config.mutable_sim()->set_ideal_drive(true);
   return config;
 }
 
+std::string TestWorldPath() { return std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"; }
+
 LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t port) : config_(config) {
   spdlog::set_level(spdlog::level::warn);
-  const auto& sim = config_.sim();
-  clock_ = std::make_unique<SimClock>(sim.real_time_factor());
-  const Pose2 start{sim.start_x_m(), sim.start_y_m(), DegToRad(sim.start_yaw_deg())};
-  drive_ = std::make_unique<KinematicDrive>(clock_.get(), sim.forward_speed_m_per_s(),
-                                            DegToRad(sim.turn_rate_deg_per_s()), start);
-  hardware_.clock = clock_.get();
-  hardware_.drive = drive_.get();
-  hardware_.ground_truth = drive_.get();
-  state_ = std::make_unique<RoverStateStore>(start);
-  server_ = std::make_unique<RoverServer>(io_, config_, &hardware_, state_.get());
+  auto sim = SimRover::Create(config_, std::string(ROVER_SOURCE_DIR) + "/deploy");
+  if (!sim.ok()) throw std::runtime_error(sim.status().message());
+  sim_ = std::move(sim).value();
+  state_ = std::make_unique<RoverStateStore>(sim_->start_pose());
+  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get());
   const Status listening = server_->Listen("127.0.0.1", port);
   if (!listening.ok()) throw std::runtime_error(listening.message());
   for (int i = 0; i < 2; ++i) threads_.emplace_back([this] { io_.run(); });

@@ -11,16 +11,20 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/server/rover_server.h"
-#include "rover_server/sim/kinematic_drive.h"
-#include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_rover.h"
 
 namespace rover::testing {
 
-// The deploy/config defaults, with quicker heartbeats so link-loss tests finish in seconds.
+// The deploy/config defaults with quicker heartbeats (so link-loss tests finish in seconds), on
+// the flat test yard (tests/data/worlds) with the ideal drive: the rover starts at (0.5, 3.0),
+// facing east, and goes exactly where it is told.
 proto::RoverConfig TestConfig();
 
-// A RoverServer on 127.0.0.1 (port 0 unless told otherwise) over the kinematic simulated drive,
-// running on its own threads for the life of the object.
+// The flat test yard's path.
+std::string TestWorldPath();
+
+// A RoverServer on 127.0.0.1 (port 0 unless told otherwise) over the simulated rover, running on
+// its own threads for the life of the object.
 class LoopbackServer {
  public:
   explicit LoopbackServer(const proto::RoverConfig& config = TestConfig(), std::uint16_t port = 0);
@@ -28,15 +32,13 @@ class LoopbackServer {
 
   std::uint16_t port() const { return server_->port(); }
   RoverServer& server() { return *server_; }
-  KinematicDrive& drive() { return *drive_; }
+  SimRover& sim() { return *sim_; }
   RoverStateStore& state() { return *state_; }
   const proto::RoverConfig& config() const { return config_; }
 
  private:
   proto::RoverConfig config_;
-  std::unique_ptr<SimClock> clock_;
-  std::unique_ptr<KinematicDrive> drive_;
-  RoverHardware hardware_;
+  std::unique_ptr<SimRover> sim_;
   std::unique_ptr<RoverStateStore> state_;
   boost::asio::io_context io_;
   std::unique_ptr<RoverServer> server_;

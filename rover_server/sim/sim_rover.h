@@ -1,0 +1,44 @@
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "common/status/status.h"
+#include "proto/options.pb.h"
+#include "rover_server/hardware/rover_hardware.h"
+#include "rover_server/sim/sim_arm.h"
+#include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_drive.h"
+#include "rover_server/sim/world.h"
+
+namespace rover {
+
+// The simulated Mars yard assembled from a RoverConfig: the world, simulated time, the slipping
+// drive, MicroArm-I with its gauges and home sensors, and the instrument tray, exposed as the
+// hardware the autonomy drives. One place builds it so the server, tests and tools agree.
+class SimRover {
+ public:
+  // `deploy_dir` resolves a relative sim.world_file. Errors name the file and the problem.
+  static StatusOr<std::unique_ptr<SimRover>> Create(const proto::RoverConfig& config, const std::string& deploy_dir);
+
+  RoverHardware& hardware() { return hardware_; }
+  SimWorld& world() { return *world_; }
+  SimClock& clock() { return *clock_; }
+  DriveInterface& drive() { return *drive_; }
+  SimArm& arm() { return *arm_; }
+  Pose2 start_pose() const { return world_->start_pose(); }
+  const std::string& world_path() const { return world_path_; }
+
+ private:
+  SimRover() = default;
+  std::string world_path_;
+  std::unique_ptr<SimWorld> world_;
+  std::unique_ptr<SimClock> clock_;
+  std::unique_ptr<DriveInterface> drive_;
+  GroundTruthInterface* truth_ = nullptr;
+  std::unique_ptr<SimArm> arm_;
+  std::unique_ptr<SimInstrumentTray> tray_;
+  RoverHardware hardware_;
+};
+
+}  // namespace rover
