@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include <emmintrin.h>
+#include <immintrin.h>
 
 #include <opencv2/core.hpp>
 
@@ -314,13 +314,39 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
   }
 }
 
+// Depth 8 in AVX2 by hand: one 8-lane multiply-add per window row and column, the column's sums
+// kept in a register.
+__attribute__((target("avx2")))
+void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
+                              std::size_t stride_r, int window, int span, std::int32_t* table) {
+  __m256i running = _mm256_setzero_si256();
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(table), running);
+  for (int x = 0; x < span; ++x) {
+    __m256i column = _mm256_setzero_si256();
+    const unsigned char* l = left + x;
+    const unsigned char* r = right + x;
+    for (int dy = 0; dy < window; ++dy, l += stride_l, r += stride_r) {
+      const __m256i pixels = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)));
+      column = _mm256_add_epi32(column, _mm256_mullo_epi32(pixels, _mm256_set1_epi32(*l)));
+    }
+    running = _mm256_add_epi32(running, column);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(table + static_cast<std::size_t>(x + 1) * 8), running);
+  }
+}
+
 // Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
 int TableDepth(int depth) { return depth <= 8 ? 8 : depth <= 16 ? 16 : depth; }
 
 void ColumnProductPrefix(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
                          std::size_t stride_r, int window, int span, int table_depth, std::int32_t* table) {
   switch (table_depth) {
-    case 8: ColumnProductPrefixFixed<8>(left, stride_l, right, stride_r, window, span, table); break;
+    case 8:
+      if (__builtin_cpu_supports("avx2")) {
+        ColumnProductPrefix8Avx2(left, stride_l, right, stride_r, window, span, table);
+      } else {
+        ColumnProductPrefixFixed<8>(left, stride_l, right, stride_r, window, span, table);
+      }
+      break;
     case 16: ColumnProductPrefixFixed<16>(left, stride_l, right, stride_r, window, span, table); break;
     default: ColumnProductPrefixAny(left, stride_l, right, stride_r, window, span, table_depth, table); break;
   }
