@@ -14,6 +14,7 @@
 
 #include "common/options/options_loader.h"
 #include "rover_server/perception/terrain_mapper.h"
+#include "rover_server/perception/terrain_mesh.h"
 
 namespace rover {
 namespace {
@@ -69,6 +70,26 @@ bool WriteCloud(const TerrainMap& map, const std::string& path) {
     out << p.p_left_m.x() << ' ' << p.p_left_m.y() << ' ' << p.p_left_m.z() << ' ' << p.score << ' '
         << p.range_sigma_m << '\n';
   }
+  return static_cast<bool>(out);
+}
+
+// PLY mesh: vertices in the left camera frame (metres) when the map is metric, else in
+// (column, row, disparity) so the surface is still viewable.
+bool WriteMesh(const TerrainMap& map, const TerrainMesh& mesh, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) return false;
+  out << "ply\nformat ascii 1.0\ncomment rover_lab stereo: Delaunay in the image plane, long edges cut\n"
+      << "element vertex " << mesh.vertices.size() << "\nproperty float x\nproperty float y\nproperty float z\n"
+      << "element face " << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int index : mesh.vertices) {
+    const TerrainPoint& p = map.points[index];
+    if (p.has_xyz) {
+      out << p.p_left_m.x() << ' ' << p.p_left_m.y() << ' ' << p.p_left_m.z() << '\n';
+    } else {
+      out << p.u << ' ' << p.v << ' ' << p.disparity() << '\n';
+    }
+  }
+  for (const auto& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
   return static_cast<bool>(out);
 }
 
@@ -152,6 +173,9 @@ int Run(const StereoArgs& args) {
   }
   if (!args.cloud_out.empty() && !WriteCloud(*map, args.cloud_out)) {
     return std::cerr << "rover_lab stereo: cannot write " << args.cloud_out << "\n", kExitUsage;
+  }
+  if (!args.mesh_out.empty() && !WriteMesh(*map, BuildTerrainMesh(*map), args.mesh_out)) {
+    return std::cerr << "rover_lab stereo: cannot write " << args.mesh_out << "\n", kExitUsage;
   }
 
   TruthReport truth;
