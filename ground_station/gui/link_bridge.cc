@@ -3,6 +3,8 @@
 #include <QMetaObject>
 #include <QPointer>
 
+#include <memory>
+
 namespace rover::gui {
 
 LinkBridge::LinkBridge(QObject* parent) : QObject(parent) {
@@ -47,6 +49,33 @@ void LinkBridge::ConnectTo(const QString& host, quint16 port) {
     QMetaObject::invokeMethod(self, [self, state, text] {
       if (self) emit self->linkStateChanged(state, text);
     }, Qt::QueuedConnection);
+  });
+  link_->OnData([self](const proto::Envelope& e) {
+    // Copy the one body this envelope carries, then hop.
+    switch (e.body_case()) {
+      case proto::Envelope::kStereoPair: {
+        auto pair = std::make_shared<proto::StereoPair>(e.stereo_pair());
+        QMetaObject::invokeMethod(self, [self, pair] { if (self) emit self->stereoPairReceived(*pair); }, Qt::QueuedConnection);
+        break;
+      }
+      case proto::Envelope::kTerrainMap: {
+        auto map = std::make_shared<proto::TerrainMapData>(e.terrain_map());
+        QMetaObject::invokeMethod(self, [self, map] { if (self) emit self->terrainMapReceived(*map); }, Qt::QueuedConnection);
+        break;
+      }
+      case proto::Envelope::kWorldMap: {
+        auto map = std::make_shared<proto::WorldMapData>(e.world_map());
+        QMetaObject::invokeMethod(self, [self, map] { if (self) emit self->worldMapReceived(*map); }, Qt::QueuedConnection);
+        break;
+      }
+      case proto::Envelope::kSkyImage: {
+        auto sky = std::make_shared<proto::SkyImage>(e.sky_image());
+        QMetaObject::invokeMethod(self, [self, sky] { if (self) emit self->skyImageReceived(*sky); }, Qt::QueuedConnection);
+        break;
+      }
+      default:
+        break;
+    }
   });
   link_->Start();
 }

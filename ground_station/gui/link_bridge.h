@@ -38,6 +38,10 @@ class LinkBridge : public QObject {
   void eventReceived(const rover::proto::Event& event);
   void ackReceived(const rover::proto::CommandAck& ack);
   void linkStateChanged(rover::LinkState state, const QString& detail);
+  void stereoPairReceived(const rover::proto::StereoPair& pair);
+  void terrainMapReceived(const rover::proto::TerrainMapData& map);
+  void worldMapReceived(const rover::proto::WorldMapData& map);
+  void skyImageReceived(const rover::proto::SkyImage& sky);
 
  private:
   std::unique_ptr<RoverLink> link_;

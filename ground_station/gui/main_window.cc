@@ -11,6 +11,7 @@
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/routines_panel.h"
+#include "ground_station/gui/sky_view.h"
 #include "ground_station/gui/stereo_view.h"
 #include "ground_station/gui/terrain_view.h"
 
@@ -25,6 +26,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   connection_bar_ = new ConnectionBar(link_, host, port);
   map_view_ = new MapView;
   stereo_view_ = new StereoView;
+  sky_view_ = new SkyView;
   terrain_view_ = new TerrainView;
   routines_ = new RoutinesPanel(link_);
   event_log_ = new EventLog;
@@ -32,6 +34,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   auto* views = new QTabWidget;
   views->addTab(stereo_view_, "Stereo images");
   views->addTab(terrain_view_, "3D terrain");
+  views->addTab(sky_view_, "Sky camera");
   auto* top = new QSplitter(Qt::Horizontal);
   top->addWidget(map_view_);
   top->addWidget(views);
@@ -57,7 +60,10 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
 
   connect(link_, &LinkBridge::telemetryReceived, this, [this](const proto::Telemetry& t) {
     const Pose2 estimate = FromProto(t.estimate());
-    map_view_->SetPose(estimate, t.has_ground_truth() ? std::optional<Pose2>(FromProto(t.ground_truth())) : std::nullopt);
+    const std::optional<Pose2> truth =
+        t.has_ground_truth() ? std::optional<Pose2>(FromProto(t.ground_truth())) : std::nullopt;
+    map_view_->SetPose(estimate, truth);
+    sky_view_->SetPose(estimate, truth);
     terrain_view_->SetRoverPose(estimate);
     statusBar()->showMessage(QString("rover time %1 s   odometer %2 m   %3 client(s)   %4")
                                  .arg(t.rover_time_s(), 0, 'f', 1)
@@ -68,6 +74,11 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
                                           : QString("%1 %2%").arg(QString::fromStdString(t.active_command())).arg(t.active_progress_pct())));
   });
   connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
+  connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
+  connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
+  connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);
+  connect(link_, &LinkBridge::worldMapReceived, terrain_view_, &TerrainView::SetWorldMap);
+  connect(link_, &LinkBridge::skyImageReceived, sky_view_, &SkyView::SetSky);
   connect(link_, &LinkBridge::linkStateChanged, this, [this](LinkState state, const QString& detail) {
     event_log_->AddNote(QString("link %1: %2").arg(LinkStateName(state)).arg(detail),
                         state == LinkState::kDisconnected ? proto::SEVERITY_WARNING_LO : proto::SEVERITY_ACTIVITY_LO);
@@ -75,6 +86,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   connect(routines_, &RoutinesPanel::requestFailed, this, [this](const QString& why) {
     event_log_->AddNote("not sent: " + why, proto::SEVERITY_WARNING_LO);
   });
+  connect(sky_view_, &SkyView::goalDesignated, map_view_, &MapView::SetGoal);
   connect(map_view_, &MapView::goalDesignated, this, [this](double x, double y) {
     event_log_->AddNote(QString("goal designated at (%1, %2) m").arg(x, 0, 'f', 2).arg(y, 0, 'f', 2),
                         proto::SEVERITY_COMMAND);

@@ -9,6 +9,7 @@ class EventLog;
 class LinkBridge;
 class MapView;
 class RoutinesPanel;
+class SkyView;
 class StereoView;
 class TerrainView;
 
@@ -24,6 +25,7 @@ class MainWindow : public QMainWindow {
   ConnectionBar* connection_bar() const { return connection_bar_; }
   MapView* map_view() const { return map_view_; }
   StereoView* stereo_view() const { return stereo_view_; }
+  SkyView* sky_view() const { return sky_view_; }
   TerrainView* terrain_view() const { return terrain_view_; }
   RoutinesPanel* routines() const { return routines_; }
   EventLog* event_log() const { return event_log_; }
@@ -33,6 +35,7 @@ class MainWindow : public QMainWindow {
   ConnectionBar* connection_bar_;
   MapView* map_view_;
   StereoView* stereo_view_;
+  SkyView* sky_view_;
   TerrainView* terrain_view_;
   RoutinesPanel* routines_;
   EventLog* event_log_;

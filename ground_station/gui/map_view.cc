@@ -123,10 +123,14 @@ void MapView::paintEvent(QPaintEvent*) {
 void MapView::mousePressEvent(QMouseEvent* event) {
   if (event->button() != Qt::LeftButton) return;
   const QPointF p = ToYard(event->pos());
-  if (p.x() < 0 || p.y() < 0 || p.x() > size_x_m_ || p.y() > size_y_m_) return;
-  goal_m_ = p;
+  SetGoal(p.x(), p.y());
+}
+
+void MapView::SetGoal(double x_m, double y_m) {
+  if (!(x_m >= 0 && y_m >= 0 && x_m <= size_x_m_ && y_m <= size_y_m_)) return;  // off the yard (or NaN)
+  goal_m_ = QPointF(x_m, y_m);
   update();
-  emit goalDesignated(p.x(), p.y());
+  emit goalDesignated(x_m, y_m);
 }
 
 }  // namespace rover::gui

@@ -29,6 +29,10 @@ class MapView : public QWidget {
 
   QSize sizeHint() const override { return {420, 420}; }
 
+ public slots:
+  // Designates a goal as a click would (from the sky view, a script...).
+  void SetGoal(double x_m, double y_m);
+
  signals:
   void goalDesignated(double x_m, double y_m);
 

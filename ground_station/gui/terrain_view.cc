@@ -1,8 +1,16 @@
 #include "ground_station/gui/terrain_view.h"
 
+#include <cmath>
+
 #include <QVBoxLayout>
 #include <QVTKOpenGLNativeWidget.h>
 #include <vtkActor.h>
+#include <vtkCellArray.h>
+#include <vtkFloatArray.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkVertexGlyphFilter.h>
 #include <vtkCamera.h>
 #include <vtkCubeSource.h>
 #include <vtkGenericOpenGLRenderWindow.h>
@@ -43,7 +51,79 @@ TerrainView::TerrainView(QWidget* parent) : QWidget(parent) {
   rover_->SetMapper(body_mapper);
   rover_->GetProperty()->SetColor(0.85, 0.85, 0.9);
   renderer_->AddActor(rover_);
+
+  mesh_ = vtkSmartPointer<vtkActor>::New();
+  mesh_->VisibilityOff();
+  renderer_->AddActor(mesh_);
+  world_ = vtkSmartPointer<vtkActor>::New();
+  world_->GetProperty()->SetPointSize(2);
+  world_->VisibilityOff();
+  renderer_->AddActor(world_);
   SetYardSize(6.0, 6.0);
+}
+
+namespace {
+// Rover-frame points of a map carried into the yard by the 2-D pose estimate.
+vtkSmartPointer<vtkPoints> ToWorld(const google::protobuf::RepeatedField<float>& xyz, const proto::Pose2D& pose,
+                                   vtkFloatArray* heights) {
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  const double c = std::cos(pose.yaw_rad()), s = std::sin(pose.yaw_rad());
+  for (int i = 0; i + 2 < xyz.size(); i += 3) {
+    const double x = pose.x_m() + c * xyz[i] - s * xyz[i + 1];
+    const double y = pose.y_m() + s * xyz[i] + c * xyz[i + 1];
+    points->InsertNextPoint(x, y, xyz[i + 2]);
+    heights->InsertNextValue(xyz[i + 2]);
+  }
+  return points;
+}
+
+vtkSmartPointer<vtkPolyDataMapper> HeightMapper(vtkPolyData* data, vtkFloatArray* heights) {
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputData(data);
+  double range[2] = {0.0, 0.2};
+  heights->GetRange(range);
+  mapper->SetScalarRange(range[0], std::max(range[1], range[0] + 0.05));
+  mapper->ScalarVisibilityOn();
+  return mapper;
+}
+}  // namespace
+
+void TerrainView::SetTerrainMap(const proto::TerrainMapData& map) {
+  auto heights = vtkSmartPointer<vtkFloatArray>::New();
+  heights->SetName("height_m");
+  auto points = ToWorld(map.points_xyz_m(), map.estimate(), heights);
+  auto cells = vtkSmartPointer<vtkCellArray>::New();
+  const vtkIdType n = points->GetNumberOfPoints();
+  mesh_triangles_ = 0;
+  for (int i = 0; i + 2 < map.triangles_size(); i += 3) {
+    const vtkIdType ids[3] = {map.triangles(i), map.triangles(i + 1), map.triangles(i + 2)};
+    if (ids[0] >= n || ids[1] >= n || ids[2] >= n) continue;  // a malformed map: skip, never crash
+    cells->InsertNextCell(3, ids);
+    ++mesh_triangles_;
+  }
+  auto data = vtkSmartPointer<vtkPolyData>::New();
+  data->SetPoints(points);
+  data->SetPolys(cells);
+  data->GetPointData()->SetScalars(heights);
+  mesh_->SetMapper(HeightMapper(data, heights));
+  mesh_->SetVisibility(mesh_triangles_ > 0);
+  Render();
+}
+
+void TerrainView::SetWorldMap(const proto::WorldMapData& map) {
+  auto heights = vtkSmartPointer<vtkFloatArray>::New();
+  proto::Pose2D origin;  // already in the world frame
+  auto points = ToWorld(map.points_xyz_m(), origin, heights);
+  auto data = vtkSmartPointer<vtkPolyData>::New();
+  data->SetPoints(points);
+  data->GetPointData()->SetScalars(heights);
+  auto vertices = vtkSmartPointer<vtkVertexGlyphFilter>::New();
+  vertices->SetInputData(data);
+  vertices->Update();
+  world_->SetMapper(HeightMapper(vertices->GetOutput(), heights));
+  world_points_ = static_cast<std::size_t>(points->GetNumberOfPoints());
+  world_->SetVisibility(world_points_ > 0);
+  Render();
 }
 
 TerrainView::~TerrainView() = default;

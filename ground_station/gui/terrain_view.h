@@ -5,6 +5,7 @@
 #include <vtkSmartPointer.h>
 
 #include "common/geometry/pose2.h"
+#include "proto/imagery.pb.h"
 
 class QVTKOpenGLNativeWidget;
 class vtkActor;
@@ -24,6 +25,12 @@ class TerrainView : public QWidget {
 
   void SetYardSize(double size_x_m, double size_y_m);
   void SetRoverPose(const Pose2& pose);
+  // The latest terrain map as a mesh coloured by height, placed in the yard by its pose estimate.
+  void SetTerrainMap(const proto::TerrainMapData& map);
+  // The world map so far, as points coloured by height.
+  void SetWorldMap(const proto::WorldMapData& map);
+  std::size_t mesh_triangles() const { return mesh_triangles_; }
+  std::size_t world_points() const { return world_points_; }
   vtkRenderer* renderer() const;
 
  private:
@@ -34,6 +41,10 @@ class TerrainView : public QWidget {
   vtkSmartPointer<vtkRenderer> renderer_;
   vtkSmartPointer<vtkActor> floor_;
   vtkSmartPointer<vtkActor> rover_;
+  vtkSmartPointer<vtkActor> mesh_;
+  vtkSmartPointer<vtkActor> world_;
+  std::size_t mesh_triangles_ = 0;
+  std::size_t world_points_ = 0;
 };
 
 }  // namespace rover::gui

@@ -169,6 +169,7 @@ class RoverLink::Impl {
   std::function<void(const proto::Event&)> on_event_;
   std::function<void(const proto::CommandAck&)> on_ack_;
   std::function<void(LinkState, const std::string&)> on_state_;
+  std::function<void(const proto::Envelope&)> on_data_;
 
  private:
   std::string Target() const { return options_.host + ":" + std::to_string(options_.port); }
@@ -359,8 +360,11 @@ class RoverLink::Impl {
         if (mine) cv_.notify_all();
         break;
       }
+      case proto::Envelope::kHeartbeat:
+        break;  // arrival alone is the point
       default:
-        break;  // heartbeats: arrival alone is the point
+        if (on_data_) on_data_(envelope);
+        break;
     }
   }
 
@@ -449,6 +453,7 @@ void RoverLink::OnAck(std::function<void(const proto::CommandAck&)> h) { impl_->
 void RoverLink::OnStateChange(std::function<void(LinkState, const std::string&)> h) {
   impl_->on_state_ = std::move(h);
 }
+void RoverLink::OnData(std::function<void(const proto::Envelope&)> h) { impl_->on_data_ = std::move(h); }
 
 Status RoverLink::Connect() { return impl_->Connect(); }
 void RoverLink::Start() { impl_->Start(); }

@@ -46,6 +46,9 @@ class RoverLink {
   // Every ack the server broadcasts, this client's and other clients'.
   void OnAck(std::function<void(const proto::CommandAck&)> handler);
   void OnStateChange(std::function<void(LinkState, const std::string& detail)> handler);
+  // What the rover sees: stereo pairs, terrain maps, the world map, sky images (and any kind this
+  // library does not handle itself). The envelope is the link's; copy what you keep.
+  void OnData(std::function<void(const proto::Envelope&)> handler);
 
   // Connects and completes the hello exchange, blocking up to connect_timeout_s. The error says
   // why: refused connection, timeout, or the server's refusal (e.g. a version mismatch).
