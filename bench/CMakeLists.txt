@@ -6,3 +6,5 @@ function(rover_add_bench)
   add_executable(${B_NAME} ${B_SOURCES})
   target_link_libraries(${B_NAME} PRIVATE ${B_LIBS} benchmark::benchmark)
 endfunction()
+
+rover_add_bench(NAME sim_render_bench SOURCES sim_render_bench.cc LIBS rover_sim_cameras)

@@ -7,6 +7,7 @@
 
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
+#include "rover_server/lab/sim_render_command.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"rover_lab: the rover's algorithms, offline, on files"};
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   check->add_option("--config", files, "more files, merged in order");
   check->add_flag("--json", json, "print the merged configuration as JSON");
+  rover::AddSimRenderCommand(app);
 
   CLI11_PARSE(app, argc, argv);
 

@@ -1,4 +1,10 @@
 # The simulated Mars yard behind hardware/. Chosen in main.cpp; the autonomy never names it.
-add_library(rover_sim sim_clock.cc kinematic_drive.cc sim_options.cc world.cc)
+add_library(rover_sim sim_clock.cc kinematic_drive.cc sim_options.cc world.cc rover_body.cc)
 target_link_libraries(rover_sim PUBLIC rover_hardware rover_proto common_status common_options
                       Eigen3::Eigen Threads::Threads)
+
+# The simulated cameras: ray-cast navigation stereo pair, overhead sky camera, calibration targets.
+add_library(rover_sim_cameras render_scene.cc stereo_renderer.cc sim_stereo_camera.cc sim_sky_camera.cc)
+target_link_libraries(rover_sim_cameras PUBLIC rover_sim common_camera rover_proto opencv_core)
+# The renderer never reads errno: let sqrt compile to one instruction in the per-pixel loops.
+target_compile_options(rover_sim_cameras PRIVATE -fno-math-errno)
