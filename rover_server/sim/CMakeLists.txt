@@ -4,7 +4,8 @@ target_link_libraries(rover_sim PUBLIC rover_hardware rover_proto common_status 
                       Eigen3::Eigen Threads::Threads)
 
 # The simulated cameras: ray-cast navigation stereo pair, overhead sky camera, calibration targets.
-add_library(rover_sim_cameras render_scene.cc stereo_renderer.cc sim_stereo_camera.cc sim_sky_camera.cc)
+add_library(rover_sim_cameras render_scene.cc stereo_renderer.cc sim_stereo_camera.cc sim_sky_camera.cc
+            calibration_targets.cc)
 target_link_libraries(rover_sim_cameras PUBLIC rover_sim common_camera rover_proto opencv_core)
 # The renderer never reads errno: let sqrt compile to one instruction in the per-pixel loops.
 target_compile_options(rover_sim_cameras PRIVATE -fno-math-errno)

@@ -1,0 +1,6 @@
+rover_add_test(NAME rover_body_test SOURCES rover_body_test.cc LIBS rover_sim)
+rover_add_test(NAME stereo_renderer_test SOURCES stereo_renderer_test.cc LIBS rover_sim_cameras opencv_imgproc)
+rover_add_test(NAME sim_sky_camera_test SOURCES sim_sky_camera_test.cc LIBS rover_sim_cameras opencv_imgproc)
+rover_add_test(NAME sim_stereo_camera_test SOURCES sim_stereo_camera_test.cc LIBS rover_sim_cameras)
+rover_add_test(NAME calibration_targets_test SOURCES calibration_targets_test.cc
+               LIBS rover_sim_cameras opencv_calib3d opencv_features2d opencv_imgproc)
