@@ -9,6 +9,13 @@
 #include "rover_server/sim/rover_body.h"
 #include "rover_server/sim/world.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define ROVER_RENDER_SSE 1
+#else
+#define ROVER_RENDER_SSE 0
+#endif
+
 namespace rover {
 namespace {
 
@@ -70,6 +77,35 @@ inline float FastLog2(float x) {
   std::memcpy(&m, &bits, sizeof(m));
   return exponent + (-0.34484843f * m + 2.02466578f) * m - 0.67487759f;
 }
+
+#if ROVER_RENDER_SSE
+// Four floats (or ints) in an SSE register, through GCC's vector extensions: the per-pixel hot path
+// runs four pixels at a time where they are all plain ground or sky. SSE2 is the x86-64 baseline,
+// so this needs no special compiler flags.
+typedef float F4 __attribute__((vector_size(16)));
+typedef int I4 __attribute__((vector_size(16)));
+inline F4 Splat(float v) { return F4{v, v, v, v}; }
+inline F4 Load4(const float* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+inline F4 Sqrt4(F4 v) { return reinterpret_cast<F4>(_mm_sqrt_ps(reinterpret_cast<__m128>(v))); }
+inline F4 Min4(F4 a, F4 b) { return reinterpret_cast<F4>(_mm_min_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b))); }
+inline F4 Max4(F4 a, F4 b) { return reinterpret_cast<F4>(_mm_max_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b))); }
+inline F4 Abs4(F4 v) { return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & 0x7fffffff); }
+inline F4 Clamp01x4(F4 v) { return Min4(Max4(v, Splat(0.0f)), Splat(1.0f)); }
+inline F4 Select(I4 mask, F4 a, F4 b) { return mask ? a : b; }
+inline bool Any(I4 mask) { return _mm_movemask_ps(reinterpret_cast<__m128>(mask)) != 0; }
+inline bool All(I4 mask) { return _mm_movemask_ps(reinterpret_cast<__m128>(mask)) == 15; }
+// FastLog2 for four values.
+inline F4 FastLog2x4(F4 x) {
+  const I4 bits = reinterpret_cast<I4>(x);
+  const F4 exponent = __builtin_convertvector(((bits >> 23) & 255) - 127, F4);
+  const F4 m = reinterpret_cast<F4>((bits & 0x007FFFFF) | 0x3F800000);
+  return exponent + (-0.34484843f * m + 2.02466578f) * m - 0.67487759f;
+}
+#endif
 
 std::uint64_t Mix64(std::uint64_t z) {
   z += 0x9e3779b97f4a7c15ull;
@@ -153,6 +189,22 @@ struct ShadowMask {
       }
     }
   }
+#if ROVER_RENDER_SSE
+  // Sample for four points; all four in open sun (the usual case) costs four byte loads.
+  inline F4 Sample4(F4 x, F4 y) const {
+    const F4 fx = (x - x0) * inv_cell, fy = (y - y0) * inv_cell;
+    const I4 inside = (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
+    const I4 ix = __builtin_convertvector(Select(inside, fx, Splat(0.0f)), I4);
+    const I4 iy = __builtin_convertvector(Select(inside, fy, Splat(0.0f)), I4);
+    const I4 bi = ix / kBlock, bj = iy / kBlock;
+    bool any = false;
+    for (int k = 0; k < 4; ++k) any |= inside[k] && shaded_block[static_cast<std::size_t>(bj[k]) * bx + bi[k]];
+    if (!any) return Splat(1.0f);
+    F4 out;
+    for (int k = 0; k < 4; ++k) out[k] = Sample(x[k], y[k]);
+    return out;
+  }
+#endif
   float Sample(float x, float y) const {
     float fx, fy;
     int ix, iy;
@@ -225,6 +277,38 @@ struct HeightGrid {
     return g;
   }
 
+#if ROVER_RENDER_SSE
+  // Sample for four points: the same bilinear interpolation, gathered lane by lane.
+  inline void Sample4(F4 x, F4 y, F4* h, F4* gx_out, F4* gy_out, F4* albedo) const {
+    const F4 fx = (x - x0) * inv_cell, fy = (y - y0) * inv_cell;
+    const I4 inside = (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
+    const F4 fxc = Select(inside, fx, Splat(0.0f)), fyc = Select(inside, fy, Splat(0.0f));
+    const I4 ix = __builtin_convertvector(fxc, I4), iy = __builtin_convertvector(fyc, I4);
+    const F4 tx = fxc - __builtin_convertvector(ix, F4), ty = fyc - __builtin_convertvector(iy, F4);
+    F4 h00, h10, h01, h11, a00, a10, a01, a11;
+    for (int k = 0; k < 4; ++k) {
+      const float* r0 = &nodes[2 * (static_cast<std::size_t>(iy[k]) * nx + ix[k])];
+      const float* r1 = r0 + 2 * nx;
+      h00[k] = r0[0];
+      a00[k] = r0[1];
+      h10[k] = r0[2];
+      a10[k] = r0[3];
+      h01[k] = r1[0];
+      a01[k] = r1[1];
+      h11[k] = r1[2];
+      a11[k] = r1[3];
+    }
+    const F4 d0 = h10 - h00, d1 = h11 - h01;
+    const F4 a = h00 + d0 * tx, b = h01 + d1 * tx;
+    const F4 zero = Splat(0.0f);
+    *gx_out = Select(inside, (d0 + (d1 - d0) * ty) * inv_cell, zero);
+    *gy_out = Select(inside, (b - a) * inv_cell, zero);
+    *h = Select(inside, a + (b - a) * ty, zero);
+    const F4 aa = a00 + (a10 - a00) * tx, ab = a01 + (a11 - a01) * tx;
+    *albedo = Select(inside, aa + (ab - aa) * ty, Splat(outside_albedo));
+  }
+#endif
+
   // Ray parameter interval inside the grid's rectangle; false if the ray misses it.
   bool Slab(V3 o, V3 d, float* t_enter, float* t_exit) const {
     const float x1 = x0 + cell * (nx - 1), y1 = y0 + cell * (ny - 1);
@@ -249,41 +333,49 @@ struct HeightGrid {
   // ground and the gradient there) or null: where the ray provably crosses the surface only once,
   // its intersection with the hint's tangent plane is the first guess, and usually within
   // tolerance at the first sample.
-  inline bool Intersect(V3 o, V3 d, const GroundHint* hint, float* t_hit, GroundSample* at_hit) const {
+  enum FastResult { kMiss, kHit, kNeedsGeneral };
+  // The common cases, inlined: rising above every hill (kMiss), or descending faster than any
+  // slope of the surface (kHit: f(t) = o.z + t d.z - h(t) strictly decreases, so it has one root,
+  // bracketed by the planes z_max and z_min, and Newton may start anywhere - at the hint's tangent
+  // plane, usually within tolerance at the first sample). Anything else is kNeedsGeneral.
+  inline __attribute__((always_inline)) int IntersectFast(V3 o, V3 d, const GroundHint* hint, float* t_hit,
+                                                         GroundSample* at_hit) const {
     // 0.1 mm along z, a tenth of what the truth promises.
     constexpr float kFastTolM = 1e-4f;
-    // Rising from above every hill: sky. Most of the upper image ends here.
-    if (d.z >= 0.0f && o.z > z_max) return false;
-    const float dxy2 = d.x * d.x + d.y * d.y;
-    // Descending faster than any slope of the surface: f(t) = o.z + t d.z - h(t) strictly decreases,
-    // so it has one root, bracketed by the planes z_max and z_min, and Newton may start anywhere.
-    if (d.z < 0.0f && d.z * d.z > lipschitz * lipschitz * dxy2 && o.z > z_max) {
-      const float inv_descent = -1.0f / d.z;
-      float lo = (o.z - z_max) * inv_descent, hi = (o.z - z_min) * inv_descent;
-      float t = lo;
-      if (hint) {
-        const float slope = d.z - hint->gx * d.x - hint->gy * d.y;
-        const float guess =
-            (hint->p.z - o.z + hint->gx * (o.x - hint->p.x) + hint->gy * (o.y - hint->p.y)) / slope;
-        if (guess > lo && guess < hi) t = guess;
-      }
-      GroundSample g;
-      for (int k = 0; k < 30; ++k) {
-        g = Sample(o.x + t * d.x, o.y + t * d.y);
-        const float f = o.z + t * d.z - g.h;
-        if (std::abs(f) <= kFastTolM || hi - lo <= 1e-6f * hi) break;
-        if (f > 0.0f) {
-          lo = t;
-        } else {
-          hi = t;
-        }
-        const float tn = t - f / (d.z - (g.gx * d.x + g.gy * d.y));
-        t = tn > lo && tn < hi ? tn : 0.5f * (lo + hi);
-      }
-      *t_hit = t;
-      *at_hit = g;
-      return true;
+    if (!(o.z > z_max)) return kNeedsGeneral;
+    if (d.z >= 0.0f) return kMiss;
+    if (!(d.z * d.z > lipschitz * lipschitz * (d.x * d.x + d.y * d.y))) return kNeedsGeneral;
+    const float inv_descent = -1.0f / d.z;
+    float lo = (o.z - z_max) * inv_descent, hi = (o.z - z_min) * inv_descent;
+    float t = lo;
+    if (hint) {
+      const float slope = d.z - hint->gx * d.x - hint->gy * d.y;
+      const float guess = (hint->p.z - o.z + hint->gx * (o.x - hint->p.x) + hint->gy * (o.y - hint->p.y)) / slope;
+      if (guess > lo && guess < hi) t = guess;
     }
+    GroundSample g;
+    for (int k = 0; k < 30; ++k) {
+      g = Sample(o.x + t * d.x, o.y + t * d.y);
+      const float f = o.z + t * d.z - g.h;
+      if (std::abs(f) <= kFastTolM || hi - lo <= 1e-6f * hi) break;
+      if (f > 0.0f) {
+        lo = t;
+      } else {
+        hi = t;
+      }
+      const float tn = t - f / (d.z - (g.gx * d.x + g.gy * d.y));
+      t = tn > lo && tn < hi ? tn : 0.5f * (lo + hi);
+    }
+    *t_hit = t;
+    *at_hit = g;
+    return kHit;
+  }
+
+  // First t > 0 where o + t d meets the ground. `hint` is a nearby ray's hit (a point on the
+  // ground and the gradient there) or null.
+  bool Intersect(V3 o, V3 d, const GroundHint* hint, float* t_hit, GroundSample* at_hit) const {
+    const int fast = IntersectFast(o, d, hint, t_hit, at_hit);
+    if (fast != kNeedsGeneral) return fast == kHit;
     return IntersectGeneral(o, d, t_hit, at_hit);
   }
 
@@ -409,6 +501,35 @@ class MipTexture {
   }
   float mean() const { return mean_; }
 
+#if ROVER_RENDER_SSE
+  // Sample for four points, with the same level choice and weights.
+  inline F4 Sample4(F4 u, F4 v, F4 footprint_texels) const {
+    const F4 lod = Select(footprint_texels <= 1.0f, Splat(0.0f), FastLog2x4(Max4(footprint_texels, Splat(1.0f))));
+    const I4 l0 = __builtin_convertvector(lod, I4);
+    const F4 w = Clamp01x4(2.0f * (lod - __builtin_convertvector(l0, F4)) - 0.5f);
+    const int last = static_cast<int>(levels_.size()) - 1;
+    // Usually all four lanes want the same levels: then the lookups are four-wide too.
+    if (l0[0] == l0[1] && l0[0] == l0[2] && l0[0] == l0[3] && l0[0] < last && All(footprint_texels < 2048.0f)) {
+      const I4 w_zero = w <= 0.0f, w_one = w >= 1.0f;
+      const F4 a = All(w_one) ? Splat(0.0f) : Bilinear4(l0[0], u, v);
+      const F4 b = All(w_zero) ? Splat(0.0f) : Bilinear4(l0[0] + 1, u, v);
+      return Select(w_zero, a, Select(w_one, b, a + (b - a) * w));
+    }
+    F4 out;
+    for (int k = 0; k < 4; ++k) {
+      // Far away the footprint covers the whole tile: its mean, without texel coordinates that overflow.
+      if (l0[k] >= last || !(footprint_texels[k] < 2048.0f)) {
+        out[k] = mean_;
+        continue;
+      }
+      const float a = w[k] < 1.0f ? Bilinear(l0[k], u[k], v[k]) : 0.0f;
+      const float b = w[k] > 0.0f ? Bilinear(l0[k] + 1, u[k], v[k]) : 0.0f;
+      out[k] = w[k] <= 0.0f ? a : (w[k] >= 1.0f ? b : a + (b - a) * w[k]);
+    }
+    return out;
+  }
+#endif
+
   // (u, v) in level-0 texels; footprint in level-0 texels.
   float Sample(float u, float v, float footprint_texels) const {
     if (footprint_texels <= 1.0f) return Bilinear(0, u, v);
@@ -430,6 +551,34 @@ class MipTexture {
     int size;
     std::vector<std::uint8_t> texels;
   };
+
+#if ROVER_RENDER_SSE
+  // Bilinear for four points at one level, in the same fixed point.
+  F4 Bilinear4(int level, F4 u, F4 v) const {
+    const Level& l = levels_[level];
+    const float scale = kFixedScale[level];
+    const I4 fu = __builtin_convertvector(u * scale + (16777216.0f - 128.0f), I4);
+    const I4 fv = __builtin_convertvector(v * scale + (16777216.0f - 128.0f), I4);
+    const int mask = l.size - 1;
+    const I4 u0 = (fu >> 8) & mask, u1 = (u0 + 1) & mask;
+    const I4 v0 = (fv >> 8) & mask, v1 = (v0 + 1) & mask;
+    const I4 tu = fu & 255, tv = fv & 255;
+    I4 t00, t10, t01, t11;
+    for (int k = 0; k < 4; ++k) {
+      const std::uint8_t* r0 = &l.texels[static_cast<std::size_t>(v0[k]) * l.size];
+      const std::uint8_t* r1 = &l.texels[static_cast<std::size_t>(v1[k]) * l.size];
+      t00[k] = r0[u0[k]];
+      t10[k] = r0[u1[k]];
+      t01[k] = r1[u0[k]];
+      t11[k] = r1[u1[k]];
+    }
+    const I4 a = (t00 << 8) + (t10 - t00) * tu;
+    const I4 b = (t01 << 8) + (t11 - t01) * tu;
+    const I4 value = (a << 8) + (b - a) * tv;
+    return 0.5f + __builtin_convertvector(value, F4) * (1.0f / (255.0f * 65536.0f));
+  }
+#endif
+
   // Fixed point with 8 fractional bits. The 2^24 offset (65536 texels, a multiple of every level's
   // size) keeps coordinates positive so truncation is floor; it limits |u|, |v| to 65536 texels
   // (131 m), beyond which footprints are far too large to get here.
@@ -507,6 +656,11 @@ struct RockRender {
     return {(cos_yaw * q.x + sin_yaw * q.y) * inv_radii.x, (-sin_yaw * q.x + cos_yaw * q.y) * inv_radii.y,
             q.z * inv_radii.z};
   }
+  // The rock's unit-sphere frame -> world point.
+  V3 FromUnit(V3 u) const {
+    const V3 q{u.x / inv_radii.x, u.y / inv_radii.y, u.z / inv_radii.z};
+    return V3{cos_yaw * q.x - sin_yaw * q.y, sin_yaw * q.x + cos_yaw * q.y, q.z} + center;
+  }
   V3 DirToUnit(V3 d) const {
     return {(cos_yaw * d.x + sin_yaw * d.y) * inv_radii.x, (-sin_yaw * d.x + cos_yaw * d.y) * inv_radii.y,
             d.z * inv_radii.z};
@@ -558,8 +712,13 @@ struct RenderScene::Impl {
   void BuildSoil(const SimWorld& world);
   void BuildRocks(const SimWorld& world);
 
+  class Frame;
+
   float ShadeGround(V3 p, const GroundSample& ground, float footprint_m, V3 view_dir, const Lighting& lighting,
                     const SceneOverlay* overlay) const;
+  // ShadeGround without an overlay, inlined into the common per-pixel path.
+  inline __attribute__((always_inline)) float ShadeGroundInline(V3 p, const GroundSample& ground, float footprint_m,
+                                                               V3 view_dir, const Lighting& lighting) const;
   float ShadeRock(const RockRender& rock, V3 p, float footprint_m, V3 view_dir, const Lighting& lighting) const;
 };
 
@@ -778,8 +937,22 @@ void RenderScene::Impl::BuildRocks(const SimWorld& world) {
   ground_sun.Finish();
 }
 
+inline float RenderScene::Impl::ShadeGroundInline(V3 p, const GroundSample& ground, float footprint_m, V3 view_dir,
+                                                 const Lighting& lighting) const {
+  const float inv_len = 1.0f / std::sqrt(1.0f + ground.gx * ground.gx + ground.gy * ground.gy);
+  const V3 n{-ground.gx * inv_len, -ground.gy * inv_len, inv_len};
+  const float cos_view = std::max(0.05f, std::abs(Dot(n, view_dir)));
+  const float texels = footprint_m * inv_soil_texel_m / cos_view;  // the long axis of the ray's footprint
+  // Far away the footprint covers the whole tile: its mean, without texel coordinates that overflow.
+  const float detail =
+      texels < 2048.0f ? soil_detail.Sample(p.x * inv_soil_texel_m, p.y * inv_soil_texel_m, texels) : soil_detail.mean();
+  const float direct = std::max(0.0f, Dot(n, sun)) * ground_sun.Sample(p.x, p.y);
+  return ground.albedo * detail * (lighting.ambient + direct);
+}
+
 float RenderScene::Impl::ShadeGround(V3 p, const GroundSample& ground, float footprint_m, V3 view_dir,
                                      const Lighting& lighting, const SceneOverlay* overlay) const {
+  if (!overlay) return ShadeGroundInline(p, ground, footprint_m, view_dir, lighting);
   const V3 n = Normalized({-ground.gx, -ground.gy, 1.0f});
   const float cos_view = std::max(0.05f, std::abs(Dot(n, view_dir)));
   const float footprint = footprint_m / cos_view;  // the long axis of the ray's footprint
@@ -847,27 +1020,42 @@ float RenderScene::Impl::ShadeGround(V3 p, const GroundSample& ground, float foo
 
 float RenderScene::Impl::ShadeRock(const RockRender& rock, V3 p, float footprint_m, V3 view_dir,
                                    const Lighting& lighting) const {
-  const V3 n = rock.NormalAt(p);
+  V3 n = rock.NormalAt(p);
   const float cos_view = std::max(0.05f, std::abs(Dot(n, view_dir)));
   // Footprint in texture units: features of about one unit are the rock's grain.
   const float f = footprint_m / cos_view * rock.inv_texture_scale;
   const V3 local = rock.ToLocal(p) * rock.inv_texture_scale + rock.texture_offset;
   // Coarse facets with sharp boundaries (the "edgy" texture the wavelet operator fires on),
-  // sharpening only as far as the footprint resolves, and fading to the mean beyond it.
+  // sharpening only as far as the footprint resolves, and fading to the mean beyond it. The same
+  // field bumps the normal, so facet boundaries shade as creases rather than paint.
   const float facets_weight = Smoothstep(2.0f, 0.5f, f);
   float tex = 1.0f;
   if (facets_weight > 0.0f) {
     const float n1 = rock_noise.Sample(local);
     const float sharpness = std::min(5.0f, 1.0f + 1.5f / std::max(f, 1e-3f));
-    const float facet = Clamp01((n1 - 0.5f) * sharpness + 0.5f);
-    tex *= 1.0f + 0.42f * facets_weight * (2.0f * facet - 1.0f);
+    const float ramp = (n1 - 0.5f) * sharpness + 0.5f;
+    const float facet = Clamp01(ramp);
+    tex *= 1.0f + 0.36f * facets_weight * (2.0f * facet - 1.0f);
+    constexpr float kStep = 0.08f;
+    const float gx = (rock_noise.Sample({local.x + kStep, local.y, local.z}) - n1) * (1.0f / kStep);
+    const float gy = (rock_noise.Sample({local.x, local.y + kStep, local.z}) - n1) * (1.0f / kStep);
+    const float gz = (rock_noise.Sample({local.x, local.y, local.z + kStep}) - n1) * (1.0f / kStep);
+    // Slope of the bump height per metre: relief of about a third of the grain size.
+    const float k = 0.3f * facets_weight * (0.4f + 0.6f * (ramp > 0.0f && ramp < 1.0f ? sharpness : 0.0f));
+    const V3 g{k * (rock.cos_yaw * gx - rock.sin_yaw * gy), k * (rock.sin_yaw * gx + rock.cos_yaw * gy), k * gz};
+    n = Normalized(n - (g - n * Dot(g, n)));
     const float fine_weight = Smoothstep(0.8f, 0.2f, f);
     if (fine_weight > 0.0f) {
       const float n2 = rock_noise.Sample({local.y * 2.7f + 11.3f, local.z * 2.7f + 5.1f, local.x * 2.7f + 3.7f});
-      tex *= 1.0f + 0.16f * fine_weight * (2.0f * n2 - 1.0f);
-      // Cracks: thin dark lines along a level set of the fine noise.
-      const float crack = 1.0f - Smoothstep(0.0f, 0.035f, std::abs(n2 - 0.5f));
-      tex *= 1.0f - 0.45f * fine_weight * crack;
+      // Cracks: thin dark lines along a level set of the finer noise.
+      const float crack = 1.0f - Smoothstep(0.0f, 0.03f, std::abs(n2 - 0.5f));
+      tex *= 1.0f - 0.3f * fine_weight * crack;
+      // Speckle: mineral grains a fifth of the grain size, light and dark.
+      const float speckle_weight = Smoothstep(0.25f, 0.08f, f);
+      if (speckle_weight > 0.0f) {
+        const float n3 = rock_noise.Sample({local.z * 5.3f + 2.9f, local.y * 5.3f + 7.7f, local.x * 5.3f + 13.1f});
+        tex *= 1.0f + 0.2f * speckle_weight * (Clamp01((n3 - 0.5f) * 4.0f + 0.5f) - 0.5f);
+      }
     }
   }
   const float tone = rock_noise.Sample({local.z * 0.35f + 17.0f, local.x * 0.35f + 9.0f, local.y * 0.35f + 1.0f});
@@ -974,37 +1162,86 @@ bool IntersectBox(const RoverPart& b, V3 o, V3 d, float* t_hit, V3* normal) {
 
 }  // namespace
 
-void RenderScene::Trace(const RayGrid& grid, const Eigen::Isometry3d& T_world_cam, const Lighting& lighting,
-                        const SceneOverlay* overlay, const TraceOutput& out) const {
-  const Impl& s = *impl_;
-  const M3 r_wc = ToM3(T_world_cam.linear());
-  const V3 o = ToV3(T_world_cam.translation());
-  const int tiles = grid.tiles_x() * grid.tiles_y();
+namespace {
 
-  // Per frame: each rock's ray transform (camera ray -> its unit-sphere frame) and the tiles its
-  // bounding sphere can cover, as compressed per-tile lists.
-  struct FrameRock {
-    V3 dir_cam;       // towards the centre, camera frame
-    float cos_alpha;  // of the bounding sphere's angular radius
-    M3 a;
-    V3 o_unit;
-    int index;
-  };
-  std::vector<FrameRock> frame_rocks;
+// Per frame: each rock's ray transform (camera ray -> its unit-sphere frame) and the tiles its
+// bounding cone can cover, as compressed per-tile lists.
+struct FrameRock {
+  V3 dir_cam;       // towards the centre, camera frame
+  float cos_reach;  // of the bounding sphere's angular radius plus the anti-aliasing margin
+  M3 a;
+  V3 o_unit;
+  float bound_m;
+  int index;
+};
+
+}  // namespace
+
+// One frame's tracing: the per-frame culling, and the per-pixel work in two forms. The common
+// pixel (open ground or sky, no rock near its ray, no overlay) takes a short inlined path; every
+// other pixel takes the general one. Splitting them keeps the common loop small enough for the
+// compiler to hold it in registers.
+class RenderScene::Impl::Frame {
+ public:
+  Frame(const Impl& scene, const RayGrid& grid, const Eigen::Isometry3d& T_world_cam, const Lighting& lighting,
+        const SceneOverlay* overlay);
+
+  void Run(const TraceOutput& out) const;
+
+ private:
+  // Shading of the far plain's level ground where the horizon blends into the sky.
+  float SkyRadiance(V3 d) const { return lighting_.sky_radiance * (1.15f - 0.35f * std::max(0.0f, d.z)); }
+  float FarGroundRadiance() const {
+    return s_.terrain.outside_albedo * s_.soil_detail.mean() * (lighting_.ambient + std::max(0.0f, s_.sun.z));
+  }
+  // The share of the pixel above the horizon, from the ray's elevation and the pixel's size.
+  static float SkyShare(V3 d, float spacing) { return Clamp01(0.5f + d.z / spacing); }
+
+  inline void ScalarPixel(int x, int y, int tile_row, GroundHint* hint, bool* have_hint, const TraceOutput& out) const;
+#if ROVER_RENDER_SSE
+  // Four pixels of a row at once, if all four are open ground or sky; false (nothing written)
+  // when any needs the scalar path.
+  bool VectorGroup(int x, int y, int tile_row, GroundHint* hint, bool* have_hint, const TraceOutput& out) const;
+#endif
+  __attribute__((noinline)) void GeneralPixel(int i, int tile, V3 ray_cam, V3 d, GroundHint* hint, bool* have_hint,
+                                              float* radiance, float* t_out, std::int32_t* id_out) const;
+
+  const Impl& s_;
+  const RayGrid& grid_;
+  const Lighting& lighting_;
+  const SceneOverlay* overlay_;
+  M3 r_wc_;
+  V3 o_;
+  std::vector<FrameRock> frame_rocks_;
+  std::vector<int> tile_begin_;
+  std::vector<int> tile_items_;
+  bool show_rover_ = false;
+  std::array<RoverPart, 7> rover_parts_;
+  M3 r_rover_world_{};
+  V3 rover_origin_{};
+};
+
+RenderScene::Impl::Frame::Frame(const Impl& scene, const RayGrid& grid, const Eigen::Isometry3d& T_world_cam,
+                                const Lighting& lighting, const SceneOverlay* overlay)
+    : s_(scene), grid_(grid), lighting_(lighting), overlay_(overlay), rover_parts_(RoverParts()) {
+  r_wc_ = ToM3(T_world_cam.linear());
+  o_ = ToV3(T_world_cam.translation());
+  const int tiles = grid.tiles_x() * grid.tiles_y();
+  // Rays passing within half a pixel of a silhouette are blended with it: widen every cone by that.
+  const float margin = grid.max_spacing_rad();
   std::vector<int> tile_count(tiles + 1, 0);
   std::vector<std::uint8_t> covers;
-  frame_rocks.reserve(s.rocks.size());
-  for (std::size_t k = 0; k < s.rocks.size(); ++k) {
-    const RockRender& rock = s.rocks[k];
-    const V3 v = rock.center - o;
+  frame_rocks_.reserve(s_.rocks.size());
+  for (std::size_t k = 0; k < s_.rocks.size(); ++k) {
+    const RockRender& rock = s_.rocks[k];
+    const V3 v = rock.center - o_;
     const float dist = std::sqrt(Dot(v, v));
     const bool inside = dist <= rock.bound_radius;
-    const V3 dir_cam = r_wc.TransposeTimes(v * (1.0f / std::max(dist, 1e-6f)));
+    const V3 dir_cam = r_wc_.TransposeTimes(v * (1.0f / std::max(dist, 1e-6f)));
+    const float alpha = inside ? 4.0f : std::asin(rock.bound_radius / dist) + margin;
     // Tile and rock cones overlap when the angle between their axes is below the sum of their
     // half angles: cos(angle) >= cos(h + a) = cos h cos a - sin h sin a.
-    const float sin_alpha = inside ? 1.0f : rock.bound_radius / dist;
-    const float cos_alpha = inside ? -1.0f : std::sqrt(std::max(0.0f, 1.0f - sin_alpha * sin_alpha));
-    const float alpha = inside ? 4.0f : std::asin(sin_alpha);
+    const float cos_alpha = std::cos(std::min(alpha, 3.14159f)), sin_alpha = std::sin(std::min(alpha, 3.14159f));
     const std::size_t base = covers.size();
     covers.resize(base + tiles, 0);
     bool any = false;
@@ -1023,146 +1260,340 @@ void RenderScene::Trace(const RayGrid& grid, const Eigen::Isometry3d& T_world_ca
     FrameRock fr;
     // a = S^-1 Rz(-yaw) R_wc: camera-frame ray -> rock unit-sphere direction.
     for (int c = 0; c < 3; ++c) {
-      const V3 col = rock.DirToUnit({r_wc.m[c], r_wc.m[3 + c], r_wc.m[6 + c]});
+      const V3 col = rock.DirToUnit({r_wc_.m[c], r_wc_.m[3 + c], r_wc_.m[6 + c]});
       fr.a.m[c] = col.x;
       fr.a.m[3 + c] = col.y;
       fr.a.m[6 + c] = col.z;
     }
-    fr.o_unit = rock.ToUnit(o);
+    fr.o_unit = rock.ToUnit(o_);
     fr.dir_cam = dir_cam;
-    fr.cos_alpha = inside ? -2.0f : cos_alpha;
+    fr.cos_reach = alpha >= 3.14159f ? -2.0f : cos_alpha;
+    fr.bound_m = rock.bound_radius;
     fr.index = static_cast<int>(k);
-    frame_rocks.push_back(fr);
+    frame_rocks_.push_back(fr);
     for (int t = 0; t < tiles; ++t) tile_count[t] += covers[base + t];
   }
-  std::vector<int> tile_begin(tiles + 1, 0);
-  for (int t = 0; t < tiles; ++t) tile_begin[t + 1] = tile_begin[t] + tile_count[t];
-  std::vector<int> tile_items(tile_begin[tiles]);
-  {
-    std::vector<int> fill(tile_begin.begin(), tile_begin.end() - 1);
-    for (std::size_t f = 0; f < frame_rocks.size(); ++f) {
-      const std::uint8_t* c = &covers[f * tiles];
-      for (int t = 0; t < tiles; ++t) {
-        if (c[t]) tile_items[fill[t]++] = static_cast<int>(f);
-      }
+  tile_begin_.assign(tiles + 1, 0);
+  for (int t = 0; t < tiles; ++t) tile_begin_[t + 1] = tile_begin_[t] + tile_count[t];
+  tile_items_.resize(tile_begin_[tiles]);
+  std::vector<int> fill(tile_begin_.begin(), tile_begin_.end() - 1);
+  for (std::size_t f = 0; f < frame_rocks_.size(); ++f) {
+    const std::uint8_t* c = &covers[f * tiles];
+    for (int t = 0; t < tiles; ++t) {
+      if (c[t]) tile_items_[fill[t]++] = static_cast<int>(f);
     }
   }
-
-  // Rover parts in the rover frame, for views that show it.
-  const bool show_rover = overlay && overlay->show_rover;
-  const std::array<RoverPart, 7> rover_parts = RoverParts();
-  M3 r_rover_world{};
-  V3 rover_origin{};
-  if (show_rover) {
-    r_rover_world = ToM3(overlay->T_world_rover.linear().transpose());
-    rover_origin = ToV3(overlay->T_world_rover.translation());
+  show_rover_ = overlay && overlay->show_rover;
+  if (show_rover_) {
+    r_rover_world_ = ToM3(overlay->T_world_rover.linear().transpose());
+    rover_origin_ = ToV3(overlay->T_world_rover.translation());
   }
+}
 
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const int width = grid.width();
-  for (int y = 0; y < grid.height(); ++y) {
-    const int tile_row = (y / RayGrid::kTilePx) * grid.tiles_x();
+void RenderScene::Impl::Frame::Run(const TraceOutput& out) const {
+  const int width = grid_.width();
+  for (int y = 0; y < grid_.height(); ++y) {
+    const int tile_row = (y / RayGrid::kTilePx) * grid_.tiles_x();
     GroundHint hint{};
     bool have_hint = false;
-    for (int x = 0; x < width; ++x) {
-      const int i = y * width + x;
-      const float* rc = grid.ray(i);
-      const V3 ray_cam{rc[0], rc[1], rc[2]};
-      const V3 d = r_wc * ray_cam;
-      float best_t = std::numeric_limits<float>::infinity();
-      int hit_rock = -1;
-      GroundSample ground_at_hit;
-      // The last ground hit in this row seeds the search (its tangent plane is a Newton step for free).
-      const bool ground = s.terrain.Intersect(o, d, have_hint ? &hint : nullptr, &best_t, &ground_at_hit);
-      if (ground) {
-        hint = {o + d * best_t, ground_at_hit.gx, ground_at_hit.gy};
-        have_hint = true;
-      } else {
-        best_t = std::numeric_limits<float>::infinity();
+    int x = 0;
+#if ROVER_RENDER_SSE
+    // Four pixels at a time where all four are open ground or sky; the scalar path otherwise.
+    if (!overlay_) {
+      for (; x + 3 < width; x += 4) {
+        if (VectorGroup(x, y, tile_row, &hint, &have_hint, out)) continue;
+        for (int k = 0; k < 4; ++k) ScalarPixel(x + k, y, tile_row, &hint, &have_hint, out);
       }
-      const int tile = tile_row + x / RayGrid::kTilePx;
-      for (int it = tile_begin[tile]; it < tile_begin[tile + 1]; ++it) {
-        const FrameRock& fr = frame_rocks[tile_items[it]];
-        // Outside the bounding sphere's cone: most candidates of a tile end here, cheaply.
-        if (Dot(fr.dir_cam, ray_cam) < fr.cos_alpha) continue;
-        const V3 du = fr.a * ray_cam;
-        const float aa = Dot(du, du);
-        const float tc = -Dot(fr.o_unit, du) / aa;  // closest approach to the unit sphere's centre
-        if (tc <= 0.0f) continue;  // the rock lies behind the camera along this ray
-        const V3 pc = fr.o_unit + du * tc;
-        const float h2 = Dot(pc, pc);
-        if (h2 >= 1.0f) continue;
-        const float t = tc - std::sqrt((1.0f - h2) / aa);
-        if (t > 0.0f && t < best_t) {
-          best_t = t;
-          hit_rock = fr.index;
-        }
-      }
-      int rover_part = -1;
-      V3 rover_normal{};
-      if (show_rover) {
-        const V3 o_r = r_rover_world * (o - rover_origin), d_r = r_rover_world * d;
-        for (int p = 0; p < static_cast<int>(rover_parts.size()); ++p) {
-          float t;
-          V3 nrm;
-          if (IntersectBox(rover_parts[p], o_r, d_r, &t, &nrm) && t < best_t) {
-            best_t = t;
-            rover_part = p;
-            rover_normal = nrm;
-          }
-        }
-      }
+    }
+#endif
+    for (; x < width; ++x) ScalarPixel(x, y, tile_row, &hint, &have_hint, out);
+  }
+}
 
-      float radiance;
-      std::int32_t id;
-      if (!std::isfinite(best_t)) {
-        radiance = lighting.sky_radiance * (1.15f - 0.35f * std::max(0.0f, d.z));
-        id = kSkyId;
-      } else {
-        const V3 p = o + d * best_t;
-        const float footprint_m = best_t * grid.spacing_rad(i);
-        if (rover_part >= 0) {
-          const RoverPart& part = rover_parts[rover_part];
-          float albedo = part.albedo;
-          if (part.has_cross && rover_normal.z > 0.5f) {
-            const V3 q = r_rover_world * (p - rover_origin);
-            const float half_len = 0.5f * static_cast<float>(lsr::kCrossBarLengthM);
-            const float half_w = 0.5f * static_cast<float>(lsr::kCrossBarWidthM);
-            auto bar = [&](float along, float across) {
-              return Smoothstep(half_len + 0.5f * footprint_m, half_len - 0.5f * footprint_m, std::abs(along)) *
-                     Smoothstep(half_w + 0.5f * footprint_m, half_w - 0.5f * footprint_m, std::abs(across));
-            };
-            const float cross = std::max(bar(q.x, q.y), bar(q.y, q.x));
-            albedo += (0.92f - albedo) * cross;
-          }
-          const V3 n_world = r_rover_world.TransposeTimes(rover_normal);
-          radiance = albedo * (lighting.ambient + std::max(0.0f, Dot(n_world, s.sun)));
-          id = kRoverId;
-        } else if (hit_rock >= 0) {
-          const RockRender& rock = s.rocks[hit_rock];
-          radiance = s.ShadeRock(rock, p, footprint_m, d, lighting);
-          id = static_cast<std::int32_t>(rock.id);
-        } else {
-          radiance = s.ShadeGround(p, ground_at_hit, footprint_m, d, lighting, overlay);
-          id = kSoilId;
-        }
-      }
-      if (out.radiance) out.radiance[i] = radiance;
-      if (out.id) out.id[i] = id;
-      const bool sky = id == kSkyId;
-      if (out.range_m) out.range_m[i] = sky ? nan : best_t;
-      if (out.points_cam_m) {
-        float* pt = out.points_cam_m + 3 * static_cast<std::size_t>(i);
-        if (sky) {
-          pt[0] = pt[1] = pt[2] = nan;
-        } else {
-          pt[0] = ray_cam.x * best_t;
-          pt[1] = ray_cam.y * best_t;
-          pt[2] = ray_cam.z * best_t;
-        }
+inline void RenderScene::Impl::Frame::ScalarPixel(int x, int y, int tile_row, GroundHint* hint, bool* have_hint,
+                                                  const TraceOutput& out) const {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const int i = y * grid_.width() + x;
+  const float* rc = grid_.ray(i);
+  const V3 ray_cam{rc[0], rc[1], rc[2]};
+  const V3 d = r_wc_ * ray_cam;
+  const int tile = tile_row + x / RayGrid::kTilePx;
+  float radiance, t = std::numeric_limits<float>::infinity();
+  std::int32_t id = kSkyId;
+  bool done = false;
+  if (!overlay_) {
+    bool rock_near = false;
+    for (int it = tile_begin_[tile]; it < tile_begin_[tile + 1] && !rock_near; ++it) {
+      const FrameRock& fr = frame_rocks_[tile_items_[it]];
+      rock_near = Dot(fr.dir_cam, ray_cam) >= fr.cos_reach;
+    }
+    if (!rock_near) {
+      const float spacing = grid_.spacing_rad(i);
+      GroundSample g;
+      const int hit = s_.terrain.IntersectFast(o_, d, *have_hint ? hint : nullptr, &t, &g);
+      if (hit == HeightGrid::kMiss) {
+        // Above the hills: sky, blended with the far plain within half a pixel of the horizon.
+        const float sky = SkyRadiance(d);
+        radiance = sky + (FarGroundRadiance() - sky) * (1.0f - SkyShare(d, spacing));
+        t = std::numeric_limits<float>::infinity();
+        done = true;
+      } else if (hit == HeightGrid::kHit) {
+        const V3 p = o_ + d * t;
+        *hint = {p, g.gx, g.gy};
+        *have_hint = true;
+        radiance = s_.ShadeGroundInline(p, g, t * spacing, d, lighting_);
+        const float sky_share = SkyShare(d, spacing);
+        if (sky_share > 0.0f) radiance += (SkyRadiance(d) - radiance) * sky_share;
+        id = kSoilId;
+        done = true;
       }
     }
   }
+  if (!done) GeneralPixel(i, tile, ray_cam, d, hint, have_hint, &radiance, &t, &id);
+  if (out.radiance) out.radiance[i] = radiance;
+  if (out.id) out.id[i] = id;
+  const bool sky = id == kSkyId;
+  if (out.range_m) out.range_m[i] = sky ? nan : t;
+  if (out.points_cam_m) {
+    float* pt = out.points_cam_m + 3 * static_cast<std::size_t>(i);
+    if (sky) {
+      pt[0] = pt[1] = pt[2] = nan;
+    } else {
+      pt[0] = ray_cam.x * t;
+      pt[1] = ray_cam.y * t;
+      pt[2] = ray_cam.z * t;
+    }
+  }
+}
+
+#if ROVER_RENDER_SSE
+bool RenderScene::Impl::Frame::VectorGroup(int x, int y, int tile_row, GroundHint* hint, bool* have_hint,
+                                           const TraceOutput& out) const {
+  const int i0 = y * grid_.width() + x;
+  const HeightGrid& terrain = s_.terrain;
+  if (!(o_.z > terrain.z_max)) return false;
+  const F4 rx = Load4(grid_.rays_x() + i0), ry = Load4(grid_.rays_y() + i0), rz = Load4(grid_.rays_z() + i0);
+  // A rock's cone reaching any of the four rays: the scalar path handles the group.
+  const int tile = tile_row + x / RayGrid::kTilePx;
+  for (int it = tile_begin_[tile]; it < tile_begin_[tile + 1]; ++it) {
+    const FrameRock& fr = frame_rocks_[tile_items_[it]];
+    if (Any(fr.dir_cam.x * rx + fr.dir_cam.y * ry + fr.dir_cam.z * rz >= fr.cos_reach)) return false;
+  }
+  const M3& r = r_wc_;
+  const F4 dx = r.m[0] * rx + r.m[1] * ry + r.m[2] * rz;
+  const F4 dy = r.m[3] * rx + r.m[4] * ry + r.m[5] * rz;
+  const F4 dz = r.m[6] * rx + r.m[7] * ry + r.m[8] * rz;
+  const I4 sky = dz >= 0.0f;
+  const float lip2 = terrain.lipschitz * terrain.lipschitz;
+  const I4 ground = (dz < 0.0f) & (dz * dz > lip2 * (dx * dx + dy * dy));
+  if (!All(sky | ground)) return false;  // a ray near the horizon: the general search
+
+  const F4 spacing = Load4(grid_.spacing_data() + i0);
+  const F4 sky_radiance = lighting_.sky_radiance * (1.15f - 0.35f * Max4(dz, Splat(0.0f)));
+  const F4 sky_share = Clamp01x4(0.5f + dz / spacing);
+  const F4 far_ground = Splat(FarGroundRadiance());
+  F4 radiance = sky_radiance + (far_ground - sky_radiance) * (1.0f - sky_share);
+  F4 t = Splat(std::numeric_limits<float>::infinity());
+  if (Any(ground)) {
+    // The fast path of HeightGrid::IntersectFast, four rays at once: one root per ray, bracketed
+    // by the planes z_max and z_min, Newton from the last hit's tangent plane.
+    constexpr float kFastTolM = 1e-4f;
+    const F4 dz_g = Select(ground, dz, Splat(-1.0f));
+    const F4 inv_descent = -1.0f / dz_g;
+    F4 lo = (o_.z - terrain.z_max) * inv_descent, hi = (o_.z - terrain.z_min) * inv_descent;
+    t = lo;
+    if (*have_hint) {
+      const F4 slope = dz_g - hint->gx * dx - hint->gy * dy;
+      const F4 guess = (hint->p.z - o_.z + hint->gx * (o_.x - hint->p.x) + hint->gy * (o_.y - hint->p.y)) / slope;
+      t = Select((guess > lo) & (guess < hi), guess, lo);
+    }
+    I4 converged = ~ground;
+    F4 h, gx, gy, albedo;
+    for (int k = 0; k < 30; ++k) {
+      terrain.Sample4(o_.x + t * dx, o_.y + t * dy, &h, &gx, &gy, &albedo);
+      const F4 f = o_.z + t * dz_g - h;
+      converged |= (Abs4(f) <= kFastTolM) | (hi - lo <= 1e-6f * hi);
+      if (All(converged)) break;
+      lo = Select(f > 0.0f, t, lo);
+      hi = Select(f > 0.0f, hi, t);
+      F4 tn = t - f / (dz_g - (gx * dx + gy * dy));
+      tn = Select((tn > lo) & (tn < hi), tn, 0.5f * (lo + hi));
+      t = Select(converged, t, tn);
+    }
+    // ShadeGroundInline, four at a time.
+    const F4 px = o_.x + t * dx, py = o_.y + t * dy, pz = o_.z + t * dz_g;
+    const F4 inv_len = 1.0f / Sqrt4(1.0f + gx * gx + gy * gy);
+    const F4 nx = -gx * inv_len, ny = -gy * inv_len, nz = inv_len;
+    const F4 cos_view = Max4(Splat(0.05f), Abs4(nx * dx + ny * dy + nz * dz_g));
+    const F4 texels = t * spacing * s_.inv_soil_texel_m / cos_view;
+    const F4 detail = s_.soil_detail.Sample4(px * s_.inv_soil_texel_m, py * s_.inv_soil_texel_m, texels);
+    const F4 sun_fraction = s_.ground_sun.Sample4(px, py);
+    const F4 direct = Max4(Splat(0.0f), nx * s_.sun.x + ny * s_.sun.y + nz * s_.sun.z) * sun_fraction;
+    F4 shaded = albedo * detail * (lighting_.ambient + direct);
+    shaded += (sky_radiance - shaded) * sky_share;
+    radiance = Select(ground, shaded, radiance);
+    t = Select(ground, t, Splat(std::numeric_limits<float>::infinity()));
+    // The last ground hit seeds the next group.
+    for (int k = 3; k >= 0; --k) {
+      if (ground[k]) {
+        *hint = {{px[k], py[k], pz[k]}, gx[k], gy[k]};
+        *have_hint = true;
+        break;
+      }
+    }
+  }
+  const F4 nan = Splat(std::numeric_limits<float>::quiet_NaN());
+  if (out.radiance) std::memcpy(out.radiance + i0, &radiance, sizeof(radiance));
+  if (out.id) {
+    const I4 id = sky & kSkyId;  // kSkyId (-1) where sky, kSoilId (0) elsewhere
+    std::memcpy(out.id + i0, &id, sizeof(id));
+  }
+  const F4 range = Select(sky, nan, t);
+  if (out.range_m) std::memcpy(out.range_m + i0, &range, sizeof(range));
+  if (out.points_cam_m) {
+    const F4 x_m = rx * range, y_m = ry * range, z_m = rz * range;  // NaN where sky
+    float* pt = out.points_cam_m + 3 * static_cast<std::size_t>(i0);
+    for (int k = 0; k < 4; ++k) {
+      pt[3 * k] = x_m[k];
+      pt[3 * k + 1] = y_m[k];
+      pt[3 * k + 2] = z_m[k];
+    }
+  }
+  return true;
+}
+#endif
+
+void RenderScene::Impl::Frame::GeneralPixel(int i, int tile, V3 ray_cam, V3 d, GroundHint* hint, bool* have_hint,
+                                            float* radiance_out, float* t_out, std::int32_t* id_out) const {
+  const V3 o = o_;
+  float best_t = std::numeric_limits<float>::infinity();
+  int hit_rock = -1;
+  GroundSample ground_at_hit;
+  const bool ground = s_.terrain.Intersect(o, d, *have_hint ? hint : nullptr, &best_t, &ground_at_hit);
+  if (ground) {
+    *hint = {o + d * best_t, ground_at_hit.gx, ground_at_hit.gy};
+    *have_hint = true;
+  } else {
+    best_t = std::numeric_limits<float>::infinity();
+  }
+  const float ground_t = best_t;
+  // Rocks, with the pixel's coverage of their silhouettes: a ray passing within half a pixel of
+  // an outline blends the two sides by how far it passes (analytic anti-aliasing; the truth
+  // maps keep the pixel centre's answer).
+  const float spacing = grid_.spacing_rad(i);
+  float hit_cover = 1.0f;
+  int edge_rock = -1;
+  float edge_cover = 0.0f, edge_t = std::numeric_limits<float>::infinity();
+  V3 edge_unit{};
+  for (int it = tile_begin_[tile]; it < tile_begin_[tile + 1]; ++it) {
+    const FrameRock& fr = frame_rocks_[tile_items_[it]];
+    // Outside the bounding sphere's cone: most candidates of a tile end here, cheaply.
+    if (Dot(fr.dir_cam, ray_cam) < fr.cos_reach) continue;
+    const V3 du = fr.a * ray_cam;
+    const float aa = Dot(du, du);
+    const float tc = -Dot(fr.o_unit, du) / aa;  // closest approach to the unit sphere's centre
+    if (tc <= 0.0f || tc - fr.bound_m > best_t) continue;  // behind the camera, or behind the hit
+    const V3 pc = fr.o_unit + du * tc;
+    const float h2 = Dot(pc, pc);
+    if (h2 >= 1.5f) continue;
+    const float h = std::sqrt(h2);
+    // One pixel in the rock's unit-sphere frame, at the rock.
+    const float pixel_unit = spacing * tc * std::sqrt(aa);
+    const float cover = Clamp01((1.0f - h) / pixel_unit + 0.5f);
+    if (cover <= 0.0f) continue;
+    if (h2 < 1.0f) {
+      const float t = tc - std::sqrt((1.0f - h2) / aa);
+      if (t > 0.0f && t < best_t) {
+        best_t = t;
+        hit_rock = fr.index;
+        hit_cover = cover;
+      }
+    } else if (tc < edge_t) {
+      edge_rock = fr.index;
+      edge_cover = cover;
+      edge_t = tc;
+      edge_unit = pc * (1.0f / h);
+    }
+  }
+  int rover_part = -1;
+  V3 rover_normal{};
+  if (show_rover_) {
+    const V3 o_r = r_rover_world_ * (o - rover_origin_), d_r = r_rover_world_ * d;
+    for (int p = 0; p < static_cast<int>(rover_parts_.size()); ++p) {
+      float t;
+      V3 nrm;
+      if (IntersectBox(rover_parts_[p], o_r, d_r, &t, &nrm) && t < best_t) {
+        best_t = t;
+        rover_part = p;
+        rover_normal = nrm;
+      }
+    }
+  }
+
+  // What lies behind a rock's outline: the ground, or the sky (brighter towards the horizon);
+  // the horizon itself is blended by the pixel's angular overlap with it.
+  auto background = [&]() -> float {
+    if (!std::isfinite(ground_t)) {
+      const float sky = SkyRadiance(d);
+      return sky + (FarGroundRadiance() - sky) * (1.0f - SkyShare(d, spacing));
+    }
+    const V3 p = o + d * ground_t;
+    const float shaded = s_.ShadeGround(p, ground_at_hit, ground_t * spacing, d, lighting_, overlay_);
+    const float sky_share = SkyShare(d, spacing);
+    return sky_share > 0.0f ? shaded + (SkyRadiance(d) - shaded) * sky_share : shaded;
+  };
+
+  float radiance;
+  std::int32_t id;
+  if (!std::isfinite(best_t)) {
+    radiance = background();
+    id = kSkyId;
+  } else {
+    const V3 p = o + d * best_t;
+    const float footprint_m = best_t * spacing;
+    if (rover_part >= 0) {
+      const RoverPart& part = rover_parts_[rover_part];
+      float albedo = part.albedo;
+      if (part.has_cross && rover_normal.z > 0.5f) {
+        const V3 q = r_rover_world_ * (p - rover_origin_);
+        const float half_len = 0.5f * static_cast<float>(lsr::kCrossBarLengthM);
+        const float half_w = 0.5f * static_cast<float>(lsr::kCrossBarWidthM);
+        auto bar = [&](float along, float across) {
+          return Smoothstep(half_len + 0.5f * footprint_m, half_len - 0.5f * footprint_m, std::abs(along)) *
+                 Smoothstep(half_w + 0.5f * footprint_m, half_w - 0.5f * footprint_m, std::abs(across));
+        };
+        const float cross = std::max(bar(q.x, q.y), bar(q.y, q.x));
+        albedo += (0.92f - albedo) * cross;
+      }
+      const V3 n_world = r_rover_world_.TransposeTimes(rover_normal);
+      radiance = albedo * (lighting_.ambient + std::max(0.0f, Dot(n_world, s_.sun)));
+      id = kRoverId;
+    } else if (hit_rock >= 0) {
+      const RockRender& rock = s_.rocks[hit_rock];
+      radiance = s_.ShadeRock(rock, p, footprint_m, d, lighting_);
+      if (hit_cover < 1.0f) {
+        const float behind = background();
+        radiance = behind + (radiance - behind) * hit_cover;
+      }
+      id = static_cast<std::int32_t>(rock.id);
+    } else {
+      radiance = background();
+      id = kSoilId;
+    }
+  }
+  if (edge_rock >= 0 && rover_part < 0 && edge_t < best_t) {
+    const RockRender& rock = s_.rocks[edge_rock];
+    const V3 p_edge = rock.FromUnit(edge_unit);
+    radiance += (s_.ShadeRock(rock, p_edge, edge_t * spacing, d, lighting_) - radiance) * edge_cover;
+  }
+  *radiance_out = radiance;
+  *t_out = best_t;
+  *id_out = id;
+}
+
+void RenderScene::Trace(const RayGrid& grid, const Eigen::Isometry3d& T_world_cam, const Lighting& lighting,
+                        const SceneOverlay* overlay, const TraceOutput& out) const {
+  Impl::Frame(*impl_, grid, T_world_cam, lighting, overlay).Run(out);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1185,6 +1616,14 @@ RayGrid RayGrid::FromCamera(const CameraModel& camera, int supersample) {
       for (int c = 0; c < 3; ++c) grid.rays_[3 * i + c] = static_cast<float>(ray[c]);
     }
   }
+  grid.rays_x_.resize(count);
+  grid.rays_y_.resize(count);
+  grid.rays_z_.resize(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    grid.rays_x_[i] = grid.rays_[3 * i];
+    grid.rays_y_[i] = grid.rays_[3 * i + 1];
+    grid.rays_z_[i] = grid.rays_[3 * i + 2];
+  }
   grid.spacing_rad_.resize(count);
   for (int y = 0; y < grid.height_; ++y) {
     for (int x = 0; x < grid.width_; ++x) {
@@ -1193,6 +1632,7 @@ RayGrid RayGrid::FromCamera(const CameraModel& camera, int supersample) {
       const double ax = std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(y) * grid.width_ + xn]), -1.0, 1.0));
       const double ay = std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(yn) * grid.width_ + x]), -1.0, 1.0));
       grid.spacing_rad_[i] = static_cast<float>(std::max(ax, ay));
+      grid.max_spacing_rad_ = std::max(grid.max_spacing_rad_, grid.spacing_rad_[i]);
     }
   }
   grid.tiles_x_ = (grid.width_ + kTilePx - 1) / kTilePx;

@@ -33,6 +33,12 @@ class RayGrid {
   const float* ray(int index) const { return &rays_[3 * static_cast<std::size_t>(index)]; }
   // Angle between neighbouring rays at this ray: the footprint a ray must average over.
   float spacing_rad(int index) const { return spacing_rad_[index]; }
+  float max_spacing_rad() const { return max_spacing_rad_; }
+  // The same rays and spacings as separate arrays, for four-at-a-time loads.
+  const float* rays_x() const { return rays_x_.data(); }
+  const float* rays_y() const { return rays_y_.data(); }
+  const float* rays_z() const { return rays_z_.data(); }
+  const float* spacing_data() const { return spacing_rad_.data(); }
 
   struct TileCone {
     float axis[3];
@@ -46,7 +52,9 @@ class RayGrid {
  private:
   int width_ = 0, height_ = 0, supersample_ = 1, tiles_x_ = 0, tiles_y_ = 0;
   std::vector<float> rays_;
+  std::vector<float> rays_x_, rays_y_, rays_z_;
   std::vector<float> spacing_rad_;
+  float max_spacing_rad_ = 0.0f;
   std::vector<TileCone> tiles_;
 };
 
