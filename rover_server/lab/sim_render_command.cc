@@ -12,10 +12,12 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "common/camera/stereo_rig.h"
 #include "common/geometry/pose2.h"
 #include "common/options/options_loader.h"
+#include "rover_server/sim/calibration_targets.h"
 #include "rover_server/sim/render_scene.h"
 #include "rover_server/sim/rover_body.h"
 #include "rover_server/sim/sim_sky_camera.h"
@@ -34,6 +36,8 @@ struct SimRenderArgs {
   std::string stereo_options_path;
   std::string sky_options_path;
   bool json = false;
+  bool chessboard = false;
+  bool pose_given = false;  // --pose "" is a malformed pose, not the start pose
 };
 
 // "x,y,yaw_deg", all three finite numbers.
@@ -71,7 +75,7 @@ Status Run(const SimRenderArgs& args) {
   StatusOr<SimWorld> world = SimWorld::LoadFile(args.world_path);
   if (!world.ok()) return world.status();
   Pose2 pose = world->start_pose();
-  if (!args.pose.empty()) {
+  if (args.pose_given) {
     StatusOr<Pose2> parsed = ParsePose(args.pose);
     if (!parsed.ok()) return parsed.status();
     pose = *parsed;
@@ -123,6 +127,19 @@ Status Run(const SimRenderArgs& args) {
     }
   }
   if (Status s = WriteImage(dir + "left_depth.png", depth_mm); !s.ok()) return s;
+  // For people: log range from 0.2 m (red) to 8 m (blue), sky black.
+  cv::Mat depth_8u(depth_mm.size(), CV_8UC1);
+  for (int v = 0; v < depth_mm.rows; ++v) {
+    for (int u = 0; u < depth_mm.cols; ++u) {
+      const float z = render.left.points_cam_m.at<cv::Vec3f>(v, u)[2];
+      const double k = std::isfinite(z) && z > 0.0f ? std::log(z / 0.2) / std::log(8.0 / 0.2) : 1.0;
+      depth_8u.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(255.0 * (1.0 - std::clamp(k, 0.0, 1.0)));
+    }
+  }
+  cv::Mat depth_color;
+  cv::applyColorMap(depth_8u, depth_color, cv::COLORMAP_TURBO);
+  depth_color.setTo(cv::Scalar(0, 0, 0), render.left.id == kSkyId);
+  if (Status s = WriteImage(dir + "left_depth_color.png", depth_color); !s.ok()) return s;
   if (Status s = WriteImage(dir + "left_ids.png", ids); !s.ok()) return s;
   try {
     cv::FileStorage fs(dir + "left_points.yml", cv::FileStorage::WRITE);
@@ -133,6 +150,26 @@ Status Run(const SimRenderArgs& args) {
     return Status::Error("cannot write " + dir + "left_points.yml: " + e.what());
   }
   if (Status s = WriteStereoRigYaml((*renderer)->rig(resolution), dir + "calibration.yml"); !s.ok()) return s;
+
+  if (args.chessboard) {
+    // A 9 x 6 board of 4 cm squares held 0.45 m in front of the left camera, turned a little.
+    ChessboardTarget board;
+    board.square_m = 0.04;
+    Eigen::Isometry3d T_leftcam_board = Eigen::Isometry3d::Identity();
+    T_leftcam_board.linear() = (Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitX()) *
+                                Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()))
+                                   .toRotationMatrix();
+    const Eigen::Vector3d centre(0.5 * (board.inner_cols - 1) * board.square_m,
+                                 0.5 * (board.inner_rows - 1) * board.square_m, 0.0);
+    T_leftcam_board.translation() = Eigen::Vector3d(0.03, 0.02, 0.45) - T_leftcam_board.linear() * centre;
+    TargetViewOptions options;
+    options.noise_seed = args.seed;
+    const StereoTargetView view =
+        StereoTargetRenderer((*renderer)->rig(resolution)).Render(board, T_leftcam_board, options);
+    if (Status s = WriteImage(dir + "chessboard_left.png", view.left); !s.ok()) return s;
+    if (Status s = WriteImage(dir + "chessboard_right.png", view.right); !s.ok()) return s;
+  }
 
   StatusOr<std::unique_ptr<SimSkyCamera>> sky =
       SimSkyCamera::Create(*world, scene, sky_options, [pose]() -> std::optional<Pose2> { return pose; });
@@ -170,14 +207,17 @@ void AddSimRenderCommand(CLI::App& app) {
   auto args = std::make_shared<SimRenderArgs>();
   auto* render = sim->add_subcommand("render", "render the simulated cameras' view at a pose, with its truth");
   render->add_option("--world", args->world_path, "World text file (deploy/worlds/*.textproto)")->required();
-  render->add_option("--pose", args->pose, "rover pose x_m,y_m,yaw_deg (default: the world's start pose)");
+  CLI::Option* pose = render->add_option("--pose", args->pose, "rover pose x_m,y_m,yaw_deg (default: the world's start pose)");
   render->add_option("--out", args->out_dir, "directory to write the images into (created if missing)")->required();
   render->add_flag("--full-res", args->full_res, "render the full 512x486 images instead of 256x243");
   render->add_option("--seed", args->seed, "sensor noise seed")->capture_default_str();
   render->add_option("--stereo-options", args->stereo_options_path, "SimStereoOptions text file over the defaults");
   render->add_option("--sky-options", args->sky_options_path, "SimSkyCameraOptions text file over the defaults");
   render->add_flag("--json", args->json, "print the summary as JSON");
-  render->callback([args] {
+  render->add_flag("--chessboard", args->chessboard,
+                   "also write chessboard_left.png / chessboard_right.png: a calibration board in view");
+  render->callback([args, pose] {
+    args->pose_given = pose->count() > 0;
     if (Status s = Run(*args); !s.ok()) {
       std::cerr << "rover_lab sim render: " << s.message() << "\n";
       throw CLI::RuntimeError(2);

@@ -796,19 +796,22 @@ void RenderScene::Impl::BuildTerrain(const SimWorld& world) {
 void RenderScene::Impl::BuildSoil(const SimWorld& world) {
   const std::uint64_t seed = Mix64(world.spec().random().seed() ^ 0x50117ull);
   const float base = static_cast<float>(world.soil_albedo());
-  // Low frequency: softer simulant a little brighter, and mottling at 0.15-1.5 m, faded out with
-  // the relief beyond the yard.
-  terrain.outside_albedo = base;
+  // Low frequency: softer simulant a little brighter, and mottling at 0.15-1.5 m. The lab floor
+  // around the yard is lighter and even; the soil meets it over a couple of centimetres.
+  const float floor = static_cast<float>(kLabFloorAlbedo);
+  terrain.outside_albedo = floor;
   for (int j = 0; j < terrain.ny; ++j) {
     for (int i = 0; i < terrain.nx; ++i) {
       const double x = terrain.NodeX(i), y = terrain.NodeY(j);
-      const double w = ReliefWeight(x, y, world.size_x_m(), world.size_y_m());
+      const double outside_m = std::hypot(std::max({-x, x - world.size_x_m(), 0.0}),
+                                          std::max({-y, y - world.size_y_m(), 0.0})) -
+                               std::max(0.0, std::min({x, y, world.size_x_m() - x, world.size_y_m() - y}));
+      const double soil_share = std::clamp(0.5 - outside_m / 0.03, 0.0, 1.0);
       double factor = 1.0 + 0.14 * (world.Softness(x, y) - 0.5);
       factor *= 1.0 + 0.12 * (ValueNoise2(seed, x / 1.5, y / 1.5) - 0.5) +
                 0.10 * (ValueNoise2(seed + 1, x / 0.5, y / 0.5) - 0.5) +
                 0.08 * (ValueNoise2(seed + 2, x / 0.17, y / 0.17) - 0.5);
-      terrain.AlbedoAt(i, j) =
-          static_cast<float>(base * (1.0 + w * (factor - 1.0)));
+      terrain.AlbedoAt(i, j) = static_cast<float>(floor + (base * factor - floor) * soil_share);
     }
   }
   // Fine grain: a tiled 2 mm texture of value-noise octaves (4-64 mm) and scattered grains, low

@@ -102,14 +102,16 @@ struct TraceOutput {
 // terrain, soil and rock textures (prefiltered by footprint so they do not alias with distance),
 // the rocks as ellipsoids with per-frame culling, and a world-static shadow mask of the rocks on
 // the ground (rocks and sun do not move). Rendered terrain matches SimWorld::GroundHeight to well
-// under a millimetre within kExactTerrainMarginM of the yard; farther out it fades to the plane
-// z = 0 over kTerrainFadeM and stays flat to the horizon.
+// under a millimetre within kExactTerrainMarginM of the yard; farther out its relief fades over
+// kTerrainFadeM into the lab floor around the yard: level (z = 0), lighter than the soil
+// (kLabFloorAlbedo), out to the horizon.
 //
 // Trace is const and thread-compatible; RebuildRocks must not run concurrently with it.
 class RenderScene {
  public:
-  static constexpr double kExactTerrainMarginM = 2.0;
-  static constexpr double kTerrainFadeM = 1.0;
+  static constexpr double kExactTerrainMarginM = 0.3;
+  static constexpr double kTerrainFadeM = 0.4;
+  static constexpr double kLabFloorAlbedo = 0.5;
 
   explicit RenderScene(const SimWorld& world);
   ~RenderScene();

@@ -4,3 +4,6 @@ rover_add_test(NAME sim_sky_camera_test SOURCES sim_sky_camera_test.cc LIBS rove
 rover_add_test(NAME sim_stereo_camera_test SOURCES sim_stereo_camera_test.cc LIBS rover_sim_cameras)
 rover_add_test(NAME calibration_targets_test SOURCES calibration_targets_test.cc
                LIBS rover_sim_cameras opencv_calib3d opencv_features2d opencv_imgproc)
+rover_add_test(NAME sim_render_command_test
+               SOURCES sim_render_command_test.cc ${CMAKE_SOURCE_DIR}/rover_server/lab/sim_render_command.cc
+               LIBS rover_sim_cameras CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
