@@ -150,8 +150,8 @@ Status CameraModel::ValidateInvertible() const {
       Distort(xy, &jacobian);
       const double error_px = (Project(Eigen::Vector3d(xy.x(), xy.y(), 1.0)) - pixel).norm();
       if (!converged || !(error_px < 1e-6) || !(jacobian.determinant() > 0.0)) {
-        return Status::Error("the lens distortion is not invertible near pixel (" + std::to_string(pixel.x()) +
-                             ", " + std::to_string(pixel.y()) + "): it folds over inside the image");
+        return Status::Error("the lens distortion is not invertible near pixel (" + std::to_string(pixel.x()) + ", " +
+                             std::to_string(pixel.y()) + "): it folds over inside the image");
       }
     }
   }

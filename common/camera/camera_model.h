@@ -57,8 +57,7 @@ class CameraModel {
   Eigen::Vector3d Unproject(const Eigen::Vector2d& pixel) const;
 
   bool InImage(const Eigen::Vector2d& pixel) const {
-    return pixel.x() >= -0.5 && pixel.y() >= -0.5 && pixel.x() <= width_px_ - 0.5 &&
-           pixel.y() <= height_px_ - 0.5;
+    return pixel.x() >= -0.5 && pixel.y() >= -0.5 && pixel.x() <= width_px_ - 0.5 && pixel.y() <= height_px_ - 0.5;
   }
 
   // The same lens on an image resampled by `scale` (0.5 for the thesis's 512x486 -> 256x243),

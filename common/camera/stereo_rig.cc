@@ -34,8 +34,8 @@ Status ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char
   node >> m;
   if (m.empty()) return Status::Error(path + ": key '" + key + "' is not a matrix");
   if (m.total() != static_cast<std::size_t>(rows * cols) || m.channels() != 1) {
-    return Status::Error(path + ": key '" + key + "' must hold a " + std::to_string(rows) + "x" +
-                         std::to_string(cols) + " matrix");
+    return Status::Error(path + ": key '" + key + "' must hold a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                         " matrix");
   }
   m = m.reshape(1, rows);
   m.convertTo(m, CV_64F);
@@ -44,8 +44,7 @@ Status ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char
   return Status::Ok();
 }
 
-StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const std::string& path,
-                                                const char* key) {
+StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const std::string& path, const char* key) {
   const cv::FileNode node = fs[key];
   if (node.empty()) return Status::Error(path + ": missing key '" + key + "'");
   cv::Mat m;
@@ -76,8 +75,7 @@ StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const
 
 StatusOr<CameraModel> MakeCamera(const Eigen::MatrixXd& k, const DistortionCoefficients& d, int width, int height,
                                  const std::string& path, const char* key) {
-  if (!(k(0, 0) > 0.0) || !(k(1, 1) > 0.0) || k(2, 2) != 1.0 || k(2, 0) != 0.0 || k(2, 1) != 0.0 ||
-      k(1, 0) != 0.0) {
+  if (!(k(0, 0) > 0.0) || !(k(1, 1) > 0.0) || k(2, 2) != 1.0 || k(2, 0) != 0.0 || k(2, 1) != 0.0 || k(1, 0) != 0.0) {
     return Status::Error(path + ": key '" + key + "' is not a camera matrix [fx 0 cx; 0 fy cy; 0 0 1]");
   }
   if (std::abs(k(0, 1)) > 1e-9 * k(0, 0)) {

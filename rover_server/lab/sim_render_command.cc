@@ -123,7 +123,8 @@ Status Run(const SimRenderArgs& args) {
       const float z = render.left.points_cam_m.at<cv::Vec3f>(v, u)[2];
       depth_mm.at<std::uint16_t>(v, u) =
           std::isfinite(z) && z > 0.0f ? static_cast<std::uint16_t>(std::min(65535.0f, std::round(z * 1000.0f))) : 0;
-      ids.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(std::clamp(render.left.id.at<std::int32_t>(v, u), 0, 65535));
+      ids.at<std::uint16_t>(v, u) =
+          static_cast<std::uint16_t>(std::clamp(render.left.id.at<std::int32_t>(v, u), 0, 65535));
     }
   }
   if (Status s = WriteImage(dir + "left_depth.png", depth_mm); !s.ok()) return s;
@@ -144,7 +145,8 @@ Status Run(const SimRenderArgs& args) {
   try {
     cv::FileStorage fs(dir + "left_points.yml", cv::FileStorage::WRITE);
     if (!fs.isOpened()) return Status::Error("cannot write " + dir + "left_points.yml");
-    fs << "frame" << "left camera: x right, y down, z forward; metres; NaN = sky";
+    fs << "frame"
+       << "left camera: x right, y down, z forward; metres; NaN = sky";
     fs << "points_cam_m" << render.left.points_cam_m;
   } catch (const cv::Exception& e) {
     return Status::Error("cannot write " + dir + "left_points.yml: " + e.what());
@@ -156,10 +158,10 @@ Status Run(const SimRenderArgs& args) {
     ChessboardTarget board;
     board.square_m = 0.04;
     Eigen::Isometry3d T_leftcam_board = Eigen::Isometry3d::Identity();
-    T_leftcam_board.linear() = (Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitX()) *
-                                Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()))
-                                   .toRotationMatrix();
+    T_leftcam_board.linear() =
+        (Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.25, Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()))
+            .toRotationMatrix();
     const Eigen::Vector3d centre(0.5 * (board.inner_cols - 1) * board.square_m,
                                  0.5 * (board.inner_rows - 1) * board.square_m, 0.0);
     T_leftcam_board.translation() = Eigen::Vector3d(0.03, 0.02, 0.45) - T_leftcam_board.linear() * centre;
@@ -207,7 +209,8 @@ void AddSimRenderCommand(CLI::App& app) {
   auto args = std::make_shared<SimRenderArgs>();
   auto* render = sim->add_subcommand("render", "render the simulated cameras' view at a pose, with its truth");
   render->add_option("--world", args->world_path, "World text file (deploy/worlds/*.textproto)")->required();
-  CLI::Option* pose = render->add_option("--pose", args->pose, "rover pose x_m,y_m,yaw_deg (default: the world's start pose)");
+  CLI::Option* pose =
+      render->add_option("--pose", args->pose, "rover pose x_m,y_m,yaw_deg (default: the world's start pose)");
   render->add_option("--out", args->out_dir, "directory to write the images into (created if missing)")->required();
   render->add_flag("--full-res", args->full_res, "render the full 512x486 images instead of 256x243");
   render->add_option("--seed", args->seed, "sensor noise seed")->capture_default_str();

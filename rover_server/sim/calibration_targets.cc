@@ -73,7 +73,8 @@ cv::Mat TargetRenderer::RenderPlane(const Eigen::Isometry3d& T_cam_target, const
   std::vector<float> radiance(static_cast<std::size_t>(w) * h);
   BoxDownsample(fine.data(), w, h, n, radiance.data());
   cv::Mat image(h, w, CV_8UC1);
-  std::seed_seq seq{static_cast<std::uint32_t>(options.noise_seed), static_cast<std::uint32_t>(options.noise_seed >> 32)};
+  std::seed_seq seq{static_cast<std::uint32_t>(options.noise_seed),
+                    static_cast<std::uint32_t>(options.noise_seed >> 32)};
   std::mt19937 rng(seq);
   ExposeImage(radiance.data(), w * h, 0.0, 1.0, options.noise_sigma_dn, rng, image.ptr<std::uint8_t>());
   return image;

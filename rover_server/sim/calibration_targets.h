@@ -25,10 +25,10 @@ struct SceneOverlay;
 // anti-aliased by supersampling, so cv::stereoCalibrate on N views recovers the rig.
 
 struct ChessboardTarget {
-  int inner_cols = 9;       // cv::Size(inner_cols, inner_rows) for findChessboardCorners
-  int inner_rows = 6;       // unequal parities make the board's orientation unambiguous
+  int inner_cols = 9;  // cv::Size(inner_cols, inner_rows) for findChessboardCorners
+  int inner_rows = 6;  // unequal parities make the board's orientation unambiguous
   double square_m = 0.03;
-  double margin_m = 0.03;   // white border beyond the outer squares
+  double margin_m = 0.03;  // white border beyond the outer squares
 };
 
 // White dots on a black plate (the thesis's fixtures).
@@ -41,13 +41,13 @@ struct DotGridTarget {
 };
 
 std::vector<Eigen::Vector3d> ChessboardCornersTarget(const ChessboardTarget& target);  // row-major
-std::vector<Eigen::Vector3d> DotCentersTarget(const DotGridTarget& target);             // row-major
+std::vector<Eigen::Vector3d> DotCentersTarget(const DotGridTarget& target);            // row-major
 
 struct TargetViewOptions {
-  int supersample = 4;           // rays per pixel side
+  int supersample = 4;  // rays per pixel side
   double noise_sigma_dn = 1.0;
   std::uint64_t noise_seed = 1;
-  double background_dn = 70.0;   // the lab behind the target
+  double background_dn = 70.0;  // the lab behind the target
   double black_dn = 25.0;
   double white_dn = 215.0;
 };

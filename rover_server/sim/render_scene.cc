@@ -91,8 +91,12 @@ inline F4 Load4(const float* p) {
   return v;
 }
 inline F4 Sqrt4(F4 v) { return reinterpret_cast<F4>(_mm_sqrt_ps(reinterpret_cast<__m128>(v))); }
-inline F4 Min4(F4 a, F4 b) { return reinterpret_cast<F4>(_mm_min_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b))); }
-inline F4 Max4(F4 a, F4 b) { return reinterpret_cast<F4>(_mm_max_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b))); }
+inline F4 Min4(F4 a, F4 b) {
+  return reinterpret_cast<F4>(_mm_min_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b)));
+}
+inline F4 Max4(F4 a, F4 b) {
+  return reinterpret_cast<F4>(_mm_max_ps(reinterpret_cast<__m128>(a), reinterpret_cast<__m128>(b)));
+}
 inline F4 Abs4(F4 v) { return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & 0x7fffffff); }
 inline F4 Clamp01x4(F4 v) { return Min4(Max4(v, Splat(0.0f)), Splat(1.0f)); }
 inline F4 Select(I4 mask, F4 a, F4 b) { return mask ? a : b; }
@@ -193,7 +197,8 @@ struct ShadowMask {
   // Sample for four points; all four in open sun (the usual case) costs four byte loads.
   inline F4 Sample4(F4 x, F4 y) const {
     const F4 fx = (x - x0) * inv_cell, fy = (y - y0) * inv_cell;
-    const I4 inside = (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
+    const I4 inside =
+        (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
     const I4 ix = __builtin_convertvector(Select(inside, fx, Splat(0.0f)), I4);
     const I4 iy = __builtin_convertvector(Select(inside, fy, Splat(0.0f)), I4);
     const I4 bi = ix / kBlock, bj = iy / kBlock;
@@ -281,7 +286,8 @@ struct HeightGrid {
   // Sample for four points: the same bilinear interpolation, gathered lane by lane.
   inline void Sample4(F4 x, F4 y, F4* h, F4* gx_out, F4* gy_out, F4* albedo) const {
     const F4 fx = (x - x0) * inv_cell, fy = (y - y0) * inv_cell;
-    const I4 inside = (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
+    const I4 inside =
+        (fx >= 0.0f) & (fy >= 0.0f) & (fx < static_cast<float>(nx - 1)) & (fy < static_cast<float>(ny - 1));
     const F4 fxc = Select(inside, fx, Splat(0.0f)), fyc = Select(inside, fy, Splat(0.0f));
     const I4 ix = __builtin_convertvector(fxc, I4), iy = __builtin_convertvector(fyc, I4);
     const F4 tx = fxc - __builtin_convertvector(ix, F4), ty = fyc - __builtin_convertvector(iy, F4);
@@ -339,7 +345,7 @@ struct HeightGrid {
   // bracketed by the planes z_max and z_min, and Newton may start anywhere - at the hint's tangent
   // plane, usually within tolerance at the first sample). Anything else is kNeedsGeneral.
   inline __attribute__((always_inline)) int IntersectFast(V3 o, V3 d, const GroundHint* hint, float* t_hit,
-                                                         GroundSample* at_hit) const {
+                                                          GroundSample* at_hit) const {
     // 0.1 mm along z, a tenth of what the truth promises.
     constexpr float kFastTolM = 1e-4f;
     if (!(o.z > z_max)) return kNeedsGeneral;
@@ -599,7 +605,7 @@ class MipTexture {
     return 0.5f + static_cast<float>(value) * (1.0f / (255.0f * 65536.0f));
   }
   // 256 / 2^level: level-0 texel coordinates to 8-bit fixed point at each level.
-  static constexpr float kFixedScale[16] = {256.0f, 128.0f, 64.0f, 32.0f, 16.0f, 8.0f, 4.0f, 2.0f,
+  static constexpr float kFixedScale[16] = {256.0f, 128.0f, 64.0f, 32.0f,  16.0f,   8.0f,     4.0f,      2.0f,
                                             1.0f,   0.5f,   0.25f, 0.125f, 0.0625f, 0.03125f, 0.015625f, 0.0078125f};
   std::vector<Level> levels_;
   float mean_ = 1.0f;
@@ -699,8 +705,8 @@ inline float RockSunFraction(const RockRender& r, V3 p, V3 sun, float min_edge_m
 
 struct RenderScene::Impl {
   HeightGrid terrain;
-  ShadowMask ground_sun;       // fraction of sun past the rocks, world-static
-  MipTexture soil_detail;      // fine grain, mean 1, tiled
+  ShadowMask ground_sun;   // fraction of sun past the rocks, world-static
+  MipTexture soil_detail;  // fine grain, mean 1, tiled
   float soil_texel_m = 0.002f;
   float inv_soil_texel_m = 500.0f;
   NoiseVolume rock_noise{0x5eed0fa11ull};
@@ -718,7 +724,7 @@ struct RenderScene::Impl {
                     const SceneOverlay* overlay) const;
   // ShadeGround without an overlay, inlined into the common per-pixel path.
   inline __attribute__((always_inline)) float ShadeGroundInline(V3 p, const GroundSample& ground, float footprint_m,
-                                                               V3 view_dir, const Lighting& lighting) const;
+                                                                V3 view_dir, const Lighting& lighting) const;
   float ShadeRock(const RockRender& rock, V3 p, float footprint_m, V3 view_dir, const Lighting& lighting) const;
 };
 
@@ -803,9 +809,9 @@ void RenderScene::Impl::BuildSoil(const SimWorld& world) {
   for (int j = 0; j < terrain.ny; ++j) {
     for (int i = 0; i < terrain.nx; ++i) {
       const double x = terrain.NodeX(i), y = terrain.NodeY(j);
-      const double outside_m = std::hypot(std::max({-x, x - world.size_x_m(), 0.0}),
-                                          std::max({-y, y - world.size_y_m(), 0.0})) -
-                               std::max(0.0, std::min({x, y, world.size_x_m() - x, world.size_y_m() - y}));
+      const double outside_m =
+          std::hypot(std::max({-x, x - world.size_x_m(), 0.0}), std::max({-y, y - world.size_y_m(), 0.0})) -
+          std::max(0.0, std::min({x, y, world.size_x_m() - x, world.size_y_m() - y}));
       const double soil_share = std::clamp(0.5 - outside_m / 0.03, 0.0, 1.0);
       double factor = 1.0 + 0.14 * (world.Softness(x, y) - 0.5);
       factor *= 1.0 + 0.12 * (ValueNoise2(seed, x / 1.5, y / 1.5) - 0.5) +
@@ -851,8 +857,7 @@ void RenderScene::Impl::BuildSoil(const SimWorld& world) {
         const double dist = std::hypot(i + 0.5 - cx, j + 0.5 - cy);
         const double cover = std::clamp(r + 0.5 - dist, 0.0, 1.0);
         if (cover <= 0.0) continue;
-        detail[static_cast<std::size_t>(j & (kSize - 1)) * kSize + (i & (kSize - 1))] +=
-            static_cast<float>(a * cover);
+        detail[static_cast<std::size_t>(j & (kSize - 1)) * kSize + (i & (kSize - 1))] += static_cast<float>(a * cover);
       }
     }
   }
@@ -941,14 +946,14 @@ void RenderScene::Impl::BuildRocks(const SimWorld& world) {
 }
 
 inline float RenderScene::Impl::ShadeGroundInline(V3 p, const GroundSample& ground, float footprint_m, V3 view_dir,
-                                                 const Lighting& lighting) const {
+                                                  const Lighting& lighting) const {
   const float inv_len = 1.0f / std::sqrt(1.0f + ground.gx * ground.gx + ground.gy * ground.gy);
   const V3 n{-ground.gx * inv_len, -ground.gy * inv_len, inv_len};
   const float cos_view = std::max(0.05f, std::abs(Dot(n, view_dir)));
   const float texels = footprint_m * inv_soil_texel_m / cos_view;  // the long axis of the ray's footprint
   // Far away the footprint covers the whole tile: its mean, without texel coordinates that overflow.
-  const float detail =
-      texels < 2048.0f ? soil_detail.Sample(p.x * inv_soil_texel_m, p.y * inv_soil_texel_m, texels) : soil_detail.mean();
+  const float detail = texels < 2048.0f ? soil_detail.Sample(p.x * inv_soil_texel_m, p.y * inv_soil_texel_m, texels)
+                                        : soil_detail.mean();
   const float direct = std::max(0.0f, Dot(n, sun)) * ground_sun.Sample(p.x, p.y);
   return ground.albedo * detail * (lighting.ambient + direct);
 }
@@ -962,7 +967,8 @@ float RenderScene::Impl::ShadeGround(V3 p, const GroundSample& ground, float foo
   float albedo = ground.albedo;
   const float texels = footprint * inv_soil_texel_m;
   // Far away the footprint covers the whole tile: its mean, without texel coordinates that overflow.
-  albedo *= texels < 2048.0f ? soil_detail.Sample(p.x * inv_soil_texel_m, p.y * inv_soil_texel_m, texels) : soil_detail.mean();
+  albedo *= texels < 2048.0f ? soil_detail.Sample(p.x * inv_soil_texel_m, p.y * inv_soil_texel_m, texels)
+                             : soil_detail.mean();
   float sun_fraction = ground_sun.Sample(p.x, p.y);
   if (overlay) {
     auto disc = [footprint](float dist, float radius) {
@@ -1125,8 +1131,8 @@ std::array<RoverPart, 7> RoverParts() {
     for (double side : {0.5, -0.5}) {
       const float cy = static_cast<float>(side * lsr::kTrackWidthM);
       const float r = static_cast<float>(lsr::kWheelRadiusM), w = static_cast<float>(0.5 * lsr::kWheelWidthM);
-      parts[k++] = {{static_cast<float>(x) - r, cy - w, 0.0f}, {static_cast<float>(x) + r, cy + w, 2.0f * r}, 0.07f,
-                    false};
+      parts[k++] = {
+          {static_cast<float>(x) - r, cy - w, 0.0f}, {static_cast<float>(x) + r, cy + w, 2.0f * r}, 0.07f, false};
     }
   }
   return parts;
@@ -1494,7 +1500,7 @@ void RenderScene::Impl::Frame::GeneralPixel(int i, int tile, V3 ray_cam, V3 d, G
     if (Dot(fr.dir_cam, ray_cam) < fr.cos_reach) continue;
     const V3 du = fr.a * ray_cam;
     const float aa = Dot(du, du);
-    const float tc = -Dot(fr.o_unit, du) / aa;  // closest approach to the unit sphere's centre
+    const float tc = -Dot(fr.o_unit, du) / aa;             // closest approach to the unit sphere's centre
     if (tc <= 0.0f || tc - fr.bound_m > best_t) continue;  // behind the camera, or behind the hit
     const V3 pc = fr.o_unit + du * tc;
     const float h2 = Dot(pc, pc);
@@ -1632,8 +1638,10 @@ RayGrid RayGrid::FromCamera(const CameraModel& camera, int supersample) {
     for (int x = 0; x < grid.width_; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * grid.width_ + x;
       const int xn = x + 1 < grid.width_ ? x + 1 : x - 1, yn = y + 1 < grid.height_ ? y + 1 : y - 1;
-      const double ax = std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(y) * grid.width_ + xn]), -1.0, 1.0));
-      const double ay = std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(yn) * grid.width_ + x]), -1.0, 1.0));
+      const double ax =
+          std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(y) * grid.width_ + xn]), -1.0, 1.0));
+      const double ay =
+          std::acos(std::clamp(rays[i].dot(rays[static_cast<std::size_t>(yn) * grid.width_ + x]), -1.0, 1.0));
       grid.spacing_rad_[i] = static_cast<float>(std::max(ax, ay));
       grid.max_spacing_rad_ = std::max(grid.max_spacing_rad_, grid.spacing_rad_[i]);
     }
@@ -1652,7 +1660,8 @@ RayGrid RayGrid::FromCamera(const CameraModel& camera, int supersample) {
       double half = 0.0;
       for (int y = ty * kTilePx; y < y1; ++y) {
         for (int x = tx * kTilePx; x < x1; ++x) {
-          half = std::max(half, std::acos(std::clamp(axis.dot(rays[static_cast<std::size_t>(y) * grid.width_ + x]), -1.0, 1.0)));
+          half = std::max(
+              half, std::acos(std::clamp(axis.dot(rays[static_cast<std::size_t>(y) * grid.width_ + x]), -1.0, 1.0)));
         }
       }
       TileCone& cone = grid.tiles_[static_cast<std::size_t>(ty) * grid.tiles_x_ + tx];
@@ -1669,10 +1678,10 @@ namespace {
 
 // Inverse of the standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9).
 double InverseNormalCdf(double p) {
-  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+  static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
                              1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
   static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                             6.680131188771972e+01,  -1.328068155288572e+01};
+                             6.680131188771972e+01, -1.328068155288572e+01};
   static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
                              -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
   static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
@@ -1718,9 +1727,7 @@ double ExposeImage(const float* radiance, int count, double target_mean_dn, doub
   }
   const float* gauss = GaussianQuantiles().data();
   const float g = static_cast<float>(gain), sigma = static_cast<float>(noise_sigma_dn);
-  auto quantize = [](float v) {
-    return static_cast<std::uint8_t>(std::min(255.0f, std::max(0.0f, v + 0.5f)));
-  };
+  auto quantize = [](float v) { return static_cast<std::uint8_t>(std::min(255.0f, std::max(0.0f, v + 0.5f))); };
   int i = 0;
   for (; i + 1 < count; i += 2) {
     const std::uint32_t bits = static_cast<std::uint32_t>(rng());

@@ -27,7 +27,7 @@ class RayGrid {
 
   static RayGrid FromCamera(const CameraModel& camera, int supersample = 1);
 
-  int width() const { return width_; }    // rays per row: camera width x supersample
+  int width() const { return width_; }  // rays per row: camera width x supersample
   int height() const { return height_; }
   int supersample() const { return supersample_; }
   const float* ray(int index) const { return &rays_[3 * static_cast<std::size_t>(index)]; }
@@ -92,10 +92,10 @@ struct Lighting {
 
 // Where Trace writes, one entry per ray of the grid. Any pointer may be null.
 struct TraceOutput {
-  float* radiance = nullptr;     // linear scene radiance (white level surface in full sun = 1 + ambient)
-  float* range_m = nullptr;      // distance from the optical centre along the ray; NaN where sky
-  float* points_cam_m = nullptr; // x y z per ray in the camera frame; NaN where sky
-  std::int32_t* id = nullptr;    // rock id, kSoilId, kSkyId or kRoverId
+  float* radiance = nullptr;      // linear scene radiance (white level surface in full sun = 1 + ambient)
+  float* range_m = nullptr;       // distance from the optical centre along the ray; NaN where sky
+  float* points_cam_m = nullptr;  // x y z per ray in the camera frame; NaN where sky
+  std::int32_t* id = nullptr;     // rock id, kSoilId, kSkyId or kRoverId
 };
 
 // The world prepared for ray casting, built once from a SimWorld: a fine height grid of the

@@ -44,10 +44,10 @@ Eigen::Isometry3d PoseOnTerrain(const SimWorld& world, const Pose2& pose) {
   const double pitch_rad = -0.5 * (side_pitch_rad[0] + side_pitch_rad[1]);
   const double roll_rad = std::atan2(side_z[0] - side_z[1], lsr::kTrackWidthM);
   Eigen::Isometry3d T_world_rover = Eigen::Isometry3d::Identity();
-  T_world_rover.linear() = (Eigen::AngleAxisd(pose.yaw_rad, Eigen::Vector3d::UnitZ()) *
-                            Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
-                            Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()))
-                               .toRotationMatrix();
+  T_world_rover.linear() =
+      (Eigen::AngleAxisd(pose.yaw_rad, Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   T_world_rover.translation() = Eigen::Vector3d(pose.x_m, pose.y_m, 0.5 * (side_z[0] + side_z[1]));
   return T_world_rover;
 }

@@ -50,8 +50,7 @@ Status ValidateSimSkyCameraOptions(const proto::SimSkyCameraOptions& o) {
   }
   if (!(o.gain() > 0.0 && std::isfinite(o.gain()))) return Status::Error("sky camera gain must be > 0");
   if (!(o.ambient() >= 0.0 && o.ambient() <= 10.0)) return Status::Error("sky camera ambient must be in [0, 10]");
-  StatusOr<CameraModel> camera =
-      MakeSimLens(o.lens(), static_cast<int>(o.width_px()), static_cast<int>(o.height_px()));
+  StatusOr<CameraModel> camera = MakeSimLens(o.lens(), static_cast<int>(o.width_px()), static_cast<int>(o.height_px()));
   if (!camera.ok()) return Status::Error("sky camera lens: " + camera.status().message());
   return Status::Ok();
 }

@@ -13,7 +13,7 @@ SimStereoCamera::SimStereoCamera(const SimWorld& world, std::shared_ptr<const St
       true_pose_(std::move(true_pose)),
       clock_(clock),
       resolution_(renderer_->options().capture_full_resolution() ? StereoResolution::kFull
-                                                                  : StereoResolution::kSubsampled) {}
+                                                                 : StereoResolution::kSubsampled) {}
 
 StatusOr<StereoFrame> SimStereoCamera::Capture() {
   if (!true_pose_) return Status::Error("simulated stereo camera has no pose source");

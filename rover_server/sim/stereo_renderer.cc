@@ -78,9 +78,8 @@ StatusOr<CameraModel> MakeSimLens(const proto::SimLensOptions& lens, int width_p
   d.p1 = lens.p1();
   d.p2 = lens.p2();
   d.k3 = lens.k3();
-  StatusOr<CameraModel> camera = CameraModel::FromHorizontalFov(width_px, height_px, lens.horizontal_fov_deg(), d,
-                                                                lens.principal_offset_x_px(),
-                                                                lens.principal_offset_y_px());
+  StatusOr<CameraModel> camera = CameraModel::FromHorizontalFov(
+      width_px, height_px, lens.horizontal_fov_deg(), d, lens.principal_offset_x_px(), lens.principal_offset_y_px());
   if (!camera.ok()) return camera.status();
   if (Status s = camera->ValidateInvertible(); !s.ok()) return s;
   return camera;
@@ -97,8 +96,8 @@ Status ValidateSimStereoOptions(const proto::SimStereoOptions& o) {
     return Status::Error("stereo width_px and height_px must be multiples of subsample");
   }
   if (!Finite({o.baseline_m(), o.pitch_deg(), o.mount_forward_m(), o.mount_lateral_m(), o.mount_height_m(),
-               o.right_yaw_deg(), o.right_pitch_deg(), o.right_roll_deg(), o.noise_sigma_dn(),
-               o.gain_target_mean_dn(), o.max_gain(), o.ambient(), o.sky_radiance()})) {
+               o.right_yaw_deg(), o.right_pitch_deg(), o.right_roll_deg(), o.noise_sigma_dn(), o.gain_target_mean_dn(),
+               o.max_gain(), o.ambient(), o.sky_radiance()})) {
     return Status::Error("stereo options must be finite");
   }
   if (!(o.baseline_m() > 0.0 && o.baseline_m() <= 1.0)) return Status::Error("stereo baseline_m must be in (0, 1]");
@@ -120,8 +119,7 @@ Status ValidateSimStereoOptions(const proto::SimStereoOptions& o) {
     return Status::Error("stereo ambient and sky_radiance must be in [0, 10]");
   }
   for (const auto* lens : {&o.left_lens(), &o.right_lens()}) {
-    StatusOr<CameraModel> camera =
-        MakeSimLens(*lens, static_cast<int>(o.width_px()), static_cast<int>(o.height_px()));
+    StatusOr<CameraModel> camera = MakeSimLens(*lens, static_cast<int>(o.width_px()), static_cast<int>(o.height_px()));
     if (!camera.ok()) {
       return Status::Error(std::string(lens == &o.left_lens() ? "left_lens: " : "right_lens: ") +
                            camera.status().message());
@@ -138,11 +136,10 @@ StatusOr<StereoRig> MakeSimStereoRig(const proto::SimStereoOptions& o) {
   rig.right = *MakeSimLens(o.right_lens(), w, h);
   // The right camera in the left camera's frame: baseline along x (to the right), misaligned by
   // yaw (about y, down), pitch (about x) and roll (about z).
-  const Eigen::Matrix3d R_left_right =
-      (Eigen::AngleAxisd(DegToRad(o.right_yaw_deg()), Eigen::Vector3d::UnitY()) *
-       Eigen::AngleAxisd(DegToRad(o.right_pitch_deg()), Eigen::Vector3d::UnitX()) *
-       Eigen::AngleAxisd(DegToRad(o.right_roll_deg()), Eigen::Vector3d::UnitZ()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d R_left_right = (Eigen::AngleAxisd(DegToRad(o.right_yaw_deg()), Eigen::Vector3d::UnitY()) *
+                                        Eigen::AngleAxisd(DegToRad(o.right_pitch_deg()), Eigen::Vector3d::UnitX()) *
+                                        Eigen::AngleAxisd(DegToRad(o.right_roll_deg()), Eigen::Vector3d::UnitZ()))
+                                           .toRotationMatrix();
   const Eigen::Vector3d t_left_right(o.baseline_m(), 0.0, 0.0);
   rig.R_right_left = R_left_right.transpose();
   rig.T_right_left_m = -R_left_right.transpose() * t_left_right;

@@ -38,7 +38,7 @@ struct SimCameraView {
   cv::Mat range_m;       // CV_32FC1: its distance from the optical centre; NaN where sky
   cv::Mat id;            // CV_32SC1: rock id (> 0), 0 for soil, -1 for sky
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
-  double gain = 0.0;     // automatic gain applied: grey levels per unit radiance
+  double gain = 0.0;  // automatic gain applied: grey levels per unit radiance
 };
 
 struct StereoRender {

@@ -75,7 +75,8 @@ TEST(CameraModelTest, ProjectMatchesOpenCvProjectPoints) {
 
 TEST(CameraModelTest, DistortJacobianMatchesFiniteDifferences) {
   const CameraModel camera = NavigationLens();
-  for (const Eigen::Vector2d& xy : {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(1.5, 0.9), Eigen::Vector2d(-2.0, 1.4)}) {
+  for (const Eigen::Vector2d& xy :
+       {Eigen::Vector2d(0.3, -0.2), Eigen::Vector2d(1.5, 0.9), Eigen::Vector2d(-2.0, 1.4)}) {
     Eigen::Matrix2d jacobian;
     camera.Distort(xy, &jacobian);
     constexpr double kH = 1e-6;

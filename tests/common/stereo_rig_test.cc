@@ -57,7 +57,8 @@ TEST(StereoRigTest, MissingKeyIsNamed) {
   {
     std::ofstream out(path);
     out << "%YAML:1.0\n---\nimage_width: 512\nimage_height: 486\n"
-           "M1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 250., 0., 255.5, 0., 250., 242.5, 0., 0., 1. ]\n";
+           "M1: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 250., 0., 255.5, 0., 250., 242.5, 0., "
+           "0., 1. ]\n";
   }
   StatusOr<StereoRig> read = ReadStereoRigYaml(path);
   ASSERT_FALSE(read.ok());

@@ -94,8 +94,8 @@ TEST(CalibrationTargetsTest, ChessboardCornersAreFoundWhereTheLensProjectsThem) 
   for (const Eigen::Isometry3d& T : poses) {
     TargetViewOptions options;
     const StereoTargetView view = renderer.Render(board, T, options);
-    for (const auto& [image, camera, T_cam] : {std::tuple{&view.left, &rig.left, T},
-                                                std::tuple{&view.right, &rig.right, rig.T_rightcam_leftcam() * T}}) {
+    for (const auto& [image, camera, T_cam] :
+         {std::tuple{&view.left, &rig.left, T}, std::tuple{&view.right, &rig.right, rig.T_rightcam_leftcam() * T}}) {
       std::vector<cv::Point2f> found;
       ASSERT_TRUE(cv::findChessboardCorners(*image, cv::Size(board.inner_cols, board.inner_rows), found));
       cv::cornerSubPix(*image, found, cv::Size(3, 3), cv::Size(-1, -1),
@@ -133,7 +133,8 @@ TEST(CalibrationTargetsTest, StereoCalibrateOnRenderedViewsRecoversTheRig) {
     options.noise_seed = 100 + k;
     const StereoTargetView view = renderer.Render(board, poses[k], options);
     std::vector<cv::Point2f> l, r;
-    if (!cv::findChessboardCorners(view.left, pattern, l) || !cv::findChessboardCorners(view.right, pattern, r)) continue;
+    if (!cv::findChessboardCorners(view.left, pattern, l) || !cv::findChessboardCorners(view.right, pattern, r))
+      continue;
     const cv::TermCriteria criteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3);
     cv::cornerSubPix(view.left, l, cv::Size(3, 3), cv::Size(-1, -1), criteria);
     cv::cornerSubPix(view.right, r, cv::Size(3, 3), cv::Size(-1, -1), criteria);
@@ -161,8 +162,8 @@ TEST(CalibrationTargetsTest, StereoCalibrateOnRenderedViewsRecoversTheRig) {
     EXPECT_NEAR(k->at<double>(1, 2), camera->cy(), 1.0);
     EXPECT_NEAR(d->at<double>(0), camera->distortion().k1, 0.01);
     EXPECT_NEAR(d->at<double>(1), camera->distortion().k2, 0.003);
-    std::printf("fx %.3f/%.3f cx %.2f/%.2f cy %.2f/%.2f k1 %.4f/%.4f k2 %.4f/%.4f\n", k->at<double>(0, 0),
-                camera->fx(), k->at<double>(0, 2), camera->cx(), k->at<double>(1, 2), camera->cy(), d->at<double>(0),
+    std::printf("fx %.3f/%.3f cx %.2f/%.2f cy %.2f/%.2f k1 %.4f/%.4f k2 %.4f/%.4f\n", k->at<double>(0, 0), camera->fx(),
+                k->at<double>(0, 2), camera->cx(), k->at<double>(1, 2), camera->cy(), d->at<double>(0),
                 camera->distortion().k1, d->at<double>(1), camera->distortion().k2);
   }
   Eigen::Matrix3d r_eigen;

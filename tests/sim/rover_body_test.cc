@@ -17,8 +17,8 @@ TEST(RoverBodyTest, LevelGroundGivesALevelBodyOnTheGround) {
   const SimWorld world = Build(FlatYardSpec());
   const Eigen::Isometry3d T = PoseOnTerrain(world, {2.0, 3.0, DegToRad(30.0)});
   EXPECT_NEAR(T.translation().z(), 0.0, 1e-9);
-  EXPECT_NEAR((T.linear() - Eigen::AngleAxisd(DegToRad(30.0), Eigen::Vector3d::UnitZ()).toRotationMatrix()).norm(),
-              0.0, 1e-9);
+  EXPECT_NEAR((T.linear() - Eigen::AngleAxisd(DegToRad(30.0), Eigen::Vector3d::UnitZ()).toRotationMatrix()).norm(), 0.0,
+              1e-9);
   EXPECT_NEAR(T.translation().x(), 2.0, 1e-12);
   EXPECT_NEAR(T.translation().y(), 3.0, 1e-12);
 }

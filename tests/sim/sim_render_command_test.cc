@@ -47,9 +47,9 @@ TEST(SimRenderCommandTest, WritesTheImagesAndTheirTruth) {
   const cv::Mat depth = cv::imread(out + "/left_depth.png", cv::IMREAD_UNCHANGED);
   ASSERT_EQ(depth.type(), CV_16UC1);
   EXPECT_EQ(depth.size(), cv::Size(256, 243));
-  EXPECT_EQ(depth.at<std::uint16_t>(0, 128), 0);         // sky at the top centre
-  EXPECT_GT(depth.at<std::uint16_t>(242, 128), 100);     // ground just ahead at the bottom: > 0.1 m
-  EXPECT_LT(depth.at<std::uint16_t>(242, 128), 600);     // and < 0.6 m
+  EXPECT_EQ(depth.at<std::uint16_t>(0, 128), 0);      // sky at the top centre
+  EXPECT_GT(depth.at<std::uint16_t>(242, 128), 100);  // ground just ahead at the bottom: > 0.1 m
+  EXPECT_LT(depth.at<std::uint16_t>(242, 128), 600);  // and < 0.6 m
   EXPECT_EQ(cv::imread(out + "/sky.png", cv::IMREAD_UNCHANGED).size(), cv::Size(640, 480));
 }
 

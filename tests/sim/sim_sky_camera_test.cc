@@ -39,7 +39,8 @@ struct SkyFixture {
   std::shared_ptr<RenderScene> scene = std::make_shared<RenderScene>(world);
   std::unique_ptr<SimSkyCamera> sky;
   explicit SkyFixture(std::function<std::optional<Pose2>()> pose = nullptr) {
-    StatusOr<std::unique_ptr<SimSkyCamera>> made = SimSkyCamera::Create(world, scene, DefaultSimSkyCameraOptions(), pose);
+    StatusOr<std::unique_ptr<SimSkyCamera>> made =
+        SimSkyCamera::Create(world, scene, DefaultSimSkyCameraOptions(), pose);
     EXPECT_TRUE(made.ok()) << made.status().message();
     sky = std::move(made).value();
   }
@@ -124,7 +125,8 @@ TEST(SimSkyCameraTest, FloorDotMatDotsAppearWhereTheMappingProjectsThem) {
     }
     std::vector<Eigen::Vector2d> dots;
     for (int l = 1; l < n; ++l) {
-      if (stats.at<int>(l, cv::CC_STAT_AREA) <= 12) dots.emplace_back(sums[l].x() / sums[l].z(), sums[l].y() / sums[l].z());
+      if (stats.at<int>(l, cv::CC_STAT_AREA) <= 12)
+        dots.emplace_back(sums[l].x() / sums[l].z(), sums[l].y() / sums[l].z());
     }
     double worst = 0;
     for (const Eigen::Vector3d& c : centers) {

@@ -19,7 +19,8 @@ TEST(SimStereoCameraTest, CapturesAtTheTruePoseStampedWithSimTime) {
   SimClock clock;
   clock.Advance(12.5);
   Pose2 pose{2.0, 2.5, 0.7};
-  SimStereoCamera camera(world, renderer, [&pose] { return pose; }, clock);
+  SimStereoCamera camera(
+      world, renderer, [&pose] { return pose; }, clock);
   EXPECT_FALSE(camera.LastRender().has_value());
 
   StatusOr<StereoFrame> first = camera.Capture();
@@ -50,7 +51,12 @@ TEST(SimStereoCameraTest, RefusesANonFinitePose) {
   std::shared_ptr<const StereoRenderer> renderer =
       std::move(StereoRenderer::Create(world, DefaultSimStereoOptions())).value();
   SimClock clock;
-  SimStereoCamera camera(world, renderer, [] { return Pose2{std::nan(""), 0.0, 0.0}; }, clock);
+  SimStereoCamera camera(
+      world, renderer,
+      [] {
+        return Pose2{std::nan(""), 0.0, 0.0};
+      },
+      clock);
   EXPECT_FALSE(camera.Capture().ok());
 }
 

@@ -126,7 +126,8 @@ TEST(StereoRendererTest, TruthPointsLieOnTheWorldSurface) {
           const RockModel* model = world.FindRock(static_cast<std::uint32_t>(id));
           ASSERT_NE(model, nullptr);
           // On the ellipsoid: the implicit function is 1 to within 1 mm of radial distance.
-          const Eigen::Vector3d q = Eigen::AngleAxisd(-model->yaw_rad, Eigen::Vector3d::UnitZ()) * (p - model->center_m);
+          const Eigen::Vector3d q =
+              Eigen::AngleAxisd(-model->yaw_rad, Eigen::Vector3d::UnitZ()) * (p - model->center_m);
           const double implicit = q.cwiseQuotient(model->radii_m).norm();
           ASSERT_NEAR(implicit, 1.0, 1e-3 / model->radii_m.minCoeff());
           ASSERT_GT(p.z(), world.GroundHeight(p.x(), p.y()) - 1e-3);  // not below the ground
@@ -159,17 +160,22 @@ TEST(StereoRendererTest, RockInFrontOfTheRoverAppearsWhereTheCameraModelProjects
     for (const auto& [view, camera] : {std::pair{&render.left, &rig.left}, std::pair{&render.right, &rig.right}}) {
       const Eigen::Isometry3d T_cam_world = view->T_world_cam.inverse();
       // The rock's centre and top project onto rock pixels...
-      for (const Eigen::Vector3d& p : {model.center_m, Eigen::Vector3d(model.center_m + Eigen::Vector3d(0, 0, 0.8 * model.radii_m.z()))}) {
+      for (const Eigen::Vector3d& p :
+           {model.center_m, Eigen::Vector3d(model.center_m + Eigen::Vector3d(0, 0, 0.8 * model.radii_m.z()))}) {
         const Eigen::Vector2d px = camera->Project(T_cam_world * p);
         ASSERT_TRUE(camera->InImage(px));
-        EXPECT_EQ(view->id.at<std::int32_t>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x()))), 7);
+        EXPECT_EQ(
+            view->id.at<std::int32_t>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x()))), 7);
       }
       // ...points beside it at its distance onto soil.
       for (double side : {-1.0, 1.0}) {
-        const Eigen::Vector3d beside = model.center_m + Eigen::Vector3d(0.0, side * 2.5 * model.radii_m.y(), -model.center_m.z());
+        const Eigen::Vector3d beside =
+            model.center_m + Eigen::Vector3d(0.0, side * 2.5 * model.radii_m.y(), -model.center_m.z());
         const Eigen::Vector2d px = camera->Project(T_cam_world * beside);
         ASSERT_TRUE(camera->InImage(px));
-        EXPECT_EQ(view->id.at<std::int32_t>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x()))), kSoilId);
+        EXPECT_EQ(
+            view->id.at<std::int32_t>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x()))),
+            kSoilId);
       }
       // The silhouette's centroid is close to the projected centre (within a few pixels: it is
       // the visible upper part, not the whole ellipsoid).
@@ -204,7 +210,8 @@ TEST(StereoRendererTest, LeftAndRightSeeOnePointWhereTheRigSays) {
       const Eigen::Vector2d px = rig.right.Project(p_right);
       if (!rig.right.InImage(px)) continue;
       ++total;
-      const Eigen::Vector3d seen = PointAt(render.right, static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
+      const Eigen::Vector3d seen =
+          PointAt(render.right, static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y())));
       if (!seen.allFinite()) continue;
       // Nearest pixel centre: within its footprint (half a pixel, 1 px of slack for slopes).
       const double footprint_m = 1.5 * p_right.norm() / rig.right.fx();
@@ -239,7 +246,8 @@ void CountHaar(const SimCameraView& view, HaarCounts* counts) {
         const int first = ids.at<std::int32_t>(j * block, i * block);
         bool uniform = true;
         for (int y = 0; y < block && uniform; ++y) {
-          for (int x = 0; x < block && uniform; ++x) uniform = ids.at<std::int32_t>(j * block + y, i * block + x) == first;
+          for (int x = 0; x < block && uniform; ++x)
+            uniform = ids.at<std::int32_t>(j * block + y, i * block + x) == first;
         }
         if (!uniform || first == kSkyId) continue;
         const int fired = (std::abs(0.5f * (a - b + c - d)) > 4.0f) + (std::abs(0.5f * (a + b - c - d)) > 4.0f) +
@@ -273,8 +281,8 @@ TEST(StereoRendererTest, HaarTextureOperatorFiresOnRocksMuchMoreThanOnSoil) {
     const double soil = static_cast<double>(counts.soil_fired) / counts.soil_total;
     RecordProperty(resolution == StereoResolution::kFull ? "full_rock_soil" : "half_rock_soil",
                    std::to_string(rock) + "/" + std::to_string(soil));
-    std::printf("Haar fired fraction %s: rock %.3f soil %.3f\n", resolution == StereoResolution::kFull ? "512x486" : "256x243",
-                rock, soil);
+    std::printf("Haar fired fraction %s: rock %.3f soil %.3f\n",
+                resolution == StereoResolution::kFull ? "512x486" : "256x243", rock, soil);
     EXPECT_GT(rock, 0.25);
     EXPECT_LT(soil, 0.08);
     EXPECT_GT(rock, 5.0 * soil);
