@@ -91,11 +91,18 @@ cv::Mat TargetRenderer::Render(const ChessboardTarget& target, const Eigen::Isom
     if (!in_squares) return 1.0;
     // Square (i, j) spans [i s, (i + 1) s); the corner at the origin is black-white diagonal.
     const double u = x / s, v = y / s;
-    const double fu = u - std::floor(u), fv = v - std::floor(v);
-    const bool black = ((static_cast<long>(std::floor(u)) + static_cast<long>(std::floor(v))) & 1) == 0;
-    // Soften the colour within half a footprint of a square edge (on top of supersampling).
+    const long i = static_cast<long>(std::floor(u)), j = static_cast<long>(std::floor(v));
+    const double fu = u - i, fv = v - j;
+    const bool black = ((i + j) & 1) == 0;
+    // Soften the colour within half a footprint of an edge between black and white (on top of
+    // supersampling). Every edge between squares is one; the board's outline is one only where a
+    // black square meets the white margin.
     const double edge = std::max(1e-9, 0.5 * footprint_m / s);
-    const double du = std::min(fu, 1.0 - fu), dv = std::min(fv, 1.0 - fv);
+    const bool outline_left = i == -1, outline_right = i == target.inner_cols - 1;
+    const bool outline_top = j == -1, outline_bottom = j == target.inner_rows - 1;
+    const double far = 1e9;
+    const double du = std::min(outline_left && !black ? far : fu, outline_right && !black ? far : 1.0 - fu);
+    const double dv = std::min(outline_top && !black ? far : fv, outline_bottom && !black ? far : 1.0 - fv);
     const double mix = std::min(1.0, std::min(du, dv) / edge);
     const double inner = black ? 0.0 : 1.0;
     return 0.5 + (inner - 0.5) * mix;
