@@ -66,6 +66,7 @@ TEST(SimSkyCameraTest, RoverCrossCentreIsWhereTheMappingPutsTheTruePosition) {
     double weight = 0;
     const Eigen::Vector2d found = BrightCentroid(*image, *expected, 16, 200, &weight);
     EXPECT_GT(weight, 1000.0);  // the cross is there at all
+    std::printf("rover at %.1f,%.1f: cross found %.2f px from the mapped true position\n", p.x_m, p.y_m, (found - *expected).norm());
     EXPECT_LT((found - *expected).norm(), 1.0) << "pose " << p.x_m << "," << p.y_m;
     ++checked;
   }

@@ -291,3 +291,31 @@ TEST(StereoRendererTest, HaarTextureOperatorFiresOnRocksMuchMoreThanOnSoil) {
 
 }  // namespace
 }  // namespace rover
+
+namespace rover {
+namespace {
+
+TEST(StereoRendererTest, RebuildRocksDropsARockTheArmTook) {
+  proto::World spec = testing::FlatYardSpec();
+  proto::Rock* rock = testing::AddRock(&spec, 1.9, 3.0, 0.03, 0.025);
+  rock->set_id(11);
+  rock->set_sample(true);
+  SimWorld world = testing::Build(spec);
+  auto renderer = MakeRenderer(world);
+  const Eigen::Isometry3d pose = PoseOnTerrain(world, {1.0, 3.0, 0.0});
+  const StereoRender before = renderer->Render(pose, StereoResolution::kSubsampled, 1);
+  EXPECT_GT(cv::countNonZero(before.left.id == 11), 20);
+  // A point 3.5 cm down-sun of the rock (sun from azimuth 140 deg) is in its shadow until it goes.
+  const double shade_x = 1.9 + 0.035 * std::cos(DegToRad(140.0 + 180.0));
+  const double shade_y = 3.0 + 0.035 * std::sin(DegToRad(140.0 + 180.0));
+  EXPECT_LT(renderer->scene().GroundSunFraction(shade_x, shade_y), 0.5);
+  ASSERT_TRUE(world.RemoveRock(11));
+  renderer->scene().RebuildRocks(world);
+  const StereoRender after = renderer->Render(pose, StereoResolution::kSubsampled, 1);
+  EXPECT_EQ(cv::countNonZero(after.left.id == 11), 0);
+  EXPECT_EQ(cv::countNonZero(after.left.id > 0), 0);  // no rock left, and no shadow of one
+  EXPECT_EQ(renderer->scene().GroundSunFraction(shade_x, shade_y), 1.0);
+}
+
+}  // namespace
+}  // namespace rover
