@@ -15,7 +15,6 @@
 namespace rover {
 
 class SimWorld;
-struct RockModel;
 
 // The unit rays of a camera's pixels in its own frame (x right, y down, z forward), computed once
 // through the lens model so images are rendered directly in distorted coordinates. With

@@ -30,7 +30,8 @@ Status ValidateSimSkyCameraOptions(const proto::SimSkyCameraOptions& options);
 // The overhead camera over the simulated yard: terrain, rocks and their shadows, the goal markers
 // of World.goals (white rings with a centre dot, kGoalMarker*), and the rover as its body and
 // wheels with the white cross on top (thesis 4.3), all through the distorted lens. Its exact
-// world <-> pixel mapping is exposed so tests and evaluation can grade against it.
+// world <-> pixel mapping is exposed so tests and evaluation can grade against it. Like
+// SimStereoCamera it reads the world between changes to it and shares the scene's rebuilds.
 class SimSkyCamera : public SkyCameraInterface {
  public:
   // Returns the rover's true pose, or nullopt when there is no rover to draw.
