@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
 
-  rover::proto::RoverConfig config;
+  rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;

@@ -1,10 +1,21 @@
 # The simulated Mars yard behind hardware/. Chosen in main.cpp; the autonomy never names it.
-add_library(rover_sim sim_clock.cc kinematic_drive.cc sim_options.cc world.cc)
+add_library(rover_sim sim_clock.cc kinematic_drive.cc sim_options.cc world.cc rover_body.cc)
 target_link_libraries(rover_sim PUBLIC rover_hardware rover_proto common_status common_options
                       Eigen3::Eigen Threads::Threads)
 # Physics of the yard: slipping skid-steered drive, MicroArm-I with strain gauges, cache and tray.
-target_sources(rover_sim PRIVATE sim_drive.cc roaming_eval.cc sim_arm.cc sim_rover.cc)
+target_sources(rover_sim PRIVATE sim_drive.cc roaming_eval.cc sim_arm.cc)
 target_link_libraries(rover_sim PUBLIC common_kinematics)
 # Dead-reckoning error of the drive on seeded roaming runs (tuning against thesis table 4.1).
 add_executable(sim_drive_eval sim_drive_eval.cc)
 target_link_libraries(sim_drive_eval PRIVATE rover_sim common_options CLI11::CLI11)
+
+# The simulated cameras: ray-cast navigation stereo pair, overhead sky camera, calibration targets.
+add_library(rover_sim_cameras render_scene.cc stereo_renderer.cc sim_stereo_camera.cc sim_sky_camera.cc
+            calibration_targets.cc)
+target_link_libraries(rover_sim_cameras PUBLIC rover_sim common_camera rover_proto opencv_core)
+# The renderer never reads errno: let sqrt compile to one instruction in the per-pixel loops.
+target_compile_options(rover_sim_cameras PRIVATE -fno-math-errno)
+
+# The whole simulated rover assembled from a RoverConfig (the server's and the tests' hardware).
+add_library(rover_sim_rover sim_rover.cc)
+target_link_libraries(rover_sim_rover PUBLIC rover_sim rover_sim_cameras)

@@ -6,6 +6,15 @@
 
 namespace rover {
 
+proto::RoverConfig SimRover::DefaultConfig() {
+  proto::RoverConfig config;
+  *config.mutable_sim_drive() = DefaultSimDriveOptions();
+  *config.mutable_sim_arm() = DefaultSimArmOptions();
+  *config.mutable_sim_stereo() = DefaultSimStereoOptions();
+  *config.mutable_sim_sky() = DefaultSimSkyCameraOptions();
+  return config;
+}
+
 StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& config, const std::string& deploy_dir) {
   std::unique_ptr<SimRover> rover(new SimRover());
   const auto& sim = config.sim();
@@ -17,8 +26,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
   rover->world_ = std::make_unique<SimWorld>(std::move(world).value());
   rover->clock_ = std::make_unique<SimClock>(sim.real_time_factor());
 
-  proto::SimDriveOptions drive_options = DefaultSimDriveOptions();
-  drive_options.MergeFrom(config.sim_drive());  // explicit presence: zeros merge too
+  proto::SimDriveOptions drive_options = config.sim_drive();
   drive_options.set_seed(sim.seed());
   if (Status s = ValidateSimDriveOptions(drive_options); !s.ok()) return Status::Error("sim_drive: " + s.message());
   const Pose2 start = rover->world_->start_pose();
@@ -33,15 +41,32 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
     rover->drive_ = std::move(real);
   }
 
-  proto::SimArmOptions arm_options = DefaultSimArmOptions();
-  arm_options.MergeFrom(config.sim_arm());
+  proto::SimArmOptions arm_options = config.sim_arm();
   arm_options.set_seed(sim.seed() + 1);
   if (Status s = ValidateSimArmOptions(arm_options); !s.ok()) return Status::Error("sim_arm: " + s.message());
   const RoverPoseProvider pose = FollowTruePose(rover->world_.get(), rover->truth_);
   rover->arm_ = std::make_unique<SimArm>(rover->world_.get(), rover->clock_.get(), pose, arm_options);
   rover->tray_ = std::make_unique<SimInstrumentTray>(rover->world_.get(), rover->clock_.get(), pose, arm_options);
 
+  // Cameras: both render the one scene of the yard.
+  proto::SimStereoOptions stereo_options = config.sim_stereo();
+  stereo_options.set_noise_seed(sim.seed() + 2);
+  auto renderer = StereoRenderer::Create(*rover->world_, stereo_options);
+  if (!renderer.ok()) return Status::Error("sim_stereo: " + renderer.status().message());
+  rover->renderer_ = std::move(renderer).value();
+  GroundTruthInterface* truth = rover->truth_;
+  rover->stereo_ = std::make_unique<SimStereoCamera>(
+      *rover->world_, rover->renderer_, [truth] { return truth->TruePose().value_or(Pose2{}); }, *rover->clock_);
+  proto::SimSkyCameraOptions sky_options = config.sim_sky();
+  sky_options.set_noise_seed(sim.seed() + 3);
+  auto sky = SimSkyCamera::Create(*rover->world_, rover->renderer_->shared_scene(), sky_options,
+                                  [truth] { return truth->TruePose(); });
+  if (!sky.ok()) return Status::Error("sim_sky: " + sky.status().message());
+  rover->sky_ = std::move(sky).value();
+
   RoverHardware& hw = rover->hardware_;
+  hw.stereo = rover->stereo_.get();
+  hw.sky = rover->sky_.get();
   hw.clock = rover->clock_.get();
   hw.drive = rover->drive_.get();
   hw.ground_truth = rover->truth_;

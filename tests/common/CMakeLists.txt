@@ -1,3 +1,5 @@
 rover_add_test(NAME common_test
   SOURCES frame_codec_test.cc options_loader_test.cc pose2_test.cc
   LIBS common_framing common_options common_geometry rover_proto)
+rover_add_test(NAME camera_model_test SOURCES camera_model_test.cc LIBS common_camera opencv_calib3d)
+rover_add_test(NAME stereo_rig_test SOURCES stereo_rig_test.cc LIBS common_camera)
