@@ -13,6 +13,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/options/options_loader.h"
+#include "common/camera/stereo_rig.h"
+#include "rover_server/perception/calibrated_geometry.h"
 #include "rover_server/perception/terrain_mapper.h"
 #include "rover_server/perception/terrain_mesh.h"
 
@@ -22,8 +24,9 @@ namespace {
 constexpr int kExitUsage = 2;
 
 struct StereoArgs {
-  std::string left, right, calib, disparity_out, cloud_out, mesh_out, options_file, truth, truth_mask, error_map_out;
-  bool rectified = false, json = false, lr_check = false;
+  std::string left, right, calib, disparity_out, cloud_out, mesh_out, options_file, truth, truth_mask, error_map_out,
+      overlay_out;
+  bool rectified = false, json = false, lr_check = false, measured_band = false;
   int level = 0;
   double danger_disparity = 0.0, max_disparity = -1.0, min_disparity = -1.0, interest_threshold = -1.0;
   double focal_px = 0.0, baseline_m = 0.0, truth_scale = 1.0, refine_radius = -1.0, uniqueness = -1.0;
@@ -152,8 +155,21 @@ int Run(const StereoArgs& args) {
                                                    (left.rows - 1) / 2.0);
     danger.min_disparity_px = args.danger_disparity;
   } else {
-    std::cerr << "rover_lab stereo: --calib needs the calibration module, which is not built yet; use --rectified\n";
-    return kExitUsage;
+    StatusOr<StereoRig> rig = ReadStereoRigYaml(args.calib);
+    if (!rig.ok()) return std::cerr << "rover_lab stereo: " << rig.status().message() << "\n", kExitUsage;
+    if (rig->left.width() != left.cols || rig->left.height() != left.rows) {
+      std::cerr << "rover_lab stereo: " << args.calib << " is for " << rig->left.width() << "x" << rig->left.height()
+                << " images, but " << args.left << " is " << left.cols << "x" << left.rows << "\n";
+      return kExitUsage;
+    }
+    auto calibrated = std::make_unique<CalibratedGeometry>(*rig);
+    if (args.measured_band) {
+      // Size the band from the lens's real curve instead of the thesis's +-10 rows / +-8 columns.
+      options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(calibrated->MaxCurveDeviationPx() + 0.5)));
+      options.set_epipolar_slack_cols(1);
+    }
+    geometry = std::move(calibrated);
+    danger.max_range_m = options.danger_distance_m();
   }
   auto mapper = TerrainMapper::Create(options);
   if (!mapper.ok()) return std::cerr << "rover_lab stereo: " << mapper.status().message() << "\n", kExitUsage;
@@ -173,6 +189,20 @@ int Run(const StereoArgs& args) {
   }
   if (!args.cloud_out.empty() && !WriteCloud(*map, args.cloud_out)) {
     return std::cerr << "rover_lab stereo: cannot write " << args.cloud_out << "\n", kExitUsage;
+  }
+  if (!args.overlay_out.empty()) {
+    // Thesis figs. 3.4-3.8: the left image with the points of each level in its own colour.
+    cv::Mat picture;
+    cv::cvtColor(left, picture, cv::COLOR_GRAY2BGR);
+    for (const TerrainPoint& p : map->points) {
+      const cv::Scalar colour = p.step_px >= 16 ? cv::Scalar(60, 60, 255) : p.step_px == 8 ? cv::Scalar(0, 170, 255)
+                                : p.step_px == 4 ? cv::Scalar(60, 220, 60) : p.step_px == 2 ? cv::Scalar(255, 200, 0)
+                                                                                 : cv::Scalar(255, 120, 200);
+      cv::circle(picture, cv::Point(static_cast<int>(p.u), static_cast<int>(p.v)), p.step_px >= 8 ? 2 : 1, colour, -1);
+    }
+    if (!cv::imwrite(args.overlay_out, picture)) {
+      return std::cerr << "rover_lab stereo: cannot write " << args.overlay_out << "\n", kExitUsage;
+    }
   }
   if (!args.mesh_out.empty() && !WriteMesh(*map, BuildTerrainMesh(*map), args.mesh_out)) {
     return std::cerr << "rover_lab stereo: cannot write " << args.mesh_out << "\n", kExitUsage;
@@ -263,6 +293,7 @@ void AddStereoCommand(CLI::App& app) {
   cmd->add_option("--disparity-out", args->disparity_out, "KITTI-style disparity PNG (uint16, disparity*256, 0 = none)");
   cmd->add_option("--cloud-out", args->cloud_out, "PLY of the triangulated points (needs metric geometry)");
   cmd->add_option("--mesh-out", args->mesh_out, "PLY mesh over the points");
+  cmd->add_option("--overlay-out", args->overlay_out, "PNG: the left image with each level's points in its own colour");
   cmd->add_flag("--json", args->json, "print {points, time_ms, levels, stages_ms} as JSON");
   cmd->add_option("--danger-disparity", args->danger_disparity,
                   "rectified: refine only points with at least this disparity (default: every interesting point)");
@@ -272,6 +303,8 @@ void AddStereoCommand(CLI::App& app) {
   cmd->add_option("--refine-radius", args->refine_radius, "refined points search +/- this around the parent's disparity (0 = full range)");
   cmd->add_option("--uniqueness", args->uniqueness, "reject matches whose runner-up is within this score of the best");
   cmd->add_flag("--lr-check", args->lr_check, "keep only matches that match back (left-right consistency)");
+  cmd->add_flag("--measured-band", args->measured_band,
+                "calibrated: size the epipolar band from the lens's measured curve, not the thesis's +-10 rows");
   cmd->add_option("--focal-px", args->focal_px, "rectified: focal length in pixels, for 3-D points");
   cmd->add_option("--baseline-m", args->baseline_m, "rectified: baseline in metres, for 3-D points");
   cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the defaults");

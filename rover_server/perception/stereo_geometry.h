@@ -26,6 +26,13 @@ class StereoGeometry {
                            float* range_sigma_m) const = 0;
   // True when every epipolar line is the image row of its point (rectified pairs).
   virtual bool RowsAreEpipolar() const { return false; }
+  // The other image's columns a match of (u1, v1) can take. Rectified pairs: disparities
+  // [d_lo, d_hi]; calibrated pairs override this with their working depth range.
+  virtual void RightColumnRange(double u1, double /*v1*/, double d_lo, double d_hi, double* u_min,
+                                double* u_max) const {
+    *u_min = u1 - d_hi;
+    *u_max = u1 - d_lo;
+  }
 };
 
 // Rectified pairs: epipolar lines are rows, depth is focal * baseline / disparity. With

@@ -292,8 +292,13 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
         band.line = geometry.RightLineFor(c.u, c.v);
         double d_lo, d_hi;
         disparity_range(c, &d_lo, &d_hi);
-        band.u_min = c.u - d_hi;
-        band.u_max = c.u - d_lo;
+        geometry.RightColumnRange(c.u, c.v, options_.min_disparity_px(), options_.max_disparity_px(), &band.u_min,
+                                  &band.u_max);
+        if (options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity)) {
+          // Near the parent's match: its column offset, +- the radius.
+          band.u_min = std::max(band.u_min, c.u - d_hi);
+          band.u_max = std::min(band.u_max, c.u - d_lo);
+        }
         band.band_rows = static_cast<int>(options_.epipolar_band_rows());
         band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
         band.max_row_offset = static_cast<int>(options_.max_row_offset_px());

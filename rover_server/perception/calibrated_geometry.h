@@ -1,0 +1,45 @@
+#pragma once
+
+#include "common/camera/stereo_rig.h"
+#include "rover_server/perception/stereo_geometry.h"
+
+namespace rover {
+
+// Unrectified wide-angle pairs through a calibrated rig (thesis 3.1.4-3.1.5). Epipolar lines are
+// computed in the distorted images the correlator reads: the left pixel's ray, between the near
+// and far ends of the working range, projected through the right camera's lens; the "line" is the
+// chord of that curve, and MaxCurveDeviationPx() says how far the curve strays from it, which is
+// what the search band must cover. Matches are triangulated as the midpoint of the two undistorted
+// rays' closest approach, in the left camera's frame.
+class CalibratedGeometry : public StereoGeometry {
+ public:
+  // `near_m` and `far_m` bound the depths searched along each ray.
+  CalibratedGeometry(const StereoRig& rig, double near_m = 0.2, double far_m = 6.0,
+                     double pixel_sigma_px = 0.25);
+
+  EpipolarLine RightLineFor(double u1, double v1) const override;
+  EpipolarLine LeftLineFor(double u2, double v2) const override;
+  bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
+                   float* range_sigma_m) const override;
+
+  // The right-image columns a left pixel's match can take, between the far and near depths
+  // (the disparity arguments do not apply to an unrectified pair and are ignored).
+  void RightColumnRange(double u1, double v1, double d_lo, double d_hi, double* u_min, double* u_max) const override;
+  // The largest distance, over a grid of left pixels, between the true epipolar curve and its
+  // chord: the band half-height the lens demands (in right-image rows).
+  double MaxCurveDeviationPx() const { return max_curve_deviation_px_; }
+  const StereoRig& rig() const { return rig_; }
+
+ private:
+  // Where the left pixel's ray at depth z (left camera z) lands in the right image.
+  Eigen::Vector2d RightPixelAtDepth(double u1, double v1, double z) const;
+  bool TriangulateRays(const Eigen::Vector3d& left_ray, const Eigen::Vector3d& right_ray_in_left,
+                       Eigen::Vector3d* p_left) const;
+
+  StereoRig rig_;
+  double near_m_, far_m_, pixel_sigma_px_;
+  Eigen::Isometry3d T_left_right_;  // right camera pose in the left frame
+  double max_curve_deviation_px_ = 0.0;
+};
+
+}  // namespace rover
