@@ -20,6 +20,7 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/drive_options.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
@@ -83,7 +84,9 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
 
+  // Every part's documented defaults first; the text files merge over them field by field.
   rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
+  *config.mutable_perception() = rover::DefaultPerceptionOptions();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;
@@ -109,9 +112,14 @@ int main(int argc, char** argv) {
   const rover::Pose2 start = yard.start_pose();
 
   // Autonomy and server.
+  auto perception = rover::PerceptionService::Create(config.perception(), rover::DefaultDeployDir());
+  if (!perception.ok()) {
+    std::cerr << "rover_server: perception: " << perception.status().message() << "\n";
+    return kExitConfig;
+  }
   rover::RoverStateStore state(start);
   boost::asio::io_context io;
-  rover::RoverServer server(io, config, &hardware, &state);
+  rover::RoverServer server(io, config, &hardware, &state, perception->get());
   if (auto s = server.Listen(bind_address, static_cast<std::uint16_t>(port)); !s.ok()) {
     std::cerr << "rover_server: " << s.message() << "\n";
     return kExitListen;

@@ -34,6 +34,7 @@ std::string CliStepHelp() {
          "  drive backward M       drive M metres backward\n"
          "  rotate DEG             turn in place, counter-clockwise positive, in 10 deg steps\n"
          "  stop                   stop the rover and cancel every queued command (any client)\n"
+         "  look                   take a stereo pair and build its terrain map (published to consoles)\n"
          "  take-authority         take command authority from whoever holds it\n"
          "  release-authority      give command authority up\n"
          "  watch                  print telemetry, events and acks until Ctrl-C (or --count)\n"
@@ -80,6 +81,11 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
   if (verb == "stop") {
     if (auto s = want(1, "stop"); !s.ok()) return s;
     step.command.mutable_stop();
+    return step;
+  }
+  if (verb == "look") {
+    if (auto s = want(1, "look"); !s.ok()) return s;
+    step.command.mutable_look();
     return step;
   }
   if (verb == "take-authority") {

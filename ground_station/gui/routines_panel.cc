@@ -48,6 +48,8 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   stop->setStyleSheet("QPushButton { background: #c62828; color: white; font-weight: bold; padding: 4px 18px; }");
   stop->setToolTip("Stops the rover and cancels every queued command (any client may stop)");
   auto* take = new QPushButton("Take authority");
+  auto* look = new QPushButton("Look");
+  look->setToolTip("Take a stereo pair and build its terrain map");
 
   layout->addWidget(new QLabel("Drive"), 0, 0);
   layout->addWidget(distance_m_, 0, 1);
@@ -55,8 +57,9 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   layout->addWidget(new QLabel("Rotate (CCW +)"), 0, 3);
   layout->addWidget(angle_deg_, 0, 4);
   layout->addWidget(rotate, 0, 5);
-  layout->addWidget(take, 0, 6);
-  layout->addWidget(stop, 0, 7);
+  layout->addWidget(look, 0, 6);
+  layout->addWidget(take, 0, 7);
+  layout->addWidget(stop, 0, 8);
 
   table_ = new QTableWidget(0, kColumns);
   table_->setHorizontalHeaderLabels({"client #seq", "command", "state", "progress", "message"});
@@ -64,7 +67,7 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->setSelectionMode(QAbstractItemView::NoSelection);
-  layout->addWidget(table_, 1, 0, 1, 8);
+  layout->addWidget(table_, 1, 0, 1, 9);
 
   connect(drive, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -80,6 +83,11 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
     proto::Command c;
     c.mutable_stop();
     Request(c, "stop");
+  });
+  connect(look, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_look();
+    Request(c, "look");
   });
   connect(take, &QPushButton::clicked, this, [this] {
     proto::Command c;

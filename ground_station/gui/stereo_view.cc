@@ -37,7 +37,7 @@ StereoView::StereoView(QWidget* parent) : QWidget(parent) {
   right_->setToolTip("right navigation camera");
   layout->addLayout(images, 1);
   auto* bar = new QHBoxLayout;
-  overlay_ = new QCheckBox("overlay terrain map (grey: examined, colour: matched at level 16 / 8 / 4 / 2 / 1)");
+  overlay_ = new QCheckBox("overlay terrain map (grey: interesting, colour: matched at level 16 / 8 / 4 / 2 / 1)");
   overlay_->setChecked(true);
   caption_ = new QLabel;
   bar->addWidget(overlay_);

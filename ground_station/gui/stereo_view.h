@@ -11,7 +11,7 @@ class QLabel;
 namespace rover::gui {
 
 // The left and right navigation camera images side by side; empty until the rover sends some.
-// The terrain map of the same frame can be overlaid: interest points examined (grey), matched
+// The terrain map of the same frame can be overlaid: interesting points (grey), matched
 // points coloured by the level that found them, and their matches in the right image.
 class StereoView : public QWidget {
   Q_OBJECT

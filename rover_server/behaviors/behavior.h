@@ -4,6 +4,7 @@
 #include <string>
 
 #include "proto/commands.pb.h"
+#include "rover_server/behaviors/publisher.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 
@@ -28,9 +29,13 @@ struct Outcome {
 
 // What a running behavior may touch. Behaviors poll `cancelled` between steps and report progress
 // as a fraction in [0, 1]; the executor turns both into acks.
+class PerceptionService;
+
 struct BehaviorContext {
   RoverHardware* hardware = nullptr;
   RoverStateStore* state = nullptr;
+  PerceptionService* perception = nullptr;  // null when the rover has no calibrated cameras
+  PublisherInterface* publisher = nullptr;   // null when nobody listens (tools, tests)
   std::function<void(double fraction)> report_progress;
   std::function<bool()> cancelled;
 };

@@ -6,8 +6,10 @@
 namespace rover {
 
 CommandExecutor::CommandExecutor(RoverHardware* hardware, RoverStateStore* state,
-                                 std::size_t max_queued, AckSink sink)
-    : hardware_(hardware), state_(state), max_queued_(max_queued), sink_(std::move(sink)) {
+                                 std::size_t max_queued, AckSink sink, PerceptionService* perception,
+                                 PublisherInterface* publisher)
+    : hardware_(hardware), state_(state), perception_(perception), publisher_(publisher), max_queued_(max_queued),
+      sink_(std::move(sink)) {
   worker_ = std::thread([this] { WorkerLoop(); });
 }
 
@@ -119,6 +121,8 @@ void CommandExecutor::WorkerLoop() {
     BehaviorContext context;
     context.hardware = hardware_;
     context.state = state_;
+    context.perception = perception_;
+    context.publisher = publisher_;
     context.cancelled = [this] { return cancel_active_.load(); };
     context.report_progress = [&](double fraction) {
       if (!std::isfinite(fraction)) return;

@@ -12,6 +12,7 @@
 
 #include "proto/commands.pb.h"
 #include "rover_server/behaviors/behavior.h"
+#include "rover_server/behaviors/publisher.h"
 
 namespace rover {
 
@@ -29,8 +30,9 @@ class CommandExecutor {
     std::size_t queued = 0;
   };
 
+  // `perception` and `publisher` may be null (no cameras, nobody listening).
   CommandExecutor(RoverHardware* hardware, RoverStateStore* state, std::size_t max_queued,
-                  AckSink sink);
+                  AckSink sink, PerceptionService* perception = nullptr, PublisherInterface* publisher = nullptr);
   ~CommandExecutor();
   CommandExecutor(const CommandExecutor&) = delete;
   CommandExecutor& operator=(const CommandExecutor&) = delete;
@@ -62,6 +64,8 @@ class CommandExecutor {
 
   RoverHardware* hardware_;
   RoverStateStore* state_;
+  PerceptionService* perception_;
+  PublisherInterface* publisher_;
   std::size_t max_queued_;
   AckSink sink_;
 

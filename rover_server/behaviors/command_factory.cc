@@ -6,6 +6,7 @@
 #include <google/protobuf/descriptor.h>
 
 #include "rover_server/behaviors/drive_behaviors.h"
+#include "rover_server/behaviors/look_behavior.h"
 
 namespace rover {
 namespace {
@@ -47,6 +48,8 @@ BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::Dri
       }
       return {std::make_unique<RotateBehavior>(a, drive), proto::REASON_NONE, ""};
     }
+    case proto::Command::kLook:
+      return {std::make_unique<LookBehavior>(), proto::REASON_NONE, ""};
     case proto::Command::KIND_NOT_SET:
       return Reject(proto::REASON_UNKNOWN_COMMAND,
                     "command kind not recognized by this server (empty, or from a newer protocol)");

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/geometry/pose2.h"
+#include "rover_server/behaviors/look_behavior.h"
 
 namespace rover {
 namespace {
@@ -67,19 +68,23 @@ Outcome RunIncrements(BehaviorContext& context, double total, double step, Motio
 Outcome DriveDistanceBehavior::Run(BehaviorContext& context) {
   DriveInterface* drive = context.hardware->drive;
   const bool forward = distance_m_ >= 0.0;
-  return RunIncrements(context, std::abs(distance_m_), increment_m_,
+  Outcome outcome = RunIncrements(context, std::abs(distance_m_), increment_m_,
                        {"moved", drive->NominalSpeedMPerS(), forward ? 1.0 : -1.0, "m"}, [&](double duration_s) {
                          return forward ? drive->Forward(duration_s) : drive->Backward(duration_s);
                        });
+  outcome.message += LookAfterMotion(context);
+  return outcome;
 }
 
 Outcome RotateBehavior::Run(BehaviorContext& context) {
   DriveInterface* drive = context.hardware->drive;
   const TurnDirection direction = angle_deg_ >= 0.0 ? TurnDirection::kLeft : TurnDirection::kRight;
-  return RunIncrements(
+  Outcome outcome = RunIncrements(
       context, DegToRad(std::abs(angle_deg_)), DegToRad(increment_deg_),
       {"turned", drive->NominalTurnRateRadPerS(), std::copysign(RadToDeg(1.0), angle_deg_), "deg"},
       [&](double duration_s) { return drive->TurnInPlace(duration_s, direction); });
+  outcome.message += LookAfterMotion(context);
+  return outcome;
 }
 
 }  // namespace rover

@@ -43,6 +43,9 @@ struct TerrainMap {
   std::vector<TerrainLevelStats> levels;
   TerrainStageTimes times;
   TextureSignature ground;  // the ground signature this frame was compared against
+  // Every grid point the interest operator accepted, at any level, packed u | v << 16 (thesis
+  // figs. 3.4-3.8 show them).
+  std::vector<std::uint32_t> interesting_uv;
 };
 
 }  // namespace rover

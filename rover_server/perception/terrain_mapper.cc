@@ -242,7 +242,10 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     float signature[kHaarChannels];
     for (const Candidate& c : candidates) {
       field.AtFloat(c.u, c.v, signature);
-      if (IsInteresting(signature, ground)) interesting.push_back(c);
+      if (IsInteresting(signature, ground)) {
+        interesting.push_back(c);
+        map.interesting_uv.push_back(static_cast<std::uint32_t>(c.u) | (static_cast<std::uint32_t>(c.v) << 16));
+      }
     }
     stats.interesting = static_cast<int>(interesting.size());
     const auto tc = Clock::now();

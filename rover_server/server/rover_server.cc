@@ -15,12 +15,20 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 
 RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
-                         RoverHardware* hardware, RoverStateStore* state)
+                         RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception)
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
       acceptor_(strand_), telemetry_timer_(strand_) {
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
-      [this](const proto::CommandAck& ack) { BroadcastAck(ack); });
+      [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
+}
+
+void RoverServer::PublishData(const proto::Envelope& envelope) {
+  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  for (auto& [id, session] : sessions_) {
+    if (session->welcomed()) session->SendLatest(static_cast<int>(envelope.body_case()), frame);
+  }
 }
 
 RoverServer::~RoverServer() {

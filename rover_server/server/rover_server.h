@@ -16,6 +16,7 @@
 #include "proto/envelope.pb.h"
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/command_executor.h"
+#include "rover_server/behaviors/publisher.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/server/authority.h"
@@ -27,11 +28,12 @@ namespace rover {
 // server). Many clients at once; at most one holds command authority, the rest observe. Acks and
 // events go to every client reliably; telemetry keeps only the newest per client, so a slow client
 // never stalls the rover or the others.
-class RoverServer : public SessionHost {
+class RoverServer : public SessionHost, public PublisherInterface {
  public:
-  // `hardware` and `state` must outlive the server. Options must already be validated.
+  // `hardware`, `state` and `perception` (null: no cameras) must outlive the server. Options
+  // must already be validated.
   RoverServer(boost::asio::io_context& io, const proto::RoverConfig& config,
-              RoverHardware* hardware, RoverStateStore* state);
+              RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception = nullptr);
   ~RoverServer() override;
 
   // Binds and starts accepting. Port 0 picks a free port; port() then tells which.
@@ -46,6 +48,9 @@ class RoverServer : public SessionHost {
   void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text);
 
   std::size_t session_count() const;
+
+  // PublisherInterface: stereo pairs, maps and sky images to every client, newest only.
+  void PublishData(const proto::Envelope& envelope) override;
 
   // SessionHost:
   void OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) override;

@@ -18,6 +18,7 @@
 #include "ground_station/gui/main_window.h"
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/routines_panel.h"
+#include "ground_station/gui/sky_view.h"
 #include "ground_station/gui/stereo_view.h"
 #include "ground_station/gui/terrain_view.h"
 #include "tests/support/loopback_server.h"
@@ -57,8 +58,15 @@ void Click(QWidget* widget, const QPointF& at) {
   QApplication::sendEvent(widget, &release);
 }
 
+// The thesis's roaming yard, with the ideal drive so the test's motions are exact.
+proto::RoverConfig YardConfig() {
+  proto::RoverConfig config = testing::TestConfig();
+  config.mutable_sim()->set_world_file(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/roaming_yard.textproto");
+  return config;
+}
+
 TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
-  auto server = std::make_unique<LoopbackServer>();
+  auto server = std::make_unique<LoopbackServer>(YardConfig());
   const std::uint16_t port = server->port();
   MainWindow window("127.0.0.1", port);
   window.show();
@@ -81,6 +89,10 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   ASSERT_NE(sequence, 0u);
   ASSERT_TRUE(ProcessUntil([&] { return window.routines()->StateOf(sequence) == "COMPLETED"; }, 10.0))
       << window.routines()->StateOf(sequence).toStdString();
+  // Each motion ends with a look: the pair, its terrain map and the world map reach the views.
+  ASSERT_TRUE(ProcessUntil([&] { return window.stereo_view()->has_images(); }, 10.0));
+  ASSERT_TRUE(ProcessUntil([&] { return window.terrain_view()->world_points() > 0; }, 10.0));
+  ASSERT_TRUE(ProcessUntil([&] { return window.sky_view()->has_image(); }, 10.0));
   Pump(0.5);
   const std::string main_shot = Screenshot(window, "ground_station.png");
   EXPECT_TRUE(std::filesystem::file_size(main_shot) > 10000u);
@@ -95,6 +107,9 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   const QRgb corner = view.pixel(2, 2), centre = view.pixel(view.width() / 2, view.height() / 2);
   EXPECT_NE(corner, centre) << "the 3D view looks empty";
   Screenshot(window, "ground_station_3d.png");
+  tabs->setCurrentWidget(window.sky_view());
+  Pump(0.3);
+  Screenshot(window, "ground_station_sky.png");
 
   // The server goes away: the console says so, stays responsive, and reconnects by itself.
   server.reset();
@@ -102,7 +117,7 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   QString error;
   EXPECT_EQ(window.link()->Send(drive, &error), 0u);
   Screenshot(window, "ground_station_link_down.png");
-  server = std::make_unique<LoopbackServer>(testing::TestConfig(), port);
+  server = std::make_unique<LoopbackServer>(YardConfig(), port);
   EXPECT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
 }
 

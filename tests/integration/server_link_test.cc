@@ -2,6 +2,8 @@
 // authority, heartbeats, link loss in both directions, and a slow client.
 #include <arpa/inet.h>
 #include <atomic>
+#include <cmath>
+#include <map>
 #include <mutex>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -287,6 +289,39 @@ TEST(ServerLinkTest, ASlowReaderDoesNotStallOtherClients) {
   }
   done = true;
   heartbeat.join();
+}
+
+TEST(ServerLinkTest, LookPublishesTheStereoPairTerrainMapWorldMapAndSkyImage) {
+  LoopbackServer server;
+  RoverLink link(Options(server.port(), "a"));
+  std::mutex mutex;
+  std::map<int, proto::Envelope> seen;
+  link.OnData([&](const proto::Envelope& e) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen[e.body_case()] = e;
+  });
+  ASSERT_TRUE(link.Connect().ok());
+  proto::Command look;
+  look.mutable_look();
+  auto ack = link.Execute(look, 30.0);
+  ASSERT_TRUE(ack.ok()) << ack.status().message();
+  EXPECT_EQ(ack->state(), proto::ACK_COMPLETED) << ack->message();
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return seen.size() >= 4;
+  }, 10.0));
+  std::lock_guard<std::mutex> lock(mutex);
+  const proto::StereoPair& pair = seen[proto::Envelope::kStereoPair].stereo_pair();
+  EXPECT_EQ(pair.left().width(), 256u);
+  EXPECT_EQ(pair.left().height(), 243u);
+  EXPECT_EQ(pair.left().encoding(), proto::Image::ENCODING_PNG);
+  const proto::TerrainMapData& map = seen[proto::Envelope::kTerrainMap].terrain_map();
+  EXPECT_EQ(map.frame_id(), pair.frame_id());
+  EXPECT_EQ(map.points_xyz_m_size() % 3, 0);
+  EXPECT_EQ(map.pixels_uv_size() / 2, map.points_xyz_m_size() / 3);
+  for (float v : map.points_xyz_m()) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_TRUE(seen.count(proto::Envelope::kWorldMap));
+  EXPECT_GT(seen[proto::Envelope::kSkyImage].sky_image().image().width(), 0u);
 }
 
 TEST(ServerLinkTest, StoppingTheServerTellsClientsWhy) {

@@ -10,6 +10,7 @@ namespace rover::testing {
 
 proto::RoverConfig TestConfig() {
   proto::RoverConfig config = SimRover::DefaultConfig();
+  *config.mutable_perception() = DefaultPerceptionOptions();
   const Status loaded = LoadLayeredOptions(std::string(ROVER_SOURCE_DIR) + "/deploy/config", {}, &config);
   if (!loaded.ok()) throw std::runtime_error(loaded.message());
   config.mutable_server()->set_heartbeat_period_s(0.2);
@@ -29,7 +30,10 @@ LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t p
   if (!sim.ok()) throw std::runtime_error(sim.status().message());
   sim_ = std::move(sim).value();
   state_ = std::make_unique<RoverStateStore>(sim_->start_pose());
-  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get());
+  auto perception = PerceptionService::Create(config_.perception(), std::string(ROVER_SOURCE_DIR) + "/deploy");
+  if (!perception.ok()) throw std::runtime_error(perception.status().message());
+  perception_ = std::move(perception).value();
+  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get(), perception_.get());
   const Status listening = server_->Listen("127.0.0.1", port);
   if (!listening.ok()) throw std::runtime_error(listening.message());
   for (int i = 0; i < 2; ++i) threads_.emplace_back([this] { io_.run(); });

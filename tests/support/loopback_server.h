@@ -11,6 +11,7 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/server/rover_server.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/sim/sim_rover.h"
 
 namespace rover::testing {
@@ -39,6 +40,7 @@ class LoopbackServer {
  private:
   proto::RoverConfig config_;
   std::unique_ptr<SimRover> sim_;
+  std::unique_ptr<PerceptionService> perception_;
   std::unique_ptr<RoverStateStore> state_;
   boost::asio::io_context io_;
   std::unique_ptr<RoverServer> server_;

@@ -1,0 +1,179 @@
+#include "rover_server/behaviors/perception_service.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/framing/frame_codec.h"
+#include "rover_server/perception/terrain_mesh.h"
+
+namespace rover {
+
+proto::PerceptionOptions DefaultPerceptionOptions() {
+  proto::PerceptionOptions o;
+  o.set_calibration_file("calibration/sim_stereo_256x243.yml");
+  *o.mutable_terrain_map() = DefaultTerrainMapOptions();
+  o.set_measured_epipolar_band(false);
+  o.set_look_after_motion(true);
+  o.set_publish_sky_image(true);
+  o.set_world_map_voxel_m(0.02);
+  o.set_world_map_max_voxels(1000000);
+  o.set_near_m(0.2);
+  o.set_far_m(6.0);
+  return o;
+}
+
+Status ValidatePerceptionOptions(const proto::PerceptionOptions& o) {
+  if (o.calibration_file().empty()) return Status::Error("perception.calibration_file must name a stereo calibration");
+  if (!(o.world_map_voxel_m() > 0.0) || o.world_map_max_voxels() == 0) {
+    return Status::Error("perception.world_map_voxel_m and world_map_max_voxels must be > 0");
+  }
+  if (!(o.near_m() > 0.0) || !(o.far_m() > o.near_m())) return Status::Error("perception needs 0 < near_m < far_m");
+  return ValidateTerrainMapOptions(o.terrain_map());
+}
+
+proto::Image EncodeGrayImage(const cv::Mat& gray) {
+  proto::Image image;
+  image.set_width(static_cast<std::uint32_t>(gray.cols));
+  image.set_height(static_cast<std::uint32_t>(gray.rows));
+  std::vector<unsigned char> png;
+  if (cv::imencode(".png", gray, png, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
+    image.set_encoding(proto::Image::ENCODING_PNG);
+    image.set_data(png.data(), png.size());
+  } else {
+    const cv::Mat continuous = gray.isContinuous() ? gray : gray.clone();
+    image.set_encoding(proto::Image::ENCODING_GRAY8);
+    image.set_data(continuous.data, continuous.total());
+  }
+  return image;
+}
+
+StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const proto::PerceptionOptions& options,
+                                                                       const std::string& deploy_dir) {
+  if (Status s = ValidatePerceptionOptions(options); !s.ok()) return s;
+  std::filesystem::path path(options.calibration_file());
+  if (path.is_relative()) path = std::filesystem::path(deploy_dir) / path;
+  StatusOr<StereoRig> rig = ReadStereoRigYaml(path.string());
+  if (!rig.ok()) return rig.status();
+  proto::TerrainMapOptions map_options = options.terrain_map();
+  auto mapper = TerrainMapper::Create(map_options);
+  if (!mapper.ok()) return mapper.status();
+  return std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
+}
+
+PerceptionService::PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper)
+    : options_(options), rig_(rig), geometry_(rig, options.near_m(), options.far_m()), mapper_(std::move(mapper)),
+      world_(options.world_map_voxel_m(), options.world_map_max_voxels()) {
+  if (options_.measured_epipolar_band()) {
+    proto::TerrainMapOptions map_options = mapper_.options();
+    map_options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(geometry_.MaxCurveDeviationPx() + 0.5)));
+    map_options.set_epipolar_slack_cols(1);
+    mapper_ = std::move(TerrainMapper::Create(map_options).value());
+  }
+}
+
+std::size_t PerceptionService::world_map_size() const {
+  std::lock_guard<std::mutex> lock(world_mutex_);
+  return world_.size();
+}
+
+StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& hardware, const RoverStateSnapshot& state,
+                                                                PublisherInterface* publisher) {
+  if (!hardware.stereo) return Status::Error("this rover has no stereo camera");
+  StatusOr<StereoFrame> frame = hardware.stereo->Capture();
+  if (!frame.ok()) return Status::Error("stereo capture failed: " + frame.status().message());
+  if (frame->left.cols != rig_.left.width() || frame->left.rows != rig_.left.height()) {
+    return Status::Error("the calibration is for " + std::to_string(rig_.left.width()) + "x" +
+                         std::to_string(rig_.left.height()) + " images but the cameras give " +
+                         std::to_string(frame->left.cols) + "x" + std::to_string(frame->left.rows));
+  }
+  DangerRule danger;
+  danger.max_range_m = mapper_.options().danger_distance_m();
+  StatusOr<TerrainMap> map = mapper_.Compute(frame->left, frame->right, geometry_, danger);
+  if (!map.ok()) return map.status();
+
+  LookResult result;
+  result.frame_id = next_frame_id_++;
+  result.map = std::move(map).value();
+  proto::TerrainMapData& data = result.data;
+  data.set_frame_id(result.frame_id);
+  data.set_rover_time_s(frame->stamp_s);
+  data.mutable_estimate()->set_x_m(state.T_world_rover.x_m);
+  data.mutable_estimate()->set_y_m(state.T_world_rover.y_m);
+  data.mutable_estimate()->set_yaw_rad(state.T_world_rover.yaw_rad);
+  data.set_time_ms(result.map.times.total_ms);
+  data.set_final_step_px(mapper_.options().final_step_px());
+  // Only metric points travel and mesh; index them as they are published.
+  std::vector<Eigen::Vector3f> rover_points;
+  std::vector<int> published_index(result.map.points.size(), -1);
+  const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
+  for (std::size_t i = 0; i < result.map.points.size(); ++i) {
+    const TerrainPoint& p = result.map.points[i];
+    if (!p.has_xyz) continue;
+    const Eigen::Vector3f q = T_rover_left * p.p_left_m;
+    published_index[i] = static_cast<int>(rover_points.size());
+    rover_points.push_back(q);
+    for (int k = 0; k < 3; ++k) data.add_points_xyz_m(q[k]);
+    data.add_pixels_uv(p.u);
+    data.add_pixels_uv(p.v);
+    data.add_matches_uv(p.u_right);
+    data.add_matches_uv(p.v_right);
+    data.add_step_px(p.step_px);
+  }
+  for (std::uint32_t packed : result.map.interesting_uv) {
+    data.add_interest_uv(packed & 0xffff);
+    data.add_interest_uv(packed >> 16);
+  }
+  const TerrainMesh mesh = BuildTerrainMesh(result.map);
+  for (const auto& t : mesh.triangles) {
+    const int a = published_index[mesh.vertices[t[0]]], b = published_index[mesh.vertices[t[1]]],
+              c = published_index[mesh.vertices[t[2]]];
+    if (a < 0 || b < 0 || c < 0) continue;
+    data.add_triangles(a);
+    data.add_triangles(b);
+    data.add_triangles(c);
+  }
+
+  // The world map, placed by the 2-D estimate on level ground (the EKF will refine this).
+  Eigen::Isometry3d T_world_rover = Eigen::Isometry3d::Identity();
+  T_world_rover.translation() = Eigen::Vector3d(state.T_world_rover.x_m, state.T_world_rover.y_m, 0.0);
+  T_world_rover.linear() = Eigen::AngleAxisd(state.T_world_rover.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  proto::WorldMapData world;
+  {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    world_.Insert(T_world_rover, rover_points);
+    for (const Eigen::Vector3f& p : world_.Points()) {
+      for (int k = 0; k < 3; ++k) world.add_points_xyz_m(p[k]);
+    }
+    world.set_maps_inserted(static_cast<std::uint32_t>(world_.maps_inserted()));
+  }
+  world.set_rover_time_s(frame->stamp_s);
+
+  if (publisher) {
+    proto::Envelope pair = NewEnvelope();
+    proto::StereoPair* stereo = pair.mutable_stereo_pair();
+    stereo->set_frame_id(result.frame_id);
+    stereo->set_rover_time_s(frame->stamp_s);
+    *stereo->mutable_left() = EncodeGrayImage(frame->left);
+    *stereo->mutable_right() = EncodeGrayImage(frame->right);
+    publisher->PublishData(pair);
+    proto::Envelope terrain = NewEnvelope();
+    *terrain.mutable_terrain_map() = data;
+    publisher->PublishData(terrain);
+    proto::Envelope world_envelope = NewEnvelope();
+    *world_envelope.mutable_world_map() = std::move(world);
+    publisher->PublishData(world_envelope);
+    if (options_.publish_sky_image() && hardware.sky) {
+      if (StatusOr<cv::Mat> sky = hardware.sky->Capture(); sky.ok()) {
+        proto::Envelope sky_envelope = NewEnvelope();
+        sky_envelope.mutable_sky_image()->set_rover_time_s(frame->stamp_s);
+        *sky_envelope.mutable_sky_image()->mutable_image() = EncodeGrayImage(*sky);
+        publisher->PublishData(sky_envelope);
+      }
+    }
+  }
+  return result;
+}
+
+}  // namespace rover

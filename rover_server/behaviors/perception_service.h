@@ -1,0 +1,65 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "common/camera/stereo_rig.h"
+#include "common/status/status.h"
+#include "proto/imagery.pb.h"
+#include "proto/perception.pb.h"
+#include "rover_server/behaviors/publisher.h"
+#include "rover_server/behaviors/rover_state.h"
+#include "rover_server/hardware/rover_hardware.h"
+#include "rover_server/perception/calibrated_geometry.h"
+#include "rover_server/perception/terrain_mapper.h"
+#include "rover_server/perception/world_map.h"
+
+namespace rover {
+
+// The thesis's pipeline (DefaultTerrainMapOptions), the nominal simulated-camera calibration,
+// a look after every motion, a 2 cm world map of at most a million voxels.
+proto::PerceptionOptions DefaultPerceptionOptions();
+Status ValidatePerceptionOptions(const proto::PerceptionOptions& options);
+
+// The thesis's per-step perception (fig. 3.31): grab a stereo pair, build the terrain map through
+// the calibrated rig, carry it into the rover frame, add it to the world map at the pose estimate,
+// and publish the pair, the map and the world map. One instance on the command thread.
+class PerceptionService {
+ public:
+  struct LookResult {
+    TerrainMap map;               // in the left camera frame, as computed
+    proto::TerrainMapData data;   // the published form, rover frame
+    std::uint64_t frame_id = 0;
+  };
+
+  // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
+  // camera's image size once a first pair arrives.
+  static StatusOr<std::unique_ptr<PerceptionService>> Create(const proto::PerceptionOptions& options,
+                                                             const std::string& deploy_dir);
+
+  // Takes a pair and maps it; publishes when `publisher` is given. Errors name the reason (no
+  // camera, a dropout, a calibration for another image size).
+  StatusOr<LookResult> Look(RoverHardware& hardware, const RoverStateSnapshot& state, PublisherInterface* publisher);
+
+  const StereoRig& rig() const { return rig_; }
+  const proto::PerceptionOptions& options() const { return options_; }
+  std::size_t world_map_size() const;
+
+ private:
+  PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper);
+
+  proto::PerceptionOptions options_;
+  StereoRig rig_;
+  CalibratedGeometry geometry_;
+  TerrainMapper mapper_;
+  mutable std::mutex world_mutex_;
+  WorldMap world_;
+  std::uint64_t next_frame_id_ = 1;
+};
+
+// Packs an 8-bit grey image for the wire (PNG: about a third of the raw size for camera images).
+proto::Image EncodeGrayImage(const cv::Mat& gray);
+
+}  // namespace rover
