@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/message.h>
@@ -29,6 +30,22 @@ class CollectingErrors : public google::protobuf::io::ErrorCollector {
   std::string first_;
 };
 
+// Clears in `base` every repeated field that `layer` sets, recursing into singular messages both
+// have, so the layer's list replaces the earlier one instead of extending it.
+void ClearRepeatedFieldsSetIn(const google::protobuf::Message& layer, google::protobuf::Message* base) {
+  const google::protobuf::Reflection* lr = layer.GetReflection();
+  const google::protobuf::Reflection* br = base->GetReflection();
+  std::vector<const google::protobuf::FieldDescriptor*> fields;
+  lr->ListFields(layer, &fields);
+  for (const auto* field : fields) {
+    if (field->is_repeated()) {
+      br->ClearField(base, field);
+    } else if (field->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE && br->HasField(*base, field)) {
+      ClearRepeatedFieldsSetIn(lr->GetMessage(layer, field), br->MutableMessage(base, field));
+    }
+  }
+}
+
 }  // namespace
 
 std::string DefaultDeployDir() {
@@ -47,14 +64,20 @@ Status MergeTextProtoFile(const std::string& path, google::protobuf::Message* me
   CollectingErrors errors(path);
   parser.RecordErrorsTo(&errors);
   // The text is merged into a copy field by field as written, so a later file can set a field
-  // back to zero (Message::MergeFrom of a parsed layer would skip proto3 zeros). The copy keeps
-  // the message untouched when the file fails half-way.
-  std::unique_ptr<google::protobuf::Message> merged(message->New());
-  merged->CopyFrom(*message);
-  if (!parser.MergeFromString(text.str(), merged.get())) {
+  // back to zero (Message::MergeFrom of a parsed layer would skip proto3 zeros), and a list it
+  // gives replaces the earlier list. The copy keeps the message untouched when the file fails.
+  std::unique_ptr<google::protobuf::Message> layer(message->New());
+  if (!parser.ParseFromString(text.str(), layer.get())) {
     return Status::Error(errors.first().empty() ? path + ": not a valid " +
                                                       message->GetTypeName() + " text file"
                                                 : errors.first());
+  }
+  std::unique_ptr<google::protobuf::Message> merged(message->New());
+  merged->CopyFrom(*message);
+  ClearRepeatedFieldsSetIn(*layer, merged.get());
+  google::protobuf::TextFormat::Parser second_pass;
+  if (!second_pass.MergeFromString(text.str(), merged.get())) {
+    return Status::Error(path + ": not a valid " + message->GetTypeName() + " text file");
   }
   message->CopyFrom(*merged);
   return Status::Ok();

@@ -1,3 +1,7 @@
-add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
-                      opencv_imgcodecs opencv_imgproc)
+# Evaluations shared by rover_lab and the tests.
+add_library(rover_lab_eval stereo_eval.cc)
+target_link_libraries(rover_lab_eval PUBLIC rover_perception rover_sim_cameras opencv_imgproc opencv_imgcodecs)
+
+add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc)
+target_link_libraries(rover_lab PRIVATE rover_lab_eval rover_behaviors rover_perception rover_sim_cameras
+                      common_options rover_proto CLI11::CLI11 opencv_imgcodecs opencv_imgproc)

@@ -7,6 +7,7 @@
 
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
+#include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/stereo_command.h"
 #include "rover_server/lab/sim_render_command.h"
 
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
   rover::AddSimRenderCommand(app);
 
   rover::AddStereoCommand(app);
+  CLI::App* eval = app.add_subcommand("eval", "evaluations of the algorithms in the simulated yard");
+  eval->require_subcommand(1);
+  rover::AddEvalStereoCommand(*eval);
 
   try {
     app.parse(argc, argv);

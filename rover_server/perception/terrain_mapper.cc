@@ -1,6 +1,7 @@
 #include "rover_server/perception/terrain_mapper.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 
@@ -23,6 +24,31 @@ bool IsPowerOfTwo(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
 PixelBox BoxFromFractions(const double* f, int width, int height) {
   return {static_cast<int>(std::lround(f[0] * width)), static_cast<int>(std::lround(f[1] * height)),
           static_cast<int>(std::lround(f[2] * width)), static_cast<int>(std::lround(f[3] * height))};
+}
+
+// Per image row, the median signature of points sampled along rows 8 px apart within +-8 rows,
+// channel by channel. Most of a row is ground, so the median is the ground at that distance.
+void RowMedianGround(const TextureField& field, int width, std::vector<std::array<float, kHaarChannels>>* ground) {
+  const int rows = static_cast<int>(ground->size());
+  constexpr int kRowStep = 4, kColStep = 8, kHalfBand = 8;
+  std::vector<std::array<float, kHaarChannels>> sampled;
+  std::vector<float> values;
+  for (int v = 0; v < rows; v += kRowStep) {
+    std::array<float, kHaarChannels> median{};
+    for (int c = 0; c < kHaarChannels; ++c) {
+      values.clear();
+      for (int vv = std::max(0, v - kHalfBand); vv <= std::min(rows - 1, v + kHalfBand); vv += kRowStep) {
+        for (int u = kColStep / 2; u < width; u += kColStep) {
+          float s[kHaarChannels];
+          field.AtFloat(u, vv, s);
+          values.push_back(s[c]);
+        }
+      }
+      std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2), values.end());
+      median[c] = values[values.size() / 2];
+    }
+    for (int vv = v; vv < std::min(rows, v + kRowStep); ++vv) (*ground)[vv] = median;
+  }
 }
 
 struct Candidate {
@@ -58,6 +84,7 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_refine_disparity_radius_px(0.0);
   o.set_danger_distance_m(1.5);
   o.set_uniqueness_margin(0.0);
+  o.set_ground_model(proto::GROUND_BOTTOM_PATCHES);
   return o;
 }
 
@@ -109,7 +136,10 @@ StatusOr<TerrainMapper> TerrainMapper::Create(const proto::TerrainMapOptions& op
 }
 
 bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kHaarChannels]) const {
-  const float d0 = std::abs(s[0] - g[0]), d1 = std::abs(s[1] - g[1]), d2 = std::abs(s[2] - g[2]);
+  auto difference = [&](int c) {
+    return options_.interest_excess_only() ? std::max(0.0f, s[c] - g[c]) : std::abs(s[c] - g[c]);
+  };
+  const float d0 = difference(0), d1 = difference(1), d2 = difference(2);
   const float threshold = static_cast<float>(options_.interest_threshold());
   switch (options_.interest_measure()) {
     case proto::INTEREST_L2: return d0 * d0 + d1 * d1 + d2 * d2 > threshold * threshold;
@@ -153,9 +183,13 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
   }
   map.ground = MeanSignature(field, ground_boxes, 4);
-  const float ground[kHaarChannels] = {static_cast<float>(map.ground.channel[0]),
-                                       static_cast<float>(map.ground.channel[1]),
-                                       static_cast<float>(map.ground.channel[2])};
+  // The ground each row is compared with: the thesis's one signature for every row, or the row
+  // median when asked for.
+  std::vector<std::array<float, kHaarChannels>> ground_by_row(
+      static_cast<std::size_t>(left.rows),
+      {static_cast<float>(map.ground.channel[0]), static_cast<float>(map.ground.channel[1]),
+       static_cast<float>(map.ground.channel[2])});
+  if (options_.ground_model() == proto::GROUND_ROW_MEDIAN) RowMedianGround(field, left.cols, &ground_by_row);
   const auto t2 = Clock::now();
 
   NccMatcher matcher(left, right, static_cast<int>(options_.correlation_window()));
@@ -242,7 +276,7 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     float signature[kHaarChannels];
     for (const Candidate& c : candidates) {
       field.AtFloat(c.u, c.v, signature);
-      if (IsInteresting(signature, ground)) {
+      if (IsInteresting(signature, ground_by_row[c.v].data())) {
         interesting.push_back(c);
         map.interesting_uv.push_back(static_cast<std::uint32_t>(c.u) | (static_cast<std::uint32_t>(c.v) << 16));
       }

@@ -49,6 +49,17 @@ TEST_F(OptionsLoaderTest, ALaterFileCanSetAFieldBackToZero) {
   EXPECT_FALSE(config.server().stop_on_commander_link_loss());
 }
 
+TEST_F(OptionsLoaderTest, ALaterListReplacesTheEarlierList) {
+  Write("a.textproto", "perception { terrain_map { search_area_fractions: [0, 0, 1, 1] initial_step_px: 16 } }");
+  const std::string extra = Write("area.cfg", "perception { terrain_map { search_area_fractions: [0.1, 0.4, 0.9, 1] } }");
+  proto::RoverConfig config;
+  ASSERT_TRUE(LoadLayeredOptions(dir_.string(), {extra}, &config).ok());
+  const auto& area = config.perception().terrain_map().search_area_fractions();
+  ASSERT_EQ(area.size(), 4);
+  EXPECT_DOUBLE_EQ(area[1], 0.4);
+  EXPECT_EQ(config.perception().terrain_map().initial_step_px(), 16u);  // untouched fields stay
+}
+
 TEST_F(OptionsLoaderTest, ErrorNamesTheFileLineAndColumn) {
   const std::string path = Write("bad.textproto", "server {\n  no_such_field: 3\n}\n");
   proto::RoverConfig config;

@@ -1,0 +1,94 @@
+#include "rover_server/lab/eval_stereo_command.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+
+#include "common/options/options_loader.h"
+#include "rover_server/behaviors/perception_service.h"
+#include "rover_server/lab/stereo_eval.h"
+#include "rover_server/sim/stereo_renderer.h"
+
+namespace rover {
+namespace {
+
+struct EvalStereoArgs {
+  std::string world = DefaultDeployDir() + "/worlds/roaming_yard.textproto";
+  std::string calib;
+  std::string options_file;
+  int level = 0;
+  bool json = false, measured_band = false, full_res = false;
+  StereoEvalOptions eval;
+};
+
+int Run(const EvalStereoArgs& args) {
+  auto world = SimWorld::LoadFile(args.world);
+  if (!world.ok()) return std::cerr << "rover_lab eval stereo: " << world.status().message() << "\n", 2;
+  auto renderer = StereoRenderer::Create(*world, DefaultSimStereoOptions());
+  if (!renderer.ok()) return std::cerr << "rover_lab eval stereo: " << renderer.status().message() << "\n", 2;
+  proto::PerceptionOptions options = DefaultPerceptionOptions();
+  if (!args.options_file.empty()) {
+    if (Status s = MergeTextProtoFile(args.options_file, options.mutable_terrain_map()); !s.ok()) {
+      return std::cerr << "rover_lab eval stereo: " << s.message() << "\n", 2;
+    }
+  }
+  if (args.level > 0) options.mutable_terrain_map()->set_final_step_px(static_cast<std::uint32_t>(args.level));
+  options.set_measured_epipolar_band(args.measured_band);
+  std::string calib = args.calib;
+  if (calib.empty()) {
+    calib = DefaultDeployDir() + "/" + (args.full_res ? "calibration/sim_stereo_512x486.yml" : options.calibration_file());
+  }
+  auto rig = ReadStereoRigYaml(calib);
+  if (!rig.ok()) return std::cerr << "rover_lab eval stereo: " << rig.status().message() << "\n", 2;
+  StereoEvalOptions eval = args.eval;
+  eval.full_resolution = args.full_res;
+  auto result = EvaluateStereoOnSim(*world, **renderer, *rig, options, eval);
+  if (!result.ok()) return std::cerr << "rover_lab eval stereo: " << result.status().message() << "\n", 2;
+  const StereoEvalResult& r = *result;
+  if (args.json) {
+    std::printf("{\"maps\": %d, \"points\": %zu, \"median_points_per_map\": %.0f, \"median_time_ms\": %.3f, "
+                "\"median_error_m\": %.4f, \"median_error_at_0_5m_m\": %.4f, \"max_error_in_lookahead_m\": %.4f, "
+                "\"bad_in_lookahead\": %zu, \"points_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"soil_fraction\": %.4f, "
+                "\"calibration\": \"%s\"}\n",
+                r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
+                r.max_error_in_lookahead_m, r.bad_in_lookahead, r.points_in_lookahead, r.rock_coverage, r.soil_fraction,
+                calib.c_str());
+  } else {
+    std::printf("%d rendered pairs of %s, calibration %s\n", r.maps, args.world.c_str(), calib.c_str());
+    std::printf("  %zu points (median %.0f a map), median pipeline time %.2f ms\n", r.points, r.median_points_per_map,
+                r.median_time_ms);
+    std::printf("  3-D error: median %.1f mm overall, %.1f mm at 0.4-0.6 m\n", 1000 * r.median_error_m,
+                1000 * r.median_error_at_half_m);
+    std::printf("  inside %.1f m: %zu points, worst error %.1f mm, %zu over %.0f mm\n", eval.lookahead_m,
+                r.points_in_lookahead, 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m);
+    std::printf("  rock pixels inside %.1f m covered: %.1f%%; points on plain soil: %.1f%%\n", eval.lookahead_m,
+                100 * r.rock_coverage, 100 * r.soil_fraction);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddEvalStereoCommand(CLI::App& eval) {
+  auto args = std::make_shared<EvalStereoArgs>();
+  CLI::App* cmd = eval.add_subcommand("stereo", "terrain maps of rendered pairs graded against the simulator's truth");
+  cmd->add_option("--world", args->world, "World text file")->check(CLI::ExistingFile)->capture_default_str();
+  cmd->add_option("--poses", args->eval.poses, "rendered poses (rock-facing, clear of rocks)")->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", args->eval.seed, "seed of the poses and the sensor noise");
+  cmd->add_option("--calib", args->calib, "the calibration the rover uses (default: deploy/calibration's)");
+  cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the thesis defaults");
+  cmd->add_option("--level", args->level, "final step in pixels (default 4)");
+  cmd->add_flag("--measured-band", args->measured_band, "size the epipolar band from the lens's measured curve");
+  cmd->add_flag("--full-res", args->full_res, "render and map 512x486 instead of 256x243");
+  cmd->add_flag("--json", args->json, "print the figures as JSON");
+  cmd->add_option("--dump", args->eval.dump_dir, "write an error picture of every map into this directory");
+  cmd->callback([args] {
+    const int code = Run(*args);
+    if (code != 0) throw CLI::RuntimeError(code);
+  });
+}
+
+}  // namespace rover

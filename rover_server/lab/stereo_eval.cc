@@ -1,0 +1,162 @@
+#include "rover_server/lab/stereo_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include "rover_server/perception/calibrated_geometry.h"
+#include "rover_server/perception/terrain_mapper.h"
+#include "rover_server/sim/rover_body.h"
+
+namespace rover {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// A pose clear of rocks that looks towards one from 0.4-1.6 m away: maps of empty soil would
+// say little about accuracy or coverage.
+bool DrawPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
+  std::uniform_real_distribution<double> ux(0.5, world.size_x_m() - 0.5), uy(0.5, world.size_y_m() - 0.5);
+  std::uniform_real_distribution<double> offset(-DegToRad(25.0), DegToRad(25.0));
+  for (int tries = 0; tries < 500; ++tries) {
+    const double x = ux(rng), y = uy(rng);
+    if (!world.RocksNear(x, y, 0.45).empty()) continue;
+    const auto nearby = world.RocksNear(x, y, 1.6);
+    if (nearby.empty()) continue;
+    const RockModel* target = nearby[std::uniform_int_distribution<std::size_t>(0, nearby.size() - 1)(rng)];
+    const double bearing = std::atan2(target->center_m.y() - y, target->center_m.x() - x);
+    *pose = {x, y, WrapAngleRad(bearing + offset(rng))};
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const StereoRenderer& renderer,
+                                               const StereoRig& calibration, const proto::PerceptionOptions& options,
+                                               const StereoEvalOptions& eval) {
+  const StereoResolution resolution = eval.full_resolution ? StereoResolution::kFull : StereoResolution::kSubsampled;
+  const StereoRig& true_rig = renderer.rig(resolution);
+  if (calibration.left.width() != true_rig.left.width() || calibration.left.height() != true_rig.left.height()) {
+    return Status::Error("the calibration is for " + std::to_string(calibration.left.width()) + "x" +
+                         std::to_string(calibration.left.height()) + " images, the renders are " +
+                         std::to_string(true_rig.left.width()) + "x" + std::to_string(true_rig.left.height()));
+  }
+  proto::TerrainMapOptions map_options = options.terrain_map();
+  CalibratedGeometry geometry(calibration, options.near_m() > 0 ? options.near_m() : 0.2,
+                              options.far_m() > 0 ? options.far_m() : 6.0);
+  if (options.measured_epipolar_band()) {
+    map_options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(geometry.MaxCurveDeviationPx() + 0.5)));
+    map_options.set_epipolar_slack_cols(1);
+  }
+  auto mapper = TerrainMapper::Create(map_options);
+  if (!mapper.ok()) return mapper.status();
+  DangerRule danger;
+  danger.max_range_m = map_options.danger_distance_m();
+
+  std::mt19937_64 rng(eval.seed);
+  StereoEvalResult result;
+  std::vector<double> errors, errors_half, times, counts;
+  std::size_t rock_pixels = 0, rock_covered = 0, soil_points = 0;
+  StereoRender render;
+  for (int i = 0; i < eval.poses; ++i) {
+    Pose2 pose;
+    if (!DrawPose(world, rng, &pose)) return Status::Error("the world has no rock-facing pose clear of rocks");
+    renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
+    auto map = mapper->Compute(render.left.image, render.right.image, geometry, danger);
+    if (!map.ok()) return map.status();
+    ++result.maps;
+    times.push_back(map->times.total_ms);
+    counts.push_back(static_cast<double>(map->points.size()));
+    // "Plain soil": soil pixels more than a correlation window from any rock, so a rock's own
+    // shadow and outline do not count against the map.
+    cv::Mat rock_mask = render.left.id > 0, near_rock;
+    cv::dilate(rock_mask, near_rock, cv::Mat(), cv::Point(-1, -1), 6);
+    const cv::Mat plain_soil = (render.left.id == 0) & (near_rock == 0);
+    // Coverage: a rock pixel counts when a point lies within half the final step of it.
+    const int reach = std::max(1, static_cast<int>(map_options.final_step_px()) / 2);
+    cv::Mat covered(render.left.image.size(), CV_8UC1, cv::Scalar(0));
+    for (const TerrainPoint& p : map->points) {
+      const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+      cv::rectangle(covered, cv::Point(u - reach, v - reach), cv::Point(u + reach, v + reach), cv::Scalar(1), cv::FILLED);
+      if (plain_soil.at<unsigned char>(v, u)) ++soil_points;
+      if (std::getenv("ROVER_EVAL_DEBUG")) {
+        const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
+        std::fprintf(stderr, "map %d u %d v %d id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f\n", i, u, v,
+                     render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(), p.p_left_m.z(),
+                     truth[0], truth[1], truth[2], p.score);
+      }
+      if (!p.has_xyz) continue;
+      const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
+      if (!std::isfinite(truth[0])) continue;
+      const Eigen::Vector3f t(truth[0], truth[1], truth[2]);
+      const double error = (p.p_left_m - t).norm(), range = t.norm();
+      ++result.points;
+      errors.push_back(error);
+      if (range >= 0.4 && range <= 0.6) errors_half.push_back(error);
+      if (range <= eval.lookahead_m) {
+        ++result.points_in_lookahead;
+        result.max_error_in_lookahead_m = std::max(result.max_error_in_lookahead_m, error);
+        result.bad_in_lookahead += error > eval.bad_error_m;
+      }
+    }
+    if (!eval.dump_dir.empty()) {
+      // Rocks tinted blue, points green within 1 cm, yellow within bad_error_m, red beyond, and
+      // magenta when the pixel sees soil.
+      cv::Mat picture;
+      cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
+      for (int v = 0; v < picture.rows; ++v)
+        for (int u = 0; u < picture.cols; ++u)
+          if (render.left.id.at<int>(v, u) > 0) picture.at<cv::Vec3b>(v, u)[0] = 255;
+      for (const TerrainPoint& p : map->points) {
+        const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+        const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
+        const double error = p.has_xyz && std::isfinite(truth[0])
+                                 ? (p.p_left_m - Eigen::Vector3f(truth[0], truth[1], truth[2])).norm() : 1e9;
+        const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
+                                                                                               : cv::Vec3b(0, 0, 255);
+        picture.at<cv::Vec3b>(v, u) = colour;
+      }
+      cv::Mat big;
+      cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
+      char name[64];
+      std::snprintf(name, sizeof(name), "/eval_%02d.png", i);
+      cv::imwrite(eval.dump_dir + name, big);
+      std::snprintf(name, sizeof(name), "/eval_%02d_left.png", i);
+      cv::imwrite(eval.dump_dir + name, render.left.image);
+      std::snprintf(name, sizeof(name), "/eval_%02d_right.png", i);
+      cv::imwrite(eval.dump_dir + name, render.right.image);
+    }
+    for (int v = 0; v < render.left.id.rows; ++v) {
+      for (int u = 0; u < render.left.id.cols; ++u) {
+        if (render.left.id.at<int>(v, u) <= 0) continue;
+        const float range = render.left.range_m.at<float>(v, u);
+        if (!(range <= eval.lookahead_m)) continue;
+        ++rock_pixels;
+        rock_covered += covered.at<unsigned char>(v, u);
+      }
+    }
+  }
+  result.median_error_m = Median(errors);
+  result.median_error_at_half_m = Median(errors_half);
+  result.rock_coverage = rock_pixels ? static_cast<double>(rock_covered) / rock_pixels : 0.0;
+  std::size_t all_points = 0;
+  for (double c : counts) all_points += static_cast<std::size_t>(c);
+  result.soil_fraction = all_points ? static_cast<double>(soil_points) / all_points : 0.0;
+  result.median_time_ms = Median(times);
+  result.median_points_per_map = Median(counts);
+  return result;
+}
+
+}  // namespace rover

@@ -1,0 +1,47 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/camera/stereo_rig.h"
+#include "common/status/status.h"
+#include "proto/perception.pb.h"
+#include "rover_server/sim/stereo_renderer.h"
+#include "rover_server/sim/world.h"
+
+namespace rover {
+
+// Terrain maps of rendered pairs graded against the renderer's truth (issue 5's simulated
+// numbers): 3-D error by range, the worst error inside the look-ahead, how much of the rocks a
+// map covers, and how many points land on plain soil.
+struct StereoEvalOptions {
+  int poses = 20;
+  std::uint64_t seed = 1;
+  bool full_resolution = false;
+  double lookahead_m = 1.5;      // thesis 3.2: obstacles matter within 1.5 m
+  double bad_error_m = 0.10;     // an error this large inside the look-ahead counts as a failure
+  std::string dump_dir;          // when set: an error picture of every map (eval_NN.png)
+};
+
+struct StereoEvalResult {
+  int maps = 0;
+  std::size_t points = 0;
+  double median_error_at_half_m = 0.0;  // points at true range 0.4-0.6 m
+  double median_error_m = 0.0;
+  double max_error_in_lookahead_m = 0.0;
+  std::size_t bad_in_lookahead = 0;     // points inside the look-ahead with error > bad_error_m
+  std::size_t points_in_lookahead = 0;
+  double rock_coverage = 0.0;           // rock pixels inside the look-ahead near a map point
+  double soil_fraction = 0.0;           // points on plain soil: more than 6 px from any rock
+  double median_time_ms = 0.0;
+  double median_points_per_map = 0.0;
+};
+
+// Renders `options.poses` random poses of the yard (clear of rocks), maps each with `map_options`
+// through `calibration` (what the rover believes) and grades it against the renderer's truth.
+StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const StereoRenderer& renderer,
+                                               const StereoRig& calibration, const proto::PerceptionOptions& options,
+                                               const StereoEvalOptions& eval);
+
+}  // namespace rover
