@@ -62,6 +62,7 @@ void Click(QWidget* widget, const QPointF& at) {
 proto::RoverConfig YardConfig() {
   proto::RoverConfig config = testing::TestConfig();
   config.mutable_sim()->set_world_file(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/roaming_yard.textproto");
+  config.mutable_perception()->set_look_after_motion(true);
   return config;
 }
 

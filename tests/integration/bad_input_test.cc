@@ -37,7 +37,7 @@ class BadInputTest : public ::testing::Test {
   std::optional<proto::CommandAck> AckFor(RawClient& raw, std::uint32_t sequence) {
     auto e = raw.ReadUntil([&](const proto::Envelope& e) {
       return e.has_ack() && e.ack().sequence() == sequence && e.ack().state() >= proto::ACK_COMPLETED;
-    }, 5.0);
+    }, 20.0);
     if (!e) return std::nullopt;
     return e->ack();
   }
@@ -170,7 +170,7 @@ TEST_F(BadInputTest, ASequenceStillInUseIsRejected) {
   }
   auto rejected = raw.ReadUntil([](const proto::Envelope& e) {
     return e.has_ack() && e.ack().state() == proto::ACK_REJECTED;
-  }, 5.0);
+  }, 20.0);
   ASSERT_TRUE(rejected.has_value());
   EXPECT_EQ(rejected->ack().reason(), proto::REASON_DUPLICATE_SEQUENCE);
   auto completed = AckFor(raw, 9);

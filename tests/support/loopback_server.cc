@@ -19,6 +19,8 @@ proto::RoverConfig TestConfig() {
   config.mutable_server()->set_hello_timeout_s(2.0);
   config.mutable_sim()->set_world_file(TestWorldPath());
   config.mutable_sim()->set_ideal_drive(true);
+  // Looks cost a render each; the tests that want them ask (the `look` command works regardless).
+  config.mutable_perception()->set_look_after_motion(false);
   return config;
 }
 

@@ -18,7 +18,7 @@ namespace rover::testing {
 
 // The deploy/config defaults with quicker heartbeats (so link-loss tests finish in seconds), on
 // the flat test yard (tests/data/worlds) with the ideal drive: the rover starts at (0.5, 3.0),
-// facing east, and goes exactly where it is told.
+// facing east, and goes exactly where it is told. No look after each motion (see the .cc).
 proto::RoverConfig TestConfig();
 
 // The flat test yard's path.
