@@ -7,3 +7,4 @@ rover_add_test(NAME calibration_targets_test SOURCES calibration_targets_test.cc
 rover_add_test(NAME sim_render_command_test
                SOURCES sim_render_command_test.cc ${CMAKE_SOURCE_DIR}/rover_server/lab/sim_render_command.cc
                LIBS rover_sim_cameras CLI11::CLI11 opencv_imgcodecs opencv_imgproc)
+rover_add_test(NAME deploy_worlds_test SOURCES deploy_worlds_test.cc LIBS rover_sim common_options)
