@@ -79,11 +79,8 @@ void BM_OpenCvStereoSGBM(benchmark::State& state) {
 // state.range(0) == 1: refined points search near their parent's disparity, with a uniqueness test.
 void BM_TerrainMapperLevel1(benchmark::State& state) {
   const Pair& p = Cones();
-  rover::proto::TerrainMapOptions options = rover::DefaultTerrainMapOptions();
+  rover::proto::TerrainMapOptions options = rover::RectifiedPairOptions();
   options.set_final_step_px(1);
-  options.set_epipolar_band_rows(0);
-  options.set_max_row_offset_px(0);
-  options.set_epipolar_slack_cols(0);
   if (state.range(0) == 1) {
     options.set_refine_disparity_radius_px(2.0);
     options.set_uniqueness_margin(0.05);

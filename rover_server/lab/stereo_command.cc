@@ -130,7 +130,7 @@ int Run(const StereoArgs& args) {
     return kExitUsage;
   }
 
-  proto::TerrainMapOptions options = DefaultTerrainMapOptions();
+  proto::TerrainMapOptions options = args.rectified ? RectifiedPairOptions() : DefaultTerrainMapOptions();
   if (!args.options_file.empty()) {
     if (Status s = MergeTextProtoFile(args.options_file, &options); !s.ok()) {
       return std::cerr << "rover_lab stereo: " << s.message() << "\n", kExitUsage;
@@ -147,10 +147,6 @@ int Run(const StereoArgs& args) {
   std::unique_ptr<StereoGeometry> geometry;
   DangerRule danger;
   if (args.rectified) {
-    // Rows are epipolar lines: no row search, no row offset.
-    options.set_epipolar_band_rows(0);
-    options.set_max_row_offset_px(0);
-    options.set_epipolar_slack_cols(0);
     geometry = std::make_unique<RectifiedGeometry>(args.focal_px, args.baseline_m, (left.cols - 1) / 2.0,
                                                    (left.rows - 1) / 2.0);
     danger.min_disparity_px = args.danger_disparity;
@@ -287,7 +283,9 @@ void AddStereoCommand(CLI::App& app) {
   cmd->add_option("--left", args->left, "left image (8-bit)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--right", args->right, "right image (8-bit, same size)")->required()->check(CLI::ExistingFile);
   auto* calib = cmd->add_option("--calib", args->calib, "OpenCV YAML stereo calibration (M1 D1 M2 D2 R T)");
-  auto* rect = cmd->add_flag("--rectified", args->rectified, "rows are epipolar lines (already rectified pair)");
+  auto* rect = cmd->add_flag("--rectified", args->rectified,
+                             "rows are epipolar lines (a rectified pair from elsewhere: the whole image is "
+                             "searched, interest threshold 0.15)");
   calib->excludes(rect);
   cmd->add_option("--level", args->level, "final step in pixels: 16, 8, 4, 2 or 1 (default 4)");
   cmd->add_option("--disparity-out", args->disparity_out, "KITTI-style disparity PNG (uint16, disparity*256, 0 = none)");

@@ -117,8 +117,12 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       cv::Mat picture;
       cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
       for (int v = 0; v < picture.rows; ++v)
-        for (int u = 0; u < picture.cols; ++u)
-          if (render.left.id.at<int>(v, u) > 0) picture.at<cv::Vec3b>(v, u)[0] = 255;
+        for (int u = 0; u < picture.cols; ++u) {
+          if (render.left.id.at<int>(v, u) <= 0) continue;
+          const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
+          picture.at<cv::Vec3b>(v, u) = !near ? cv::Vec3b(120, 60, 60)
+                                        : covered.at<unsigned char>(v, u) ? cv::Vec3b(200, 120, 0) : cv::Vec3b(255, 0, 255);
+        }
       for (const TerrainPoint& p : map->points) {
         const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
         const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);

@@ -69,8 +69,13 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_initial_step_px(16);
   o.set_final_step_px(4);
   o.set_interest_measure(proto::INTEREST_L1);
-  o.set_interest_threshold(0.15);
-  for (double f : {0.0, 0.0, 1.0, 1.0}) o.add_search_area_fractions(f);
+  // The thesis gives no value for the interest threshold; 0.7 (in the L1 sum of the three
+  // channels' fractions, each in [0, 1]) separates the simulated yard's rock from its soil:
+  // rocks score 0.9 and above, soil mostly under 0.3 (rover_lab eval stereo).
+  o.set_interest_threshold(0.7);
+  // Thesis 3.1.3: search "in an area where we expect to find obstacles (between the rover
+  // wheels)": the ground in front, below the horizon, less the image's extreme corners.
+  for (double f : {0.05, 0.4, 0.95, 1.0}) o.add_search_area_fractions(f);
   o.set_correlation_window(7);
   o.set_correlation_threshold(0.80);
   o.set_epipolar_band_rows(0);
@@ -85,6 +90,17 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_danger_distance_m(1.5);
   o.set_uniqueness_margin(0.0);
   o.set_ground_model(proto::GROUND_BOTTOM_PATCHES);
+  return o;
+}
+
+proto::TerrainMapOptions RectifiedPairOptions() {
+  proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+  o.clear_search_area_fractions();
+  for (double f : {0.0, 0.0, 1.0, 1.0}) o.add_search_area_fractions(f);
+  o.set_interest_threshold(0.15);
+  o.set_epipolar_band_rows(0);
+  o.set_max_row_offset_px(0);
+  o.set_epipolar_slack_cols(0);
   return o;
 }
 

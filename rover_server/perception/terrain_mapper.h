@@ -15,6 +15,10 @@ namespace rover {
 // The thesis's defaults for TerrainMapOptions (3.1): level-2 Haar at threshold 4, windows 8 and
 // 4, step 16 down to 4, 7x7 correlation at 0.80, a +/-10 row and +/-8 column band, subpixel on.
 proto::TerrainMapOptions DefaultTerrainMapOptions();
+// For rectified pairs from elsewhere (rover_lab stereo --rectified, the Middlebury benchmark):
+// the thesis's defaults with no rover in the picture — the whole image is searched, rows are
+// epipolar lines, and the interest threshold is the one measured on the Middlebury cones pair.
+proto::TerrainMapOptions RectifiedPairOptions();
 Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& options);
 
 // Which points are "dangerous" and so refined at the next level (3.1.6). With metric geometry a

@@ -41,11 +41,8 @@ SyntheticPair MakePair() {
 }
 
 proto::TerrainMapOptions RectifiedOptions(std::uint32_t final_step) {
-  proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+  proto::TerrainMapOptions o = RectifiedPairOptions();
   o.set_final_step_px(final_step);
-  o.set_epipolar_band_rows(0);
-  o.set_max_row_offset_px(0);
-  o.set_epipolar_slack_cols(0);
   return o;
 }
 
