@@ -8,7 +8,12 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/camera/stereo_rig.h"
+#include "rover_server/perception/calibrated_geometry.h"
 #include "rover_server/perception/terrain_mapper.h"
+#include "rover_server/sim/rover_body.h"
+#include "rover_server/sim/stereo_renderer.h"
+#include "rover_server/sim/world.h"
 
 namespace {
 
@@ -97,9 +102,50 @@ void BM_TerrainMapperLevel1(benchmark::State& state) {
   Grade(state, static_cast<int>(map.points.size()), [&](int u, int v) { return d.at<float>(v, u); });
 }
 
+// The rover's own case: a rendered pair of the roaming yard facing a rock field, through the
+// simulated cameras' calibration (unrectified, wide-angle), whole pipeline. state.range(0) is the
+// final level; state.range(1) 0 = 256x243, 1 = 512x486.
+void BM_TerrainMapperSimPair(benchmark::State& state) {
+  static const auto world = rover::SimWorld::LoadFile(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/roaming_yard.textproto");
+  static const auto renderer = rover::StereoRenderer::Create(*world, rover::DefaultSimStereoOptions());
+  const bool full = state.range(1) == 1;
+  const auto resolution = full ? rover::StereoResolution::kFull : rover::StereoResolution::kSubsampled;
+  const rover::StereoRender render =
+      (*renderer)->Render(rover::PoseOnTerrain(*world, {2.4, 1.2, rover::DegToRad(60.0)}), resolution, 7);
+  const std::string calib = std::string(ROVER_SOURCE_DIR) + (full ? "/deploy/calibration/sim_stereo_512x486.yml"
+                                                                  : "/deploy/calibration/sim_stereo_256x243.yml");
+  auto rig = rover::ReadStereoRigYaml(calib);
+  if (!rig.ok()) {
+    state.SkipWithError(rig.status().message().c_str());
+    return;
+  }
+  rover::proto::TerrainMapOptions options = rover::DefaultTerrainMapOptions();
+  options.set_final_step_px(static_cast<std::uint32_t>(state.range(0)));
+  if (full) {
+    // The same ground and look-ahead at twice the resolution: a step of 16 full-resolution
+    // pixels is the thesis's step of 8 at 256x243, so levels are counted from 32.
+    options.set_initial_step_px(32);
+  }
+  auto mapper = rover::TerrainMapper::Create(options);
+  const rover::CalibratedGeometry geometry(*rig);
+  rover::DangerRule danger;
+  danger.max_range_m = options.danger_distance_m();
+  rover::TerrainMap map;
+  for (auto _ : state) {
+    map = std::move(mapper->Compute(render.left.image, render.right.image, geometry, danger).value());
+    benchmark::DoNotOptimize(map.points.data());
+  }
+  state.counters["points"] = static_cast<double>(map.points.size());
+  state.counters["wavelet_ms"] = map.times.wavelet_ms;
+  state.counters["interest_ms"] = map.times.interest_ms;
+  state.counters["correlation_ms"] = map.times.correlation_ms;
+  state.counters["speedup_vs_thesis_7_5s"] = 7500.0 / std::max(1e-6, map.times.total_ms);
+}
+
 BENCHMARK(BM_OpenCvStereoBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenCvStereoSGBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TerrainMapperLevel1)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TerrainMapperSimPair)->Args({4, 0})->Args({1, 1})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
