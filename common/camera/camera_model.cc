@@ -11,10 +11,20 @@ namespace {
 
 constexpr double kPiLocal = 3.14159265358979323846;
 
-// Radial factor 1 + k1 r^2 + k2 r^4 + k3 r^6 and its derivative with respect to r^2.
+// Radial factor (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6) and its derivative
+// with respect to r^2.
 void Radial(const DistortionCoefficients& d, double r2, double* factor, double* dfactor_dr2) {
-  *factor = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-  *dfactor_dr2 = d.k1 + r2 * (2.0 * d.k2 + 3.0 * d.k3 * r2);
+  const double num = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  const double dnum = d.k1 + r2 * (2.0 * d.k2 + 3.0 * d.k3 * r2);
+  if (!d.rational()) {
+    *factor = num;
+    *dfactor_dr2 = dnum;
+    return;
+  }
+  const double den = 1.0 + r2 * (d.k4 + r2 * (d.k5 + r2 * d.k6));
+  const double dden = d.k4 + r2 * (2.0 * d.k5 + 3.0 * d.k6 * r2);
+  *factor = num / den;
+  *dfactor_dr2 = (dnum * den - num * dden) / (den * den);
 }
 
 }  // namespace

@@ -7,13 +7,18 @@
 namespace rover {
 
 // OpenCV's radial-tangential ("plumb bob") lens coefficients, in OpenCV's order (k1 k2 p1 p2 k3),
-// acting on normalized undistorted coordinates (x/z, y/z).
+// acting on normalized undistorted coordinates (x/z, y/z). k4 k5 k6 are the denominator of
+// OpenCV's rational model (CALIB_RATIONAL_MODEL, 8 coefficients); zero for the plain model.
 struct DistortionCoefficients {
   double k1 = 0.0;
   double k2 = 0.0;
   double p1 = 0.0;
   double p2 = 0.0;
   double k3 = 0.0;
+  double k4 = 0.0;
+  double k5 = 0.0;
+  double k6 = 0.0;
+  bool rational() const { return k4 != 0.0 || k5 != 0.0 || k6 != 0.0; }
 };
 
 // A pinhole camera with OpenCV's distortion model: the same equations as cv::projectPoints, so a

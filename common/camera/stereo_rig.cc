@@ -23,6 +23,7 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
 }
 
 cv::Mat DistortionRow(const DistortionCoefficients& d) {
+  if (d.rational()) return (cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6);
   return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
 }
 
@@ -58,10 +59,10 @@ StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const
   if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
     return Status::Error(path + ": key '" + key + "' must hold 4, 5, 8, 12 or 14 coefficients");
   }
-  for (int i = 5; i < n; ++i) {
+  for (int i = 8; i < n; ++i) {
     if (m.at<double>(0, i) != 0.0) {
       return Status::Error(path + ": key '" + key +
-                           "' uses OpenCV's rational/thin-prism/tilt terms; only k1 k2 p1 p2 k3 are supported");
+                           "' uses OpenCV's thin-prism/tilt terms; only k1 k2 p1 p2 k3 (k4 k5 k6) are supported");
     }
   }
   DistortionCoefficients d;
@@ -70,6 +71,11 @@ StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const
   d.p1 = m.at<double>(0, 2);
   d.p2 = m.at<double>(0, 3);
   d.k3 = n >= 5 ? m.at<double>(0, 4) : 0.0;
+  if (n >= 8) {
+    d.k4 = m.at<double>(0, 5);
+    d.k5 = m.at<double>(0, 6);
+    d.k6 = m.at<double>(0, 7);
+  }
   return d;
 }
 
@@ -106,7 +112,8 @@ StereoRig StereoRig::Scaled(double scale) const {
   return out;
 }
 
-Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path) {
+Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path,
+                          const std::function<void(cv::FileStorage&)>& extra) {
   if (rig.left.width() != rig.right.width() || rig.left.height() != rig.right.height()) {
     return Status::Error("both cameras of a rig must have the same image size to be written as YAML");
   }
@@ -124,6 +131,7 @@ Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path) {
     fs << "E" << ToCv(rig.Essential());
     fs << "F" << ToCv(rig.Fundamental());
     fs << "T_rover_leftcam" << ToCv(rig.T_rover_leftcam.matrix());
+    if (extra) extra(fs);
     fs.release();
   } catch (const std::exception& e) {
     return Status::Error(path + ": " + e.what());

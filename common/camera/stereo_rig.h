@@ -1,5 +1,6 @@
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include <Eigen/Core>
@@ -7,6 +8,10 @@
 
 #include "common/camera/camera_model.h"
 #include "common/status/status.h"
+
+namespace cv {
+class FileStorage;
+}
 
 namespace rover {
 
@@ -36,9 +41,12 @@ struct StereoRig {
 };
 
 // OpenCV YAML (cv::FileStorage) with the keys the field already reads: image_width, image_height,
-// M1 D1 M2 D2 R T E F (D as k1 k2 p1 p2 k3), plus T_rover_leftcam (4x4) for the mount. E and F are
+// M1 D1 M2 D2 R T E F (D as k1 k2 p1 p2 k3, or
+// k1 k2 p1 p2 k3 k4 k5 k6 for the rational model), plus T_rover_leftcam (4x4) for the mount. E and F are
 // computed from R, T and the camera matrices on writing and ignored on reading.
-Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path);
+// `extra`, when given, writes more keys after these (a calibration's rms, rectification...).
+Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path,
+                          const std::function<void(cv::FileStorage&)>& extra = nullptr);
 // Reads what WriteStereoRigYaml writes, or a stereoCalibrate result with the same keys. Every key
 // except E, F and T_rover_leftcam (identity when absent) is required; errors name the file and key.
 StatusOr<StereoRig> ReadStereoRigYaml(const std::string& path);

@@ -90,6 +90,48 @@ TEST(CameraModelTest, DistortJacobianMatchesFiniteDifferences) {
   }
 }
 
+// OpenCV's rational model (8 coefficients), as a rational-model calibration writes it: the same
+// pixels as cv::projectPoints, an exact Jacobian, and Unproject inverting Project.
+TEST(CameraModelTest, RationalModelMatchesOpenCvAndRoundTrips) {
+  DistortionCoefficients d;
+  d.k1 = 0.8;
+  d.k2 = 0.1;
+  d.p1 = 1e-4;
+  d.p2 = -2e-4;
+  d.k3 = 0.002;
+  d.k4 = 1.05;
+  d.k5 = 0.3;
+  d.k6 = 0.01;
+  ASSERT_TRUE(d.rational());
+  const CameraModel camera(640, 480, 300.0, 301.0, 322.0, 238.0, d);
+  ASSERT_TRUE(camera.ValidateInvertible().ok()) << camera.ValidateInvertible().message();
+  EXPECT_LT(WorstRoundTripErrorPx(camera), 1e-6);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> lateral(-1.5, 1.5), depth(0.5, 3.0);
+  std::vector<cv::Point3d> points;
+  for (int i = 0; i < 300; ++i) points.emplace_back(lateral(rng), lateral(rng), depth(rng));
+  const cv::Mat k = (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);
+  const cv::Mat dist = (cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6);
+  std::vector<cv::Point2d> expected;
+  cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, dist, expected);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector2d pixel = camera.Project({points[i].x, points[i].y, points[i].z});
+    EXPECT_NEAR(pixel.x(), expected[i].x, 1e-9);
+    EXPECT_NEAR(pixel.y(), expected[i].y, 1e-9);
+  }
+  const Eigen::Vector2d xy(0.7, -0.4);
+  Eigen::Matrix2d jacobian;
+  camera.Distort(xy, &jacobian);
+  constexpr double kH = 1e-6;
+  for (int c = 0; c < 2; ++c) {
+    Eigen::Vector2d step = Eigen::Vector2d::Zero();
+    step[c] = kH;
+    const Eigen::Vector2d numeric = (camera.Distort(xy + step) - camera.Distort(xy - step)) / (2 * kH);
+    EXPECT_NEAR(jacobian(0, c), numeric.x(), 1e-7);
+    EXPECT_NEAR(jacobian(1, c), numeric.y(), 1e-7);
+  }
+}
+
 TEST(CameraModelTest, HorizontalFovSpansTheCentreRowEdges) {
   DistortionCoefficients d;
   d.k1 = -0.2;
