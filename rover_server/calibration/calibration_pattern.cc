@@ -29,17 +29,66 @@ bool AllInside(const std::vector<cv::Point2f>& points, const cv::Size& size) {
   return true;
 }
 
-// Median distance between neighbours along rows: the pattern's pitch in pixels.
-double MedianPitchPx(const std::vector<cv::Point2f>& points, const cv::Size& pattern) {
-  std::vector<double> d;
-  for (int r = 0; r < pattern.height; ++r) {
-    for (int c = 0; c + 1 < pattern.width; ++c) {
-      d.push_back(cv::norm(points[r * pattern.width + c + 1] - points[r * pattern.width + c]));
+// cornerSubPix with a window per corner sized from its nearest grid neighbour: one window for the
+// whole board would straddle neighbouring corners where a wide lens squeezes the periphery, and
+// be needlessly small at the centre.
+void RefineCorners(const cv::Mat& image, const cv::Size& pattern, double window_fraction, int max_half,
+                   std::vector<cv::Point2f>* corners) {
+  const int cols = pattern.width, rows = pattern.height;
+  const std::vector<cv::Point2f> before = *corners;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const auto& [dr, dc] : {std::pair{0, 1}, std::pair{0, -1}, std::pair{1, 0}, std::pair{-1, 0}}) {
+        const int rr = r + dr, cc = c + dc;
+        if (rr < 0 || cc < 0 || rr >= rows || cc >= cols) continue;
+        nearest = std::min(nearest, static_cast<double>(cv::norm(before[rr * cols + cc] - before[r * cols + c])));
+      }
+      const int half = std::clamp(static_cast<int>(std::lround(window_fraction * nearest)), 2, max_half);
+      std::vector<cv::Point2f> one = {before[r * cols + c]};
+      cv::cornerSubPix(image, one, cv::Size(half, half), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+      // A refinement that wanders off (a neighbouring corner's saddle, the image border) keeps the
+      // detector's own estimate.
+      if (cv::norm(one[0] - before[r * cols + c]) < 0.25 * nearest) (*corners)[r * cols + c] = one[0];
     }
   }
-  if (d.empty()) return 0.0;
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
+}
+
+// A detector occasionally puts one corner on the wrong saddle where the board is seen very
+// obliquely through the lens's periphery, and calibration then bends the lens model to fit it
+// (one such corner moved a 512x486 calibration's periphery by 30 px with rms still 0.11 px).
+// Each point is checked against cubic extrapolation from its row and its column neighbours (or
+// interpolation for inner points); the view is dropped when a point is far from every prediction.
+// Returns the index of the worst offender, or -1.
+int InconsistentGridPoint(const std::vector<cv::Point2f>& p, const cv::Size& pattern, double tolerance) {
+  const int cols = pattern.width, rows = pattern.height;
+  auto at = [&](int r, int c) { return cv::Point2d(p[r * cols + c]); };
+  int worst = -1;
+  double worst_ratio = tolerance;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const cv::Point2d q = at(r, c);
+      double best = std::numeric_limits<double>::infinity(), spacing = std::numeric_limits<double>::infinity();
+      auto consider = [&](const cv::Point2d& predicted, double local_spacing) {
+        best = std::min(best, cv::norm(q - predicted));
+        spacing = std::min(spacing, local_spacing);
+      };
+      for (const auto& [dr, dc] : {std::pair{0, 1}, std::pair{1, 0}}) {
+        const int n = dr ? rows : cols, i = dr ? r : c;
+        auto step = [&](int k) { return dr ? at(r + k, c) : at(r, c + k); };
+        if (i >= 1 && i + 1 < n) consider(0.5 * (step(-1) + step(1)), cv::norm(step(1) - step(-1)) / 2);
+        if (i >= 3) consider(3 * step(-1) - 3 * step(-2) + step(-3), cv::norm(step(-1) - step(-2)));
+        if (i + 3 < n) consider(3 * step(1) - 3 * step(2) + step(3), cv::norm(step(1) - step(2)));
+      }
+      if (!std::isfinite(best) || !(spacing > 0.0)) continue;
+      if (best / spacing > worst_ratio) {
+        worst_ratio = best / spacing;
+        worst = r * cols + c;
+      }
+    }
+  }
+  return worst;
 }
 
 std::optional<std::vector<cv::Point2f>> DetectChessboard(const cv::Mat& image, const cv::Size& size,
@@ -64,10 +113,7 @@ std::optional<std::vector<cv::Point2f>> DetectChessboard(const cv::Mat& image, c
     if (why) *why = "no " + std::to_string(size.width) + "x" + std::to_string(size.height) + " chessboard found";
     return std::nullopt;
   }
-  const double pitch = MedianPitchPx(corners, size);
-  const int half = std::clamp(static_cast<int>(std::lround(0.3 * pitch)), 2, 11);
-  cv::cornerSubPix(image, corners, cv::Size(half, half), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-3));
+  RefineCorners(image, size, 0.3, 11, &corners);
   return corners;
 }
 
@@ -184,14 +230,15 @@ std::optional<std::vector<cv::Point2f>> DetectPattern(const cv::Mat& gray, const
       p.y = static_cast<float>((p.y + 0.5) / scale - 0.5);
     }
     if (pattern.kind == CalibrationPattern::Kind::kChessboard) {
-      const double pitch = MedianPitchPx(*found, pattern.size());
-      const int half = std::clamp(static_cast<int>(std::lround(0.25 * pitch)), 2, 15);
-      cv::cornerSubPix(gray, *found, cv::Size(half, half), cv::Size(-1, -1),
-                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 60, 1e-3));
+      RefineCorners(gray, pattern.size(), 0.3, 15, &*found);
     }
   }
   if (!AllInside(*found, gray.size())) {
     if (why) *why = "the pattern runs out of the image";
+    return std::nullopt;
+  }
+  if (const int bad = InconsistentGridPoint(*found, pattern.size(), 0.3); bad >= 0) {
+    if (why) *why = "point " + std::to_string(bad) + " is inconsistent with its grid neighbours (mis-detected)";
     return std::nullopt;
   }
   return found;

@@ -75,7 +75,7 @@ int CalibrationFlags(const proto::StereoCalibrationOptions& o) {
   return flags;
 }
 
-const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-10);
+const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-9);
 
 // Index of the view to drop, or -1: the worst, when it is far above the median of the others.
 int WorstOutlier(const std::vector<double>& errors, const proto::StereoCalibrationOptions& o, double* threshold) {
@@ -121,11 +121,31 @@ StatusOr<MonoResult> CalibrateMono(const char* side, const std::vector<const Poi
     }
     std::vector<double> errors(per_view.begin<double>(), per_view.end<double>());
     double threshold = 0.0;
-    const int worst = WorstOutlier(errors, o, &threshold);
-    if (worst < 0 || static_cast<int>(active->size()) <= static_cast<int>(o.min_views())) break;
+    int worst = WorstOutlier(errors, o, &threshold);
     char text[160];
-    (*reasons)[(*active)[worst]] =
-        std::string(side) + Format(text, sizeof(text), " reprojection rms %.3f px > %.3f px", errors[worst], threshold);
+    if (worst >= 0) {
+      Format(text, sizeof(text), " reprojection rms %.3f px > %.3f px", errors[worst], threshold);
+    } else {
+      // One mis-detected corner hides in a view's rms (1 of 54): look at the worst single corner
+      // too, against a looser bound.
+      const double corner_threshold = std::max(2.0 * o.reject_floor_px(), 4.0 * threshold);
+      double worst_corner = 0.0;
+      for (std::size_t v = 0; v < active->size(); ++v) {
+        Points2 projected;
+        cv::projectPoints(object, rvecs.row(static_cast<int>(v)), tvecs.row(static_cast<int>(v)), result.k, result.d,
+                          projected);
+        for (std::size_t j = 0; j < projected.size(); ++j) {
+          const double e = cv::norm(projected[j] - image_points[v][j]);
+          if (e > corner_threshold && e > worst_corner) {
+            worst_corner = e;
+            worst = static_cast<int>(v);
+          }
+        }
+      }
+      if (worst >= 0) Format(text, sizeof(text), " corner off by %.2f px > %.2f px", worst_corner, corner_threshold);
+    }
+    if (worst < 0 || static_cast<int>(active->size()) <= static_cast<int>(o.min_views())) break;
+    (*reasons)[(*active)[worst]] = std::string(side) + text;
     active->erase(active->begin() + worst);
   }
   return result;
@@ -250,9 +270,9 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const std::vector<StereoViewDe
       right_active.push_back(i);
     }
     if (!views[i].left || !views[i].right) {
-      reasons[i] = !views[i].left && !views[i].right ? "pattern not found in either image (" + views[i].left_why + ")"
-                   : !views[i].left                  ? "pattern not found in the left image (" + views[i].left_why + ")"
-                                                     : "pattern not found in the right image (" + views[i].right_why + ")";
+      reasons[i] = !views[i].left && !views[i].right ? "left and right images: " + views[i].left_why
+                   : !views[i].left                  ? "left image: " + views[i].left_why
+                                                     : "right image: " + views[i].right_why;
     } else {
       ++both;
     }
@@ -352,11 +372,25 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const std::vector<StereoViewDe
   cv::cv2eigen(r, result.rig.R_right_left);
   cv::cv2eigen(t, result.rig.T_right_left_m);
 
-  // Epipolar errors of the matched corners, per view and overall.
-  const Eigen::Matrix3d F = result.rig.Fundamental();
+  // Epipolar errors of the matched corners, per view and overall. Measured in the images as
+  // taken (through the lens), where the correlator searches: the distance of each corner from the
+  // other corner's epipolar curve, to first order through the projection's Jacobian. (In
+  // undistorted pixels a 120 deg lens stretches its periphery several times over, and the same
+  // error would read many times larger there.)
+  const Eigen::Matrix3d E = result.rig.Essential();
   const CalibratedGeometry geometry(result.rig);
-  double sum2 = 0.0;
+  auto curve_distance_px = [](const CameraModel& camera, const Eigen::Vector3d& x, const Eigen::Vector3d& line) {
+    // `line` in normalized coordinates (a x + b y + c = 0), `x` = (x, y, 1) the point's ray.
+    const Eigen::Vector2d normal = line.head<2>() / line.head<2>().norm();
+    const double distance = line.dot(x) / line.head<2>().norm();
+    Eigen::Matrix2d jacobian;
+    camera.Distort(x.head<2>(), &jacobian);
+    const Eigen::Vector2d step_px = Eigen::Vector2d(camera.fx(), camera.fy()).cwiseProduct(jacobian * normal);
+    return std::abs(distance) * step_px.norm();
+  };
+  double sum2 = 0.0, undistorted_sum2 = 0.0;
   int count = 0;
+  const Eigen::Matrix3d F = result.rig.Fundamental();
   for (int i = 0; i < n; ++i) {
     StereoViewReport report;
     report.files = views[i].files;
@@ -371,15 +405,19 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const std::vector<StereoViewDe
       const Points2 ur = UndistortToPixels(*right_points[i], k2, d2);
       double view_sum2 = 0.0;
       for (std::size_t j = 0; j < ul.size(); ++j) {
-        const Eigen::Vector3d m1(ul[j].x, ul[j].y, 1.0), m2(ur[j].x, ur[j].y, 1.0);
-        const Eigen::Vector3d line_right = F * m1, line_left = F.transpose() * m2;
-        const double residual = m2.dot(F * m1);
-        const double d_right = std::abs(residual) / line_right.head<2>().norm();
-        const double d_left = std::abs(residual) / line_left.head<2>().norm();
-        view_sum2 += d_right * d_right + d_left * d_left;
-        result.epipolar_max_px = std::max({result.epipolar_max_px, d_right, d_left});
         const cv::Point2f& pl = (*left_points[i])[j];
         const cv::Point2f& pr = (*right_points[i])[j];
+        const Eigen::Vector3d x1 = result.rig.left.Unproject({pl.x, pl.y});
+        const Eigen::Vector3d x2 = result.rig.right.Unproject({pr.x, pr.y});
+        const double d_right = curve_distance_px(result.rig.right, x2, E * x1);
+        const double d_left = curve_distance_px(result.rig.left, x1, E.transpose() * x2);
+        view_sum2 += d_right * d_right + d_left * d_left;
+        result.epipolar_max_px = std::max({result.epipolar_max_px, d_right, d_left});
+        const Eigen::Vector3d m1(ul[j].x, ul[j].y, 1.0), m2(ur[j].x, ur[j].y, 1.0);
+        const double residual = m2.dot(F * m1);
+        const double u_right = residual / (F * m1).head<2>().norm();
+        const double u_left = residual / (F.transpose() * m2).head<2>().norm();
+        undistorted_sum2 += u_right * u_right + u_left * u_left;
         const EpipolarLine chord = geometry.RightLineFor(pl.x, pl.y);
         result.chord_band_px = std::max(result.chord_band_px, std::abs(chord.a * pr.x + chord.b * pr.y + chord.c));
       }
@@ -390,6 +428,7 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const std::vector<StereoViewDe
     result.views.push_back(std::move(report));
   }
   result.epipolar_error_px = count > 0 ? std::sqrt(sum2 / count) : 0.0;
+  result.epipolar_error_undistorted_px = count > 0 ? std::sqrt(undistorted_sum2 / count) : 0.0;
   result.views_used = static_cast<int>(active.size());
   result.views_rejected = n - result.views_used;
   return result;
@@ -433,6 +472,7 @@ Status WriteStereoCalibration(const StereoCalibrationResult& result, const std::
       fs << "distortion_model" << DistortionModelName(result.model);
       fs << "rms_px" << result.rms_px << "left_rms_px" << result.left_rms_px << "right_rms_px" << result.right_rms_px;
       fs << "epipolar_error_px" << result.epipolar_error_px << "epipolar_max_px" << result.epipolar_max_px;
+      fs << "epipolar_error_undistorted_px" << result.epipolar_error_undistorted_px;
       fs << "chord_band_px" << result.chord_band_px;
       fs << "views_used" << result.views_used << "views_rejected" << result.views_rejected;
     });
@@ -452,7 +492,8 @@ std::string StereoCalibrationJson(const StereoCalibrationResult& result, const s
   out.precision(6);
   out << "{\"rms_px\": " << result.rms_px << ", \"epipolar_error_px\": " << result.epipolar_error_px
       << ", \"views_used\": " << result.views_used << ", \"views_rejected\": " << result.views_rejected
-      << ", \"epipolar_max_px\": " << result.epipolar_max_px << ", \"chord_band_px\": " << result.chord_band_px
+      << ", \"epipolar_max_px\": " << result.epipolar_max_px
+      << ", \"epipolar_error_undistorted_px\": " << result.epipolar_error_undistorted_px << ", \"chord_band_px\": " << result.chord_band_px
       << ", \"left_rms_px\": " << result.left_rms_px << ", \"right_rms_px\": " << result.right_rms_px
       << ", \"model\": " << quote(DistortionModelName(result.model)) << ", \"image_size\": ["
       << result.image_size.width << ", " << result.image_size.height << "], \"baseline_m\": " << result.rig.baseline_m()

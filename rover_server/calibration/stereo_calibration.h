@@ -65,10 +65,13 @@ struct StereoCalibrationResult {
   double rms_px = 0.0;           // stereoCalibrate's reprojection rms over both cameras
   double left_rms_px = 0.0;      // each camera's own calibration, on its usable views
   double right_rms_px = 0.0;
-  // Matched corners' distance from their epipolar lines (F of the calibration), in undistorted
-  // pixels, both directions pooled: rms and largest.
+  // Matched corners' distance from the other corner's epipolar curve, in the images as taken
+  // (through the lenses), both directions pooled: rms and largest.
   double epipolar_error_px = 0.0;
   double epipolar_max_px = 0.0;
+  // The same in undistorted pinhole pixels (F of the calibration), as OpenCV's stereo sample
+  // reports it; a wide lens's stretched periphery inflates it.
+  double epipolar_error_undistorted_px = 0.0;
   // The largest distance of a matched right corner from the chord the correlator searches along
   // (CalibratedGeometry, distorted image): the epipolar band this calibration needs.
   double chord_band_px = 0.0;

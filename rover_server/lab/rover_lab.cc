@@ -9,6 +9,7 @@
 #include "proto/options.pb.h"
 #include "rover_server/lab/calibrate_command.h"
 #include "rover_server/lab/stereo_command.h"
+#include "rover_server/lab/sim_calibration_command.h"
 #include "rover_server/lab/sim_render_command.h"
 
 int main(int argc, char** argv) {
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   check->add_option("--config", files, "more files, merged in order");
   check->add_flag("--json", json, "print the merged configuration as JSON");
   rover::AddSimRenderCommand(app);
+  rover::AddSimCalibrationCommands(*app.get_subcommand("sim"));
 
   rover::AddStereoCommand(app);
   rover::AddCalibrateCommand(app);

@@ -78,21 +78,59 @@ bool CalibratedGeometry::TriangulateRays(const Eigen::Vector3d& d1, const Eigen:
   return true;
 }
 
+Eigen::Matrix<double, 3, 2> CalibratedGeometry::RayJacobian(const CameraModel& camera, const Eigen::Vector3d& ray) {
+  Eigen::Matrix2d distort;
+  camera.Distort(ray.head<2>(), &distort);
+  // pixel = K2 * Distort(xy): d xy / d pixel = Distort'^-1 * diag(1/fx, 1/fy).
+  const Eigen::Matrix2d dxy_dpixel = distort.inverse() * Eigen::Vector2d(1.0 / camera.fx(), 1.0 / camera.fy()).asDiagonal();
+  Eigen::Matrix<double, 3, 2> j = Eigen::Matrix<double, 3, 2>::Zero();
+  j.topRows<2>() = dxy_dpixel;
+  return j;
+}
+
+std::optional<TriangulatedPoint> CalibratedGeometry::TriangulateWithCovariance(double u1, double v1, double u2,
+                                                                               double v2, double left_sigma_px,
+                                                                               double right_sigma_px) const {
+  const Eigen::Vector3d d1 = rig_.left.Unproject({u1, v1});
+  const Eigen::Vector3d r2 = rig_.right.Unproject({u2, v2});
+  const Eigen::Matrix3d R_left_right = T_left_right_.linear();
+  const Eigen::Vector3d d2 = R_left_right * r2;
+  TriangulatedPoint out;
+  if (!d1.allFinite() || !d2.allFinite() || !TriangulateRays(d1, d2, &out.p_left_m) || !out.p_left_m.allFinite()) {
+    return std::nullopt;
+  }
+  // Jacobian of the point with respect to (u1, v1, u2, v2) by central differences of the cheap
+  // ray intersection, the rays moved along the lens's own pixel-to-ray Jacobians.
+  const Eigen::Matrix<double, 3, 2> j1 = RayJacobian(rig_.left, d1);
+  const Eigen::Matrix<double, 3, 2> j2 = R_left_right * RayJacobian(rig_.right, r2);
+  constexpr double kStepPx = 0.05;
+  Eigen::Matrix<double, 3, 4> jacobian;
+  for (int c = 0; c < 4; ++c) {
+    const Eigen::Vector3d delta = (c < 2 ? j1.col(c) : j2.col(c - 2)) * kStepPx;
+    Eigen::Vector3d plus, minus;
+    const bool ok = c < 2 ? TriangulateRays(d1 + delta, d2, &plus) && TriangulateRays(d1 - delta, d2, &minus)
+                          : TriangulateRays(d1, d2 + delta, &plus) && TriangulateRays(d1, d2 - delta, &minus);
+    if (!ok) return std::nullopt;  // at the edge of meaning: rays nearly parallel
+    jacobian.col(c) = (plus - minus) / (2.0 * kStepPx);
+  }
+  Eigen::Vector4d variances(left_sigma_px * left_sigma_px, left_sigma_px * left_sigma_px,
+                            right_sigma_px * right_sigma_px, right_sigma_px * right_sigma_px);
+  out.cov_left_m2 = jacobian * variances.asDiagonal() * jacobian.transpose();
+  out.range_m = out.p_left_m.norm();
+  const Eigen::Vector3d along = out.p_left_m / out.range_m;
+  out.range_sigma_m = std::sqrt(std::max(0.0, along.dot(out.cov_left_m2 * along)));
+  const Eigen::Matrix3d R_rover_left = rig_.T_rover_leftcam.linear();
+  out.p_rover_m = rig_.T_rover_leftcam * out.p_left_m;
+  out.cov_rover_m2 = R_rover_left * out.cov_left_m2 * R_rover_left.transpose();
+  return out;
+}
+
 bool CalibratedGeometry::Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                                      float* range_sigma_m) const {
-  const Eigen::Vector3d d1 = rig_.left.Unproject({u1, v1});
-  const Eigen::Matrix3d R_left_right = T_left_right_.linear();
-  auto right_ray = [&](double uu, double vv) { return Eigen::Vector3d(R_left_right * rig_.right.Unproject({uu, vv})); };
-  Eigen::Vector3d p;
-  if (!d1.allFinite() || !TriangulateRays(d1, right_ray(u2, v2), &p) || !p.allFinite()) return false;
-  *p_left_m = p.cast<float>();
-  // Range sensitivity to the match's position along the baseline direction: move the right
-  // pixel by the matching sigma both ways and take half the spread of the ranges.
-  Eigen::Vector3d lo, hi;
-  const bool have_lo = TriangulateRays(d1, right_ray(u2 - pixel_sigma_px_, v2), &lo);
-  const bool have_hi = TriangulateRays(d1, right_ray(u2 + pixel_sigma_px_, v2), &hi);
-  *range_sigma_m = have_lo && have_hi ? static_cast<float>(0.5 * std::abs(hi.norm() - lo.norm()))
-                                      : static_cast<float>(p.norm());  // at the edge of meaning: say so
+  const std::optional<TriangulatedPoint> p = TriangulateWithCovariance(u1, v1, u2, v2, 0.0, pixel_sigma_px_);
+  if (!p) return false;
+  *p_left_m = p->p_left_m.cast<float>();
+  *range_sigma_m = static_cast<float>(p->range_sigma_m);
   return true;
 }
 

@@ -1,9 +1,25 @@
 #pragma once
 
+#include <optional>
+
+#include <Eigen/Core>
+
 #include "common/camera/stereo_rig.h"
 #include "rover_server/perception/stereo_geometry.h"
 
 namespace rover {
+
+// A triangulated match with its first-order uncertainty (thesis 5.3.6: point quality, for the
+// stages that weight points by it).
+struct TriangulatedPoint {
+  Eigen::Vector3d p_left_m = Eigen::Vector3d::Zero();        // left camera frame
+  Eigen::Matrix3d cov_left_m2 = Eigen::Matrix3d::Zero();     // its covariance, same frame
+  double range_m = 0.0;                                      // from the left optical centre
+  double range_sigma_m = 0.0;                                // sqrt of the covariance along the ray
+  // The same point and covariance in the rover frame (through rig.T_rover_leftcam).
+  Eigen::Vector3d p_rover_m = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d cov_rover_m2 = Eigen::Matrix3d::Zero();
+};
 
 // Unrectified wide-angle pairs through a calibrated rig (thesis 3.1.4-3.1.5). Epipolar lines are
 // computed in the distorted images the correlator reads: the left pixel's ray, between the near
@@ -19,8 +35,15 @@ class CalibratedGeometry : public StereoGeometry {
 
   EpipolarLine RightLineFor(double u1, double v1) const override;
   EpipolarLine LeftLineFor(double u2, double v2) const override;
+  // range_sigma_m is TriangulateWithCovariance's, for the right pixel's matching sigma.
   bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                    float* range_sigma_m) const override;
+  // The point with its covariance, propagated to first order through the lens models from
+  // independent pixel errors: `left_sigma_px` on (u1, v1) (0: the left pixel is where the
+  // correlator put it, exactly) and `right_sigma_px` on the match (u2, v2). Nullopt when the rays
+  // do not meet in front of both cameras.
+  std::optional<TriangulatedPoint> TriangulateWithCovariance(double u1, double v1, double u2, double v2,
+                                                             double left_sigma_px, double right_sigma_px) const;
 
   // The right-image columns a left pixel's match can take, between the far and near depths
   // (the disparity arguments do not apply to an unrectified pair and are ignored).
@@ -35,6 +58,9 @@ class CalibratedGeometry : public StereoGeometry {
   Eigen::Vector2d RightPixelAtDepth(double u1, double v1, double z) const;
   bool TriangulateRays(const Eigen::Vector3d& left_ray, const Eigen::Vector3d& right_ray_in_left,
                        Eigen::Vector3d* p_left) const;
+  // d(ray)/d(pixel) of a camera's Unproject at `ray` (x, y, 1): the inverse of the projection's
+  // Jacobian, so no extra Newton solves.
+  static Eigen::Matrix<double, 3, 2> RayJacobian(const CameraModel& camera, const Eigen::Vector3d& ray);
 
   StereoRig rig_;
   double near_m_, far_m_, pixel_sigma_px_;

@@ -141,6 +141,44 @@ StereoTargetView StereoTargetRenderer::Render(const DotGridTarget& target, const
           right_.Render(target, rig_.T_rightcam_leftcam() * T_leftcam_target, right_options)};
 }
 
+std::vector<Eigen::Isometry3d> SpreadTargetPoses(const StereoRig& rig, const std::vector<Eigen::Vector3d>& target_points,
+                                                 int count, std::uint64_t seed, const TargetPoseSpread& spread) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> az(-spread.max_azimuth_rad, spread.max_azimuth_rad),
+      el(-spread.max_elevation_rad, spread.max_elevation_rad), dist(spread.min_distance_m, spread.max_distance_m),
+      tilt(-spread.max_tilt_rad, spread.max_tilt_rad);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : target_points) centre += p;
+  centre /= std::max<std::size_t>(1, target_points.size());
+  auto all_inside = [&](const CameraModel& camera, const Eigen::Isometry3d& T_cam_target) {
+    for (const Eigen::Vector3d& p : target_points) {
+      const Eigen::Vector3d q = T_cam_target * p;
+      if (!(q.z() > 0.05)) return false;
+      const Eigen::Vector2d px = camera.Project(q);
+      if (px.x() < spread.margin_px || px.y() < spread.margin_px || px.x() > camera.width() - 1 - spread.margin_px ||
+          px.y() > camera.height() - 1 - spread.margin_px) {
+        return false;
+      }
+    }
+    return true;
+  };
+  std::vector<Eigen::Isometry3d> poses;
+  for (int tries = 0; tries < 200 * std::max(1, count) && static_cast<int>(poses.size()) < count; ++tries) {
+    const double a = az(rng), e = el(rng);
+    const Eigen::Vector3d dir(std::sin(a) * std::cos(e), std::sin(e), std::cos(a) * std::cos(e));
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-e, Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(0.5 * tilt(rng), Eigen::Vector3d::UnitZ()))
+                     .toRotationMatrix();
+    T.translation() = dist(rng) * dir - T.linear() * centre;
+    if (!all_inside(rig.left, T) || !all_inside(rig.right, rig.T_rightcam_leftcam() * T)) continue;
+    poses.push_back(T);
+  }
+  return poses;
+}
+
 SceneOverlay FloorDotMatOverlay(const FloorDotMat& mat) {
   SceneOverlay overlay;
   overlay.show_dot_mat = true;

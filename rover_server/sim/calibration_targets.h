@@ -95,6 +95,22 @@ class StereoTargetRenderer {
   TargetRenderer right_;
 };
 
+// Seeded poses T_leftcam_target of a target held in front of the pair the way one calibrates
+// (thesis 4.2's 34 positions): directions spread over the left camera's field of view, where the
+// distortion is observable, the target centre `min_distance_m`..`max_distance_m` away, turned
+// towards the camera and tilted up to `max_tilt_rad`, kept only when both cameras see every target
+// point at least `margin_px` inside the image. Returns fewer than `count` if the tries run out.
+struct TargetPoseSpread {
+  double min_distance_m = 0.3;
+  double max_distance_m = 0.45;
+  double max_azimuth_rad = 0.75;
+  double max_elevation_rad = 0.55;
+  double max_tilt_rad = 0.5;
+  double margin_px = 6.0;
+};
+std::vector<Eigen::Isometry3d> SpreadTargetPoses(const StereoRig& rig, const std::vector<Eigen::Vector3d>& target_points,
+                                                 int count, std::uint64_t seed, const TargetPoseSpread& spread = {});
+
 // The sky camera's fixture (thesis 4.3): a black mat with a 9 x 9 grid of 2 cm white dots at 10 cm,
 // lying on the floor of the yard (draped over its gentle relief) with its centre and row direction
 // at T_world_mat. Dots are indexed row-major: column along the mat's x, row along its y.
