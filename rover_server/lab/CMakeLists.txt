@@ -1,4 +1,4 @@
 add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc calibrate_command.cc
-               sim_calibration_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_calibration rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
+               sim_calibration_command.cc sky_command.cc)
+target_link_libraries(rover_lab PRIVATE rover_calibration rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
                       opencv_imgcodecs opencv_imgproc)

@@ -8,6 +8,7 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/lab/calibrate_command.h"
+#include "rover_server/lab/sky_command.h"
 #include "rover_server/lab/stereo_command.h"
 #include "rover_server/lab/sim_calibration_command.h"
 #include "rover_server/lab/sim_render_command.h"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
 
   rover::AddStereoCommand(app);
   rover::AddCalibrateCommand(app);
+  rover::AddSkyCommand(app);
 
   try {
     app.parse(argc, argv);
