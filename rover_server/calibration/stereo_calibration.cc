@@ -479,6 +479,38 @@ Status WriteStereoCalibration(const StereoCalibrationResult& result, const std::
   });
 }
 
+double SymmetricEpipolarDistancePx(const Eigen::Matrix3d& F, const cv::Point2f& left, const cv::Point2f& right) {
+  const Eigen::Vector3d m1(left.x, left.y, 1.0), m2(right.x, right.y, 1.0);
+  const double residual = std::abs(m2.dot(F * m1));
+  return 0.5 * (residual / (F * m1).head<2>().norm() + residual / (F.transpose() * m2).head<2>().norm());
+}
+
+StatusOr<FundamentalFromMatches> EstimateFundamental(const std::vector<cv::Point2f>& left,
+                                                     const std::vector<cv::Point2f>& right, double threshold_px) {
+  if (left.size() != right.size() || left.size() < 8) return Status::Error("need at least 8 matched points");
+  cv::Mat mask;
+  cv::Mat f;
+  try {
+    f = cv::findFundamentalMat(left, right, cv::USAC_MAGSAC, threshold_px, 0.9999, 20000, mask);
+  } catch (const cv::Exception& e) {
+    return Status::Error(std::string("fundamental matrix estimation failed: ") + e.what());
+  }
+  if (f.rows != 3 || f.cols != 3) return Status::Error("no fundamental matrix fits the matches");
+  FundamentalFromMatches out;
+  cv::cv2eigen(f, out.F);
+  double sum2 = 0.0;
+  for (std::size_t i = 0; i < left.size(); ++i) {
+    const bool in = mask.at<unsigned char>(static_cast<int>(i)) != 0;
+    out.inlier.push_back(in);
+    if (!in) continue;
+    const double d = SymmetricEpipolarDistancePx(out.F, left[i], right[i]);
+    sum2 += d * d;
+    ++out.inliers;
+  }
+  out.rms_px = out.inliers > 0 ? std::sqrt(sum2 / out.inliers) : 0.0;
+  return out;
+}
+
 std::string StereoCalibrationJson(const StereoCalibrationResult& result, const std::string& out_path) {
   auto quote = [](const std::string& s) {
     std::string out = "\"";

@@ -98,6 +98,22 @@ Status WriteStereoCalibration(const StereoCalibrationResult& result, const std::
 // picks the same format) and renames it into place; removes the temporary file on failure.
 Status WriteAtomically(const std::string& path, const std::function<Status(const std::string& tmp_path)>& write);
 
+// The fundamental matrix from point matches alone (thesis 3.1.4 used one from matches in the
+// scene), robust to wrong matches (MAGSAC++): F with m_right^T F m_left = 0 for the pixels given,
+// which inliers agreed with it (within threshold_px of their epipolar lines), and their
+// symmetric epipolar rms. Given raw pixels of a wide lens the "lines" are the best straight fit to
+// curves; undistort first (with a calibration) for the pinhole F to compare with rig.Fundamental().
+struct FundamentalFromMatches {
+  Eigen::Matrix3d F = Eigen::Matrix3d::Zero();
+  std::vector<bool> inlier;
+  int inliers = 0;
+  double rms_px = 0.0;
+};
+StatusOr<FundamentalFromMatches> EstimateFundamental(const std::vector<cv::Point2f>& left,
+                                                     const std::vector<cv::Point2f>& right, double threshold_px = 1.0);
+// Distance of m_right from m_left's epipolar line and back, averaged.
+double SymmetricEpipolarDistancePx(const Eigen::Matrix3d& F, const cv::Point2f& left, const cv::Point2f& right);
+
 // The JSON --json prints: {"rms_px", "epipolar_error_px", "views_used", "views_rejected", ...}.
 std::string StereoCalibrationJson(const StereoCalibrationResult& result, const std::string& out_path);
 

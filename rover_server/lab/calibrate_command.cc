@@ -44,6 +44,10 @@ Status Run(const CalibrateArgs& args) {
 
   StatusOr<std::vector<StereoViewFiles>> files = PairImageFiles(args.left, args.right);
   if (!files.ok()) return files.status();
+  if (files->size() < options.min_views()) {
+    return Status::Error(args.left + ": " + std::to_string(files->size()) + " image pairs, fewer than the " +
+                         std::to_string(options.min_views()) + " views a calibration needs");
+  }
   cv::Size size;
   StatusOr<std::vector<StereoViewDetection>> views = DetectStereoViews(*files, *pattern, options, &size);
   if (!views.ok()) return views.status();
