@@ -21,6 +21,7 @@
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/drive_options.h"
 #include "rover_server/behaviors/perception_service.h"
+#include "rover_server/ground_truth/sky_image_source.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
@@ -116,6 +117,16 @@ int main(int argc, char** argv) {
   if (!perception.ok()) {
     std::cerr << "rover_server: perception: " << perception.status().message() << "\n";
     return kExitConfig;
+  }
+  // The sky camera's view for the console, through its floor calibration (ground-truth tooling).
+  if (!config.perception().sky_calibration_file().empty()) {
+    auto sky = rover::MakeSkyImageSource(hardware.sky, config.perception().sky_calibration_file(),
+                                         rover::DefaultDeployDir());
+    if (!sky.ok()) {
+      std::cerr << "rover_server: sky camera: " << sky.status().message() << "\n";
+      return kExitConfig;
+    }
+    (*perception)->SetSkySource(*sky);
   }
   rover::RoverStateStore state(start);
   boost::asio::io_context io;

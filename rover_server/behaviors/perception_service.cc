@@ -21,6 +21,7 @@ proto::PerceptionOptions DefaultPerceptionOptions() {
   o.set_world_map_max_voxels(1000000);
   o.set_near_m(0.2);
   o.set_far_m(6.0);
+  o.set_sky_calibration_file("calibration/sim_sky.textproto");
   return o;
 }
 
@@ -164,11 +165,10 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     proto::Envelope world_envelope = NewEnvelope();
     *world_envelope.mutable_world_map() = std::move(world);
     publisher->PublishData(world_envelope);
-    if (options_.publish_sky_image() && hardware.sky) {
-      if (StatusOr<cv::Mat> sky = hardware.sky->Capture(); sky.ok()) {
+    if (options_.publish_sky_image() && sky_source_) {
+      if (std::optional<proto::SkyImage> sky = sky_source_(frame->stamp_s)) {
         proto::Envelope sky_envelope = NewEnvelope();
-        sky_envelope.mutable_sky_image()->set_rover_time_s(frame->stamp_s);
-        *sky_envelope.mutable_sky_image()->mutable_image() = EncodeGrayImage(*sky);
+        *sky_envelope.mutable_sky_image() = std::move(*sky);
         publisher->PublishData(sky_envelope);
       }
     }

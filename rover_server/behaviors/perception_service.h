@@ -1,6 +1,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -43,6 +45,11 @@ class PerceptionService {
   // camera, a dropout, a calibration for another image size).
   StatusOr<LookResult> Look(RoverHardware& hardware, const RoverStateSnapshot& state, PublisherInterface* publisher);
 
+  // What publishes the sky camera's view with each look (the ground-truth tooling, outside the
+  // autonomy: the composition root wires it). Returns nothing when there is no view to send.
+  using SkySource = std::function<std::optional<proto::SkyImage>(double rover_time_s)>;
+  void SetSkySource(SkySource source) { sky_source_ = std::move(source); }
+
   const StereoRig& rig() const { return rig_; }
   const proto::PerceptionOptions& options() const { return options_; }
   std::size_t world_map_size() const;
@@ -57,6 +64,7 @@ class PerceptionService {
   mutable std::mutex world_mutex_;
   WorldMap world_;
   std::uint64_t next_frame_id_ = 1;
+  SkySource sky_source_;
 };
 
 // Packs an 8-bit grey image for the wire (PNG: about a third of the raw size for camera images).

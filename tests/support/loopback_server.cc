@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "rover_server/ground_truth/sky_image_source.h"
+
 #include <spdlog/spdlog.h>
 
 #include "common/options/options_loader.h"
@@ -35,6 +37,10 @@ LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t p
   auto perception = PerceptionService::Create(config_.perception(), std::string(ROVER_SOURCE_DIR) + "/deploy");
   if (!perception.ok()) throw std::runtime_error(perception.status().message());
   perception_ = std::move(perception).value();
+  auto sky = MakeSkyImageSource(sim_->hardware().sky, config_.perception().sky_calibration_file(),
+                                std::string(ROVER_SOURCE_DIR) + "/deploy");
+  if (!sky.ok()) throw std::runtime_error(sky.status().message());
+  perception_->SetSkySource(*sky);
   server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get(), perception_.get());
   const Status listening = server_->Listen("127.0.0.1", port);
   if (!listening.ok()) throw std::runtime_error(listening.message());
