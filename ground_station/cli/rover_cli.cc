@@ -24,6 +24,7 @@ constexpr int kExitNoConnection = 3;
 constexpr int kExitInterrupted = 130;
 
 std::atomic<bool> g_interrupted{false};
+std::atomic<std::uint64_t> g_telemetry_count{0};  // telemetry messages heard so far
 std::mutex g_output_mutex;
 
 void OnSignal(int) { g_interrupted = true; }
@@ -90,12 +91,15 @@ struct CliContext {
 };
 
 int RunStatus(const CliContext& cli, const rover::CliStep& step) {
+  // Telemetry that left the rover after this step began, so a status after a command shows the
+  // rover as the command left it, not a moment before.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(cli.wait_s);
+  const std::uint64_t seen = g_telemetry_count.load();
   std::optional<rover::proto::Telemetry> telemetry;
-  while (!(telemetry = cli.link->latest_telemetry()) && std::chrono::steady_clock::now() < deadline &&
-         !g_interrupted) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (g_telemetry_count.load() <= seen && std::chrono::steady_clock::now() < deadline && !g_interrupted) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+  telemetry = cli.link->latest_telemetry();
   if (!telemetry) {
     std::cerr << "rover_cli: no telemetry from the rover within " << cli.wait_s << " s\n";
     return kExitNoConnection;
@@ -114,42 +118,56 @@ int RunStatus(const CliContext& cli, const rover::CliStep& step) {
   return kExitDone;
 }
 
-int RunWatch(const CliContext& cli) {
-  std::atomic<int> printed{0};
-  auto print = [&](const std::string& json_key, const google::protobuf::Message& m,
-                   const std::string& human) {
+// Set before connecting (the link's handlers may not change while it runs); `watch` turns the
+// printing on.
+std::atomic<bool> g_watching{false};
+std::atomic<int> g_printed{0};
+
+void InstallHandlers(rover::RoverLink& link, bool json) {
+  auto print = [json](const std::string& json_key, const google::protobuf::Message& m, const std::string& human) {
+    if (!g_watching) return;
     std::lock_guard<std::mutex> lock(g_output_mutex);
-    if (cli.json) {
+    if (json) {
       std::cout << "{\"" << json_key << "\":" << ToJson(m) << "}" << std::endl;
     } else {
       std::cout << human << std::endl;
     }
-    ++printed;
+    ++g_printed;
   };
-  cli.link->OnTelemetry([&](const rover::proto::Telemetry& t) { print("telemetry", t, DescribeTelemetry(t)); });
-  cli.link->OnEvent([&](const rover::proto::Event& e) {
+  link.OnTelemetry([print](const rover::proto::Telemetry& t) {
+    ++g_telemetry_count;
+    print("telemetry", t, DescribeTelemetry(t));
+  });
+  link.OnEvent([print](const rover::proto::Event& e) {
     print("event", e, "event " + rover::proto::Severity_Name(e.severity()) + " [" + e.source() + "] " + e.text());
   });
-  cli.link->OnAck([&](const rover::proto::CommandAck& a) {
+  link.OnAck([print](const rover::proto::CommandAck& a) {
     print("ack", a, "ack client " + std::to_string(a.client_id()) + " " + a.command_name() + " #" +
                         std::to_string(a.sequence()) + " " + StateName(a.state()) + " " +
                         std::to_string(a.progress_pct()) + "% " + a.message());
   });
+}
+
+int RunWatch(const CliContext& cli) {
+  g_printed = 0;
+  g_watching = true;
   const auto start = std::chrono::steady_clock::now();
+  int code = kExitDone;
   while (!g_interrupted) {
-    if (cli.watch_count > 0 && printed >= cli.watch_count) break;
+    if (cli.watch_count > 0 && g_printed >= cli.watch_count) break;
     if (cli.watch_duration_s > 0 &&
         std::chrono::steady_clock::now() - start > std::chrono::duration<double>(cli.watch_duration_s)) {
       break;
     }
     if (cli.link->state() != rover::LinkState::kConnected) {
       std::cerr << "rover_cli: link closed: " << cli.link->state_detail() << "\n";
-      return kExitNoConnection;
+      code = kExitNoConnection;
+      break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  cli.link->OnTelemetry(nullptr);
-  return kExitDone;
+  g_watching = false;
+  return code;
 }
 
 int RunCommand(const CliContext& cli, const rover::CliStep& step) {
@@ -255,6 +273,7 @@ int main(int argc, char** argv) {
 
   rover::RoverLink link(options);
   cli.link = &link;
+  InstallHandlers(link, cli.json);
   if (rover::Status s = link.Connect(); !s.ok()) {
     std::cerr << "rover_cli: cannot reach the rover at " << options.host << ":" << options.port
               << ": " << s.message() << "\n";
