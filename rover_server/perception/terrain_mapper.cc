@@ -378,10 +378,12 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
       if (!dangerous) continue;
       ++stats.dangerous;
       if (last) continue;
-      // 3.1.6: search the (step)^2 area around the point at half the step.
+      // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
+      // +- step (the pseudo-code).
       const int half = step / 2;
-      for (int dy = -half; dy <= half; dy += half) {
-        for (int dx = -half; dx <= half; dx += half) schedule(c.u + dx, c.v + dy, p.disparity());
+      const int reach = options_.refine_full_step_reach() ? step : half;
+      for (int dy = -reach; dy <= reach; dy += half) {
+        for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, p.disparity());
       }
     }
     const auto te = Clock::now();

@@ -93,6 +93,23 @@ TEST(TerrainMapperTest, EachLevelHalvesTheStepAndRefinesOnlyAroundPoints) {
   }
 }
 
+TEST(TerrainMapperTest, PseudoCodeReachRefinesTwiceAsFarAsTheProse) {
+  // The prose's (step)^2 area holds the 8 neighbours at half the step; the pseudo-code's
+  // +- step holds 24, reaching points a whole coarse step away.
+  const SyntheticPair p = MakePair();
+  proto::TerrainMapOptions prose = RectifiedOptions(4);
+  proto::TerrainMapOptions pseudo = prose;
+  pseudo.set_refine_full_step_reach(true);
+  auto a = TerrainMapper::Create(prose)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(pseudo)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->levels.size(), b->levels.size());
+  EXPECT_EQ(a->levels[0].matched, b->levels[0].matched);
+  EXPECT_LE(b->levels[1].examined, 24 * b->levels[0].dangerous);
+  EXPECT_GT(b->levels[1].examined, a->levels[1].examined);
+  EXPECT_GT(b->points.size(), a->points.size());
+}
+
 TEST(TerrainMapperTest, DangerRuleStopsRefinementOfFarPoints) {
   const SyntheticPair p = MakePair();
   auto mapper = TerrainMapper::Create(RectifiedOptions(1));
