@@ -12,6 +12,8 @@
 #include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "common/camera/stereo_rig.h"
 #include "rover_server/calibration/stereo_calibration.h"
@@ -62,6 +64,51 @@ TEST(CalibrateCommandTest, RealChessboardPhotosCalibrateBelowHalfAPixel) {
   // Squares of 25 mm give the set's baseline in metres; the cameras are a few centimetres apart.
   EXPECT_GT(rig->baseline_m(), 0.05);
   EXPECT_LT(rig->baseline_m(), 0.12);
+}
+
+// The real sets have "some views blurred or partly out of frame". The same photos, with
+// two pairs blurred past detection (a hand-held shake), one with a mild blur that detection
+// survives, and two with the board slid half out of one camera's frame: the procedure keeps the
+// good views, drops the rest with a reason, and the figures stay inside the bounds.
+TEST(CalibrateCommandTest, BlurredAndCroppedViewsAreDroppedAndTheRestStillCalibrate) {
+  const std::string dir = ::testing::TempDir() + "calibrate_degraded";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  StatusOr<std::vector<StereoViewFiles>> files = PairImageFiles(kData + "/left[0-9]*.jpg", kData + "/right[0-9]*.jpg");
+  ASSERT_TRUE(files.ok());
+  ASSERT_GE(files->size(), 13u);
+  for (std::size_t i = 0; i < files->size(); ++i) {
+    cv::Mat left = cv::imread((*files)[i].left_path), right = cv::imread((*files)[i].right_path);
+    ASSERT_FALSE(left.empty() || right.empty());
+    if (i < 2) {  // motion blur: a 25-pixel horizontal smear on both sides
+      const cv::Mat kernel = cv::Mat::ones(1, 25, CV_32F) / 25.0f;
+      cv::filter2D(left, left, -1, kernel);
+      cv::filter2D(right, right, -1, kernel);
+    } else if (i == 2) {  // slightly out of focus
+      cv::GaussianBlur(left, left, cv::Size(0, 0), 1.2);
+      cv::GaussianBlur(right, right, cv::Size(0, 0), 1.2);
+    } else if (i < 5) {  // the board slides half out of the right camera's frame
+      const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, right.cols * 0.45, 0, 1, 0);
+      cv::warpAffine(right, right, shift, right.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(90));
+    }
+    char name[32];
+    std::snprintf(name, sizeof(name), "%02zu.png", i);
+    ASSERT_TRUE(cv::imwrite(dir + "/left" + name, left));
+    ASSERT_TRUE(cv::imwrite(dir + "/right" + name, right));
+  }
+  const std::string out = Out("degraded");
+  ASSERT_EQ(RunCalibrate({"--pattern", "chessboard:9x6:0.025", "--left", dir + "/left*.png", "--right",
+                          dir + "/right*.png", "--out", out}),
+            0);
+  cv::FileStorage fs(out, cv::FileStorage::READ);
+  const double rms = fs["rms_px"], epipolar = fs["epipolar_error_px"];
+  const int used = fs["views_used"], rejected = fs["views_rejected"];
+  std::printf("degraded set: rms %.4f px, epipolar %.4f px, %d used, %d rejected\n", rms, epipolar, used, rejected);
+  EXPECT_LT(rms, 0.5);
+  EXPECT_LT(epipolar, 1.0);
+  EXPECT_GE(used, 8);
+  EXPECT_LE(used, static_cast<int>(files->size()) - 4);  // the smeared and the cut-off pairs are out
+  EXPECT_GE(rejected, 4);
 }
 
 TEST(CalibrateCommandTest, RationalModelWritesEightCoefficientsThatReadBack) {
