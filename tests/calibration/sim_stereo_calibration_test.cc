@@ -34,19 +34,33 @@ ChessboardTarget BoardOf(const CalibrationPattern& p) {
   return board;
 }
 
+// The fixture `rover_lab sim calibration-views` renders for a dots: pattern.
+DotGridTarget DotGridOf(const CalibrationPattern& p) {
+  DotGridTarget grid;
+  grid.cols = p.cols;
+  grid.rows = p.rows;
+  grid.spacing_m = p.spacing_m;
+  grid.dot_diameter_m = 0.4 * p.spacing_m;
+  grid.margin_m = 0.75 * p.spacing_m;
+  return grid;
+}
+
 // Renders `count` seeded views of the pattern and detects them, as `rover_lab calibrate` would
 // from the files `rover_lab sim calibration-views` writes.
 std::vector<StereoViewDetection> RenderAndDetect(const StereoRig& rig, const CalibrationPattern& pattern, int count,
                                                  std::uint64_t seed) {
+  const bool dots = pattern.kind == CalibrationPattern::Kind::kDotGrid;
   const ChessboardTarget board = BoardOf(pattern);
-  const std::vector<Eigen::Isometry3d> poses = SpreadTargetPoses(rig, ChessboardCornersTarget(board), count, seed);
+  const DotGridTarget grid = DotGridOf(pattern);
+  const std::vector<Eigen::Isometry3d> poses =
+      SpreadTargetPoses(rig, dots ? DotCentersTarget(grid) : ChessboardCornersTarget(board), count, seed);
   EXPECT_EQ(static_cast<int>(poses.size()), count);
   const StereoTargetRenderer renderer(rig);
   std::vector<StereoViewDetection> views;
   for (std::size_t k = 0; k < poses.size(); ++k) {
     TargetViewOptions options;
     options.noise_seed = seed * 1000 + k;
-    const StereoTargetView view = renderer.Render(board, poses[k], options);
+    const StereoTargetView view = dots ? renderer.Render(grid, poses[k], options) : renderer.Render(board, poses[k], options);
     StereoViewDetection d;
     d.files = {"left_" + std::to_string(k), "right_" + std::to_string(k)};
     d.left = DetectPattern(view.left, pattern, {}, &d.left_why);
@@ -203,6 +217,36 @@ TEST(SimStereoCalibrationTest, RangeErrorWithinOneCentimetreAtThirtyCentimetres)
                                                 *ParseCalibrationPattern("chessboard:9x6:0.03"), 11);
   std::printf("0.3 m: %d corners, range error rms %.4f m, p95 %.4f m, max %.4f m; predicted sigma %.4f m (error/sigma "
               "rms %.2f)\n", e.points, e.rms_m, e.p95_m, e.max_m, e.mean_sigma_m, e.normalized_rms);
+  EXPECT_GE(e.points, 150);
+  EXPECT_LE(e.max_m, 0.01);
+}
+
+// The thesis's own fixture: a grid of dots (4.2), found by OpenCV's circle-grid detector. The
+// dots' centres fit as tightly as the corners, but they leave the lens's outer rim less
+// constrained than the chessboard (pixel comparison printed, not pinned): what is pinned is the
+// intrinsics, the baseline and the range error the rover depends on.
+TEST(SimStereoCalibrationTest, RenderedDotGridViewsCalibrateToTheSameRangeAccuracy) {
+  const StereoRig truth = TrueSubsampledRig();
+  const CalibrationPattern pattern = *ParseCalibrationPattern("dots:9x6:0.04");
+  const std::vector<StereoViewDetection> views = RenderAndDetect(truth, pattern, 20, 3);
+  StatusOr<StereoCalibrationResult> result =
+      CalibrateStereo(views, pattern, cv::Size(256, 243), DefaultStereoCalibrationOptions());
+  ASSERT_TRUE(result.ok()) << result.status().message();
+  std::printf("dots: rms %.4f px, epipolar %.4f px rms, %d used %d rejected\n", result->rms_px,
+              result->epipolar_error_px, result->views_used, result->views_rejected);
+  EXPECT_LE(result->rms_px, 0.3);
+  EXPECT_LT(result->epipolar_error_px, 0.3);
+  EXPECT_GE(result->views_used, 15);
+  for (const auto& [calibrated, camera] : {std::pair{&result->rig.left, &truth.left}, {&result->rig.right, &truth.right}}) {
+    EXPECT_NEAR(calibrated->fx(), camera->fx(), 0.005 * camera->fx());
+    EXPECT_NEAR(calibrated->cx(), camera->cx(), 0.5);
+    EXPECT_NEAR(calibrated->cy(), camera->cy(), 0.5);
+  }
+  EXPECT_LT((result->rig.T_right_left_m - truth.T_right_left_m).norm(), 0.002);
+  StereoRig calibrated = result->rig;
+  calibrated.T_rover_leftcam = truth.T_rover_leftcam;  // the mount is the drawing's, as committed
+  const RangeErrors e = TriangulatedRangeErrors(truth, calibrated, 0.3, *ParseCalibrationPattern("chessboard:9x6:0.03"), 11);
+  std::printf("dots calibration, 0.3 m: %d corners, range error rms %.4f m, max %.4f m\n", e.points, e.rms_m, e.max_m);
   EXPECT_GE(e.points, 150);
   EXPECT_LE(e.max_m, 0.01);
 }
