@@ -13,3 +13,5 @@ target_compile_definitions(stereo_bench PRIVATE ROVER_TEST_DATA_DIR="${CMAKE_SOU
 
 rover_add_bench(NAME sim_physics_bench SOURCES sim_physics_bench.cc
                 LIBS rover_sim common_kinematics common_options)
+
+rover_add_bench(NAME micro_arm_ik_bench SOURCES micro_arm_ik_bench.cc LIBS common_kinematics)

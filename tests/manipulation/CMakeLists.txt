@@ -1,0 +1,3 @@
+# MicroArm-I inverse kinematics, the arm controller (homing, hand-eye, tip force) and the sample
+# routines on the simulated arm.
+rover_add_test(NAME micro_arm_ik_test SOURCES micro_arm_ik_test.cc LIBS common_kinematics)
