@@ -103,6 +103,11 @@ double ValueNoise(double x, double y, double scale, std::uint64_t seed) {
 //    rocks filling 60% of it. Micro-camera: 128 px over 4 cm, up to 0.3 m.
 //  Tray: pivot under the front of the body at (0.25, 0, 0.12) m, 0.18 m links, 0-90 deg at
 //    10 deg/s, 2.5 cm pad: on flat ground it touches down at ~42 deg, under the front of the body.
+//  Abrader head: 2 N/mm over 10 mm of travel, so 5-15 N (a light abrading load) is 2.5-7.5 mm of
+//    compression, and the arm can hold a force band by position alone.
+//  Soil: 30% burial, 70% the face being cut. Cutting resistance follows the cut's cross-section
+//    (the face height) more than the scoop's burial; a fresh stroke has face = burial, so the law
+//    above is unchanged for it, while a shallow pass on a trench floor is cheaper than a deep bite.
 // ---------------------------------------------------------------------------------------------
 proto::SimArmOptions DefaultSimArmOptions() {
   proto::SimArmOptions o;
@@ -158,6 +163,9 @@ proto::SimArmOptions DefaultSimArmOptions() {
   o.set_tray_max_deg(90.0);
   o.set_tray_speed_deg_per_s(10.0);
   o.set_tray_pad_radius_m(0.025);
+  o.set_abrader_spring_n_per_m(2000.0);
+  o.set_abrader_spring_travel_m(0.010);
+  o.set_soil_burial_fraction(0.3);
   return o;
 }
 
@@ -246,6 +254,10 @@ Status ValidateSimArmOptions(const proto::SimArmOptions& o) {
     return Status::Error("sim_arm.tray_speed_deg_per_s must be in (0, 180]");
   }
   if (!InRange(o.tray_pad_radius_m(), 0.0, 0.2)) return Status::Error("sim_arm.tray_pad_radius_m must be in [0, 0.2]");
+  if (!InRange(o.abrader_spring_n_per_m(), 1.0, 1e7) || !InRange(o.abrader_spring_travel_m(), 0.0, 0.05)) {
+    return Status::Error("sim_arm: abrader_spring_n_per_m must be in [1, 1e7] and abrader_spring_travel_m in [0, 0.05]");
+  }
+  if (!InRange(o.soil_burial_fraction(), 0.0, 1.0)) return Status::Error("sim_arm.soil_burial_fraction must be in [0, 1]");
   return Status::Ok();
 }
 
@@ -478,6 +490,49 @@ SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next
       c.force_world_n = -dir * f;
       for (int i = 0; i < kArmJoints; ++i) c.torque_nm[i] = f * tau_unit[i];
     };
+    const double surface_next =
+        world_->GroundHeight(p_next.x(), p_next.y()) - excavation_.LoweringM(p_next.x(), p_next.y());
+    if (probe.tool == ArmTool::kAbrader && !probe.is_wrist && options_.abrader_spring_travel_m() > 0.0) {
+      // The sprung head: compression is how far the nominal face is inside the surface.
+      double compression = 0.0;
+      Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+      std::string what;
+      for (const RockModel* rock : world_->RocksNear(p_next.x(), p_next.y(), 0.0)) {
+        const double f_next = Implicit(*rock, p_next);
+        if (f_next >= 1.0) continue;
+        // Along the ray from the centre the implicit value grows as distance squared.
+        const double inside = (p_next - rock->center_m).norm() * (1.0 / std::sqrt(std::max(f_next, 1e-12)) - 1.0);
+        if (inside > compression) {
+          compression = inside;
+          normal = rock->NormalAt(p_next);
+          what = "rock " + std::to_string(rock->id);
+        }
+      }
+      if (p_next.z() < surface_next && surface_next - p_next.z() > compression) {
+        compression = surface_next - p_next.z();
+        normal = world_->GroundNormal(p_next.x(), p_next.y());
+        what = "the ground";
+      }
+      if (compression <= 0.0) continue;
+      if (compression > options_.abrader_spring_travel_m()) {
+        // Bottomed out: rigid from here on, but backing off is free.
+        if (disp.dot(normal) < 0.0) {
+          stall_against(what);
+          return c;
+        }
+        compression = options_.abrader_spring_travel_m();
+      }
+      const Eigen::Vector3d force = normal * (options_.abrader_spring_n_per_m() * compression);
+      const auto tau = Torques(q_next, p4_next, false, R_arm0_world * force);
+      const double m = max_abs(tau);
+      if (m > stall) {
+        stall_against(what);
+        return c;
+      }
+      c.force_world_n += force;
+      for (int i = 0; i < kArmJoints; ++i) c.torque_nm[i] += tau[i];
+      continue;
+    }
     for (const RockModel* rock : world_->RocksNear(p_next.x(), p_next.y(), 0.0)) {
       const double f_next = Implicit(*rock, p_next);
       if (f_next < 1.0 && f_next < Implicit(*rock, p_now) - 1e-12) {
@@ -485,8 +540,6 @@ SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next
         return c;
       }
     }
-    const double surface_next =
-        world_->GroundHeight(p_next.x(), p_next.y()) - excavation_.LoweringM(p_next.x(), p_next.y());
     if (!jaw_point) {
       if (p_next.z() < surface_next && p_next.z() < p_now.z()) {
         stall_against("the ground");
@@ -506,9 +559,17 @@ SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next
     }
     // In air inside its own cut (above the floor it left), the scoop feels nothing.
     if (depth <= 0.0 || p_next.z() > surface_next + 1e-3) continue;
+    // The face being cut: the soil up to half a scoop width ahead along the motion, as far ahead
+    // as the motion is horizontal (a vertical plunge meets the soil under the tip).
+    Eigen::Vector2d ahead(p_next.x(), p_next.y());
+    const Eigen::Vector2d horizontal(disp.x(), disp.y());
+    if (horizontal.norm() > 1e-12) ahead += horizontal / std::max(disp.norm(), 1e-12) * (0.5 * options_.scoop_width_m());
+    const double face =
+        std::max(0.0, world_->GroundHeight(ahead.x(), ahead.y()) - excavation_.LoweringM(ahead.x(), ahead.y()) - p_next.z());
+    const double burial = options_.soil_burial_fraction();
     const double hardness = 1.0 - world_->Softness(p_next.x(), p_next.y());
-    const double magnitude =
-        depth * (options_.soil_resistance_base_n_per_m() + options_.soil_resistance_hardness_n_per_m() * hardness);
+    const double magnitude = (burial * depth + (1.0 - burial) * face) *
+                             (options_.soil_resistance_base_n_per_m() + options_.soil_resistance_hardness_n_per_m() * hardness);
     const Eigen::Vector3d force = -dir * magnitude;
     auto tau = Torques(q_next, p4_next, jaw_point, R_arm0_world * force);
     const double m = max_abs(tau);

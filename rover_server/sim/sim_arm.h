@@ -96,9 +96,13 @@ class ExcavationMap {
 // at contact with the motors' stall load on the tip), the ground is rigid to the blunt tools
 // (abrader, camera, wrist) and soil to the scoop, which cuts it: resistance = depth below the
 // surrounding surface x (base + coefficient x hardness), hardness = 1 - softness, opposing the
-// scoop's motion, and the motion stalls when a joint would exceed its torque limit. The cut soil
-// is tracked (ExcavationMap). The last contact force stays on the tip after a move ends: the
-// motors are not backdrivable, so the preload is locked in until the next move.
+// scoop's motion, and the motion stalls when a joint would exceed its torque limit; "depth" blends
+// the burial with the height of the soil face ahead of the scoop (soil_burial_fraction), so a
+// shallow pass on a trench floor is easier than a deep bite. The abrader's head is sprung: against
+// rock or ground it pushes back spring x compression until the spring's travel is used up, then
+// the contact is rigid. The cut soil is tracked (ExcavationMap). The last contact force stays on
+// the tip after a move ends: the motors are not backdrivable, so the preload is locked in until
+// the next move.
 //
 // Strain gauges at the root of links 2 and 3 read the bending the tip force puts there: joint
 // torques tau = J^T F (J the tool point's positional Jacobian), tau_2 and tau_3 being the bending

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "common/kinematics/micro_arm_ik.h"
 #include "rover_server/sim/sim_drive.h"
 
 namespace rover {
@@ -262,8 +263,10 @@ TEST(SimArmTest, StrainRisesWithSoilHardness) {
 }
 
 TEST(SimArmTest, ScoopStallsInDeepHardSoil) {
-  const Stroke deep = DigStroke(0.0, 0.10);
-  EXPECT_NE(deep.fault.find("stalled in the soil"), std::string::npos) << deep.fault;
+  // 7 cm: the plunge meets only the burial term, so deeper than ~7.6 cm the micro-camera under the
+  // wrist would reach the ground before the stroke starts.
+  const Stroke deep = DigStroke(0.0, 0.07);
+  EXPECT_NE(deep.fault.find("stalled in the soil"), std::string::npos) << "fault: '" << deep.fault << "'";
   // At the stall some joint carries its full 13.5 N m; the shoulder gauge shows a big load.
   EXPECT_GT(std::abs(deep.microstrain[0]), 100.0);
 }
@@ -411,6 +414,58 @@ TEST(SimArmTest, AbraderWorksTheRockItIsPressedOn) {
   EXPECT_EQ(rocky.arm->AbradedRockIds(), std::vector<std::uint32_t>{id});
   ASSERT_TRUE(rocky.arm->SetAbraderOn(false).ok());
   EXPECT_FALSE(rocky.arm->abrader_on());
+}
+
+// True joints putting a tool, working straight down, at a rover-frame point.
+JointAngles ToolDownAt(const Rig& rig, ArmTool tool, const Eigen::Vector3d& p_rover) {
+  const MicroArmIk ik(rig.arm->kinematics());
+  IkRequest r;
+  r.tool = tool;
+  r.position_m = rig.arm->T_rover_arm0().inverse() * p_rover;
+  const IkResult result = ik.Solve(r);
+  EXPECT_TRUE(result.ok()) << ik.Explain(r, result.failure);
+  return result.q_rad;
+}
+
+TEST(SimArmTest, AbraderSpringPushesBackInProportionToCompression) {
+  // A broad, flat rock: its top at 4 cm under the abrader's path.
+  Rig rig(FlatWorld(0.5, {{0.65, 0.0, 0.08, 0.05, 0.01, false}}));
+  const double top = rig.world->rocks()[0].top_z_m() - rig.world->GroundHeight(kRoverX + 0.65, kRoverY);
+  ASSERT_TRUE(rig.MoveTrue(ToolDownAt(rig, ArmTool::kAbrader, {0.65, 0.0, top + 0.02})).fault.empty());
+  std::vector<double> force;
+  std::string fault;
+  for (int mm = 0; mm <= 14 && fault.empty(); ++mm) {
+    fault = rig.MoveTrue(ToolDownAt(rig, ArmTool::kAbrader, {0.65, 0.0, top - 0.001 * mm})).fault;
+    if (fault.empty()) force.push_back(rig.arm->TipForceWorldN().norm());
+  }
+  ASSERT_GE(force.size(), 10u) << fault;
+  EXPECT_LT(force[0], 0.1);                 // touching, not pressed
+  EXPECT_NEAR(force[5], 10.0, 0.6);         // 5 mm at 2 N/mm
+  EXPECT_NEAR(force[9] - force[4], 10.0, 0.8);
+  EXPECT_NE(fault.find("abrader stalled against rock"), std::string::npos) << fault;  // past the travel
+  EXPECT_GT(rig.arm->TipForceWorldN().z(), 0.0);
+}
+
+TEST(SimArmTest, AShallowPassOnATrenchFloorIsEasierThanADeepBite) {
+  // Same final depth, 3 cm: a 2 cm pass then a 1 cm pass along the same line, against one 3 cm bite.
+  // Strokes end a step short of the first pass's end, where the face would be fresh soil again.
+  Rig two(FlatWorld(0.4));
+  auto stroke = [](Rig& rig, double depth, int steps = 9) {
+    EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.03)).fault.empty());
+    EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, -depth)).fault.empty());
+    double peak = 0.0;
+    for (int k = 1; k <= steps; ++k) {
+      EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70 - 0.015 * k, -depth)).fault.empty());
+      peak = std::max(peak, std::abs(rig.MeanStrain(5)[0]));
+    }
+    return peak;
+  };
+  stroke(two, 0.02, 10);
+  const double shallow = stroke(two, 0.03);
+  Rig one(FlatWorld(0.4));
+  const double deep = stroke(one, 0.03);
+  EXPECT_LT(shallow, 0.7 * deep) << "shallow " << shallow << " deep " << deep;
+  EXPECT_GT(shallow, 0.2 * deep);  // the burial still costs something
 }
 
 TEST(SimInstrumentTrayTest, SwingsDownUntilItTouchesTheGround) {
