@@ -1,6 +1,7 @@
 # The rover: autonomy, hardware seams, the simulated Mars yard and the server, one library a folder.
 add_subdirectory(hardware)
 add_subdirectory(perception)
+add_subdirectory(manipulation)
 add_subdirectory(sim)
 add_subdirectory(behaviors)
 add_subdirectory(server)

@@ -100,7 +100,9 @@ double ValueNoise(double x, double y, double scale, std::uint64_t seed) {
 //    stalls near 5 cm, so a force-adaptive trench has room to feel its way.
 //  Scoop 4 cm wide; excavation on a 5 mm grid. Gripper open 60 deg (a 6 cm sample needs 52);
 //    samples up to 7 cm. Cache: a 0.5 l cylinder (r 4 cm) on the bench at (0.20, 0.15, 0.30),
-//    rocks filling 60% of it. Micro-camera: 128 px over 4 cm, up to 0.3 m.
+//    rocks filling 60% of it.
+//    (At y = 0.22, the bench's left end: nearer the arm's base the shoulder would have to lean
+//    back past its -90 deg stop to hold the scoop over the opening.) Micro-camera: 128 px over 4 cm, up to 0.3 m.
 //  Tray: pivot under the front of the body at (0.25, 0, 0.12) m, 0.18 m links, 0-90 deg at
 //    10 deg/s, 2.5 cm pad: on flat ground it touches down at ~42 deg, under the front of the body.
 //  Abrader head: 2 N/mm over 10 mm of travel, so 5-15 N (a light abrading load) is 2.5-7.5 mm of
@@ -149,7 +151,7 @@ proto::SimArmOptions DefaultSimArmOptions() {
   o.set_grasp_tolerance_m(0.015);
   o.set_max_sample_diameter_m(0.07);
   o.set_cache_x_m(0.20);
-  o.set_cache_y_m(0.15);
+  o.set_cache_y_m(0.22);
   o.set_cache_z_m(0.30);
   o.set_cache_radius_m(0.04);
   o.set_cache_volume_m3(5.0e-4);

@@ -15,6 +15,7 @@ class SimClock : public ClockInterface {
 
   double NowS() const override { return now_s_.load(); }
   void Advance(double dt_s);
+  void SleepS(double duration_s) override;
   double real_time_factor() const { return real_time_factor_; }
 
  private:

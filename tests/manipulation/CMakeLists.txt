@@ -1,3 +1,6 @@
 # MicroArm-I inverse kinematics, the arm controller (homing, hand-eye, tip force) and the sample
 # routines on the simulated arm.
 rover_add_test(NAME micro_arm_ik_test SOURCES micro_arm_ik_test.cc LIBS common_kinematics)
+rover_add_test(NAME arm_controller_test SOURCES arm_controller_test.cc
+               LIBS rover_manipulation rover_sim common_kinematics)
+rover_add_test(NAME routines_test SOURCES routines_test.cc LIBS rover_manipulation rover_sim common_kinematics)

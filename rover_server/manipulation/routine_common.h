@@ -1,0 +1,52 @@
+#pragma once
+
+// Pieces the routines share; not part of the library's interface.
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "rover_server/manipulation/arm_controller.h"
+#include "rover_server/manipulation/routines.h"
+
+namespace rover::routine_internal {
+
+// Finite, inside a sane box, and not under the rover's body (the arm would reach into its own
+// wheels, and the cameras cannot see there).
+ArmStatus CheckPoint(const ArmController& arm, const Eigen::Vector3d& p_rover_m, const char* what);
+
+// The sample's centre as best the routine can tell: the located point lies on the rock's near
+// side (the cameras saw it), so the centre is further along the line of sight, by most of a
+// radius. `size_m` 0 means the nominal size.
+Eigen::Vector3d CentreEstimate(const ArmController& arm, const RoutineTarget& target);
+double DiameterOrNominal(const ArmController& arm, const RoutineTarget& target);
+
+// Tracks one routine's bookkeeping: the console's activity, duration, peak strain.
+class RoutineScope {
+ public:
+  RoutineScope(ArmController& arm, const std::string& name, const RoutineControl& control);
+  ~RoutineScope();
+  void Phase(const std::string& phase, double progress);
+  // Fills the result's routine, duration and peak strain, and on failure brings the arm back
+  // safely (tool lifted clear, stowed) unless it was stopped on request.
+  RoutineOutcome Finish(ArmStatus status, proto::ArmRoutineResult result, ArmTool tool);
+
+ private:
+  ArmController& arm_;
+  std::string name_;
+  const RoutineControl& control_;
+  double start_s_;
+};
+
+// Lifts `tool` straight up by `height_m` (as far as it can) and stows, whatever the strain says:
+// moving away from the contact is what relieves it.
+void Retreat(ArmController& arm, ArmTool tool, double height_m);
+
+// Homes first if the arm has not been.
+ArmStatus EnsureHomed(ArmController& arm, const RoutineControl& control);
+
+std::string Format(const char* format, double a = 0, double b = 0, double c = 0, double d = 0);
+proto::Point3 ToPoint(const Eigen::Vector3d& p);
+inline const Eigen::Vector3d kDown(0.0, 0.0, -1.0);
+
+}  // namespace rover::routine_internal

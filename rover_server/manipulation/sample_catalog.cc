@@ -1,0 +1,37 @@
+#include "rover_server/manipulation/sample_catalog.h"
+
+namespace rover {
+
+std::uint32_t SampleCatalog::Add(const Eigen::Vector3d& p, double size_m, const Pose2& pose) {
+  const Pose2 planar = pose.Compose({p.x(), p.y(), 0.0});
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::uint32_t id = next_id_++;
+  samples_[id] = {id, {planar.x_m, planar.y_m, p.z()}, size_m};
+  return id;
+}
+
+std::optional<CatalogedSample> SampleCatalog::Find(std::uint32_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = samples_.find(id);
+  if (it == samples_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<Eigen::Vector3d> SampleCatalog::InRover(std::uint32_t id, const Pose2& pose) const {
+  const std::optional<CatalogedSample> s = Find(id);
+  if (!s) return std::nullopt;
+  const Pose2 local = pose.Inverse().Compose({s->position_world_m.x(), s->position_world_m.y(), 0.0});
+  return Eigen::Vector3d(local.x_m, local.y_m, s->position_world_m.z());
+}
+
+void SampleCatalog::Remove(std::uint32_t id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  samples_.erase(id);
+}
+
+std::size_t SampleCatalog::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return samples_.size();
+}
+
+}  // namespace rover

@@ -1,0 +1,38 @@
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <optional>
+
+#include <Eigen/Core>
+
+#include "common/geometry/pose2.h"
+
+namespace rover {
+
+struct CatalogedSample {
+  std::uint32_t id = 0;
+  Eigen::Vector3d position_world_m = Eigen::Vector3d::Zero();  // placed with the pose estimate
+  double size_m = 0.0;                                         // diameter, 0 when unknown
+};
+
+// Samples the rover knows by id: designated by the console or found by segmentation (thesis 3.5,
+// table 3.1). Each is kept in the world frame, placed with the rover's pose estimate when it was
+// seen, so a routine after a drive still finds it in the rover frame. Thread-safe.
+class SampleCatalog {
+ public:
+  std::uint32_t Add(const Eigen::Vector3d& p_rover_m, double size_m, const Pose2& T_world_rover);
+  std::optional<CatalogedSample> Find(std::uint32_t id) const;
+  // Where the sample is now, in the rover frame of this pose estimate.
+  std::optional<Eigen::Vector3d> InRover(std::uint32_t id, const Pose2& T_world_rover) const;
+  void Remove(std::uint32_t id);  // collected into the cache
+  std::size_t size() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::uint32_t next_id_ = 1;
+  std::map<std::uint32_t, CatalogedSample> samples_;
+};
+
+}  // namespace rover
