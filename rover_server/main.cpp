@@ -21,6 +21,7 @@
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/drive_options.h"
 #include "rover_server/behaviors/rover_state.h"
+#include "rover_server/manipulation/manipulation_options.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
 #include "rover_server/sim/sim_options.h"
@@ -35,6 +36,9 @@ constexpr int kExitListen = 3;
 rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
   if (auto s = rover::ValidateDriveOptions(config.drive()); !s.ok()) return s;
+  if (auto s = rover::ValidateManipulationOptions(rover::ResolveManipulationOptions(config.manipulation())); !s.ok()) {
+    return s;
+  }
   return rover::ValidateSimOptions(config.sim());
 }
 

@@ -25,6 +25,45 @@ StatusOr<double> ParseNumber(const std::string& word, const char* what) {
   return value;
 }
 
+// "X,Y,Z" (or "X,Y" when n is 2) in metres.
+StatusOr<std::vector<double>> ParsePoint(const std::string& word, std::size_t n, const char* what) {
+  std::vector<double> values;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = word.find(',', start);
+    StatusOr<double> v = ParseNumber(word.substr(start, comma == std::string::npos ? std::string::npos : comma - start), what);
+    if (!v.ok()) return v.status();
+    values.push_back(*v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (values.size() != n) {
+    return Status::Error(std::string("expected ") + (n == 3 ? "X,Y,Z" : "X,Y") + " for " + what + ", got '" + word + "'");
+  }
+  return values;
+}
+
+// A sample id, or a rover-frame point X,Y,Z.
+Status ParseArmTarget(const std::string& word, proto::ArmTarget* target) {
+  if (word.find(',') != std::string::npos) {
+    StatusOr<std::vector<double>> p = ParsePoint(word, 3, "the target point");
+    if (!p.ok()) return p.status();
+    target->mutable_point_rover_m()->set_x_m((*p)[0]);
+    target->mutable_point_rover_m()->set_y_m((*p)[1]);
+    target->mutable_point_rover_m()->set_z_m((*p)[2]);
+    return Status::Ok();
+  }
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long id = std::strtoul(word.c_str(), &end, 10);
+  if (word.empty() || end != word.c_str() + word.size() || errno == ERANGE || id == 0 || id > 0xffffffffUL ||
+      word[0] == '-') {
+    return Status::Error("expected a sample id (1, 2, ...) or a rover-frame point X,Y,Z in metres, got '" + word + "'");
+  }
+  target->set_sample_id(static_cast<std::uint32_t>(id));
+  return Status::Ok();
+}
+
 }  // namespace
 
 std::string CliStepHelp() {
@@ -36,6 +75,13 @@ std::string CliStepHelp() {
          "  stop                   stop the rover and cancel every queued command (any client)\n"
          "  take-authority         take command authority from whoever holds it\n"
          "  release-authority      give command authority up\n"
+         "  home-arm               home MicroArm-I on its IR sensors and stow it\n"
+         "  designate X,Y,Z [SIZE] add a sample at a rover-frame point (m), optional diameter; prints its id\n"
+         "  acquire ID|X,Y,Z       scoop the sample, lift it and deposit it in the cache\n"
+         "  image ID|X,Y,Z         micro-camera close-up of the sample (--image-out FILE saves it)\n"
+         "  abrade ID|X,Y,Z        hold the rotary abrader on the rock in its force band\n"
+         "  deploy ID|X,Y,Z        drive over the sample and lower the instrument tray onto it\n"
+         "  trench X,Y LENGTH DEPTH  dig a trench from rover-frame X,Y towards the arm (metres)\n"
          "  watch                  print telemetry, events and acks until Ctrl-C (or --count)\n"
          "  script FILE            run FILE: one command a line, '#' comments, stop at first failure\n";
 }
@@ -85,6 +131,50 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
   if (verb == "take-authority") {
     if (auto s = want(1, "take-authority"); !s.ok()) return s;
     step.command.mutable_take_authority()->set_force(true);
+    return step;
+  }
+  if (verb == "home-arm") {
+    if (auto s = want(1, "home-arm"); !s.ok()) return s;
+    step.command.mutable_home_arm();
+    return step;
+  }
+  if (verb == "designate") {
+    if (words.size() != 2 && words.size() != 3) return Status::Error("usage: designate X,Y,Z [SIZE_M]");
+    StatusOr<std::vector<double>> p = ParsePoint(words[1], 3, "the sample's point");
+    if (!p.ok()) return p.status();
+    auto* d = step.command.mutable_designate_sample();
+    d->mutable_point_rover_m()->set_x_m((*p)[0]);
+    d->mutable_point_rover_m()->set_y_m((*p)[1]);
+    d->mutable_point_rover_m()->set_z_m((*p)[2]);
+    if (words.size() == 3) {
+      StatusOr<double> size = ParseNumber(words[2], "SIZE_M");
+      if (!size.ok()) return size.status();
+      d->set_size_m(*size);
+    }
+    return step;
+  }
+  if (verb == "acquire" || verb == "image" || verb == "abrade" || verb == "deploy") {
+    if (auto s = want(2, (verb + " SAMPLE_ID|X,Y,Z").c_str()); !s.ok()) return s;
+    proto::ArmTarget* target = verb == "acquire"  ? step.command.mutable_acquire_sample()->mutable_target()
+                               : verb == "image"  ? step.command.mutable_image_sample()->mutable_target()
+                               : verb == "abrade" ? step.command.mutable_abrade_sample()->mutable_target()
+                                                  : step.command.mutable_deploy_instrument()->mutable_target();
+    if (Status s = ParseArmTarget(words[1], target); !s.ok()) return s;
+    return step;
+  }
+  if (verb == "trench") {
+    if (auto s = want(4, "trench X,Y LENGTH_M DEPTH_M"); !s.ok()) return s;
+    StatusOr<std::vector<double>> p = ParsePoint(words[1], 2, "the trench's start");
+    if (!p.ok()) return p.status();
+    StatusOr<double> length = ParseNumber(words[2], "LENGTH_M");
+    if (!length.ok()) return length.status();
+    StatusOr<double> depth = ParseNumber(words[3], "DEPTH_M");
+    if (!depth.ok()) return depth.status();
+    auto* t = step.command.mutable_dig_trench();
+    t->set_x_m((*p)[0]);
+    t->set_y_m((*p)[1]);
+    t->set_length_m(*length);
+    t->set_depth_m(*depth);
     return step;
   }
   if (verb == "release-authority") {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <mutex>
 #include <thread>
@@ -77,6 +78,14 @@ std::string DescribeTelemetry(const rover::proto::Telemetry& t) {
   if (!t.active_command().empty()) {
     out += "  [" + t.active_command() + " " + std::to_string(t.active_progress_pct()) + "%]";
   }
+  if (t.has_arm()) {
+    const auto& arm = t.arm();
+    std::snprintf(text, sizeof(text), "  arm %s, %s at (%.3f, %.3f, %.3f), cache %.0f%%", arm.homed() ? "homed" : "not homed",
+                  arm.tool().c_str(), arm.tool_rover_m().x_m(), arm.tool_rover_m().y_m(), arm.tool_rover_m().z_m(),
+                  100.0 * arm.cache_fill_fraction());
+    out += text;
+    if (!arm.phase().empty()) out += " (" + arm.routine() + ": " + arm.phase() + ")";
+  }
   return out;
 }
 
@@ -87,6 +96,7 @@ struct CliContext {
   double wait_s;
   int watch_count;
   double watch_duration_s;
+  std::string image_out;  // where an image command's close-up is written
 };
 
 int RunStatus(const CliContext& cli, const rover::CliStep& step) {
@@ -181,6 +191,12 @@ int RunCommand(const CliContext& cli, const rover::CliStep& step) {
       return kExitFailed;
     }
   }
+  if (!cli.image_out.empty() && !ack->arm_result().micro_image_png().empty()) {
+    std::ofstream out(cli.image_out, std::ios::binary);
+    out.write(ack->arm_result().micro_image_png().data(),
+              static_cast<std::streamsize>(ack->arm_result().micro_image_png().size()));
+    if (!out) std::cerr << "rover_cli: cannot write " << cli.image_out << "\n";
+  }
   {
     std::lock_guard<std::mutex> lock(g_output_mutex);
     if (cli.json) {
@@ -207,7 +223,7 @@ int main(int argc, char** argv) {
   rover::LinkOptions options;
   options.client_name = "rover_cli";
   bool observe = false;
-  CliContext cli{nullptr, false, 900.0, 5.0, 0, 0.0};
+  CliContext cli{nullptr, false, 900.0, 5.0, 0, 0.0, ""};
   std::vector<std::string> words;
   app.add_option("--host", options.host, "rover server host")->capture_default_str();
   app.add_option("--port", options.port, "rover server port")->capture_default_str();
@@ -222,6 +238,7 @@ int main(int argc, char** argv) {
   app.add_option("--count", cli.watch_count, "watch: stop after this many messages")->check(CLI::NonNegativeNumber);
   app.add_option("--duration", cli.watch_duration_s, "watch: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--image-out", cli.image_out, "image: write the micro-camera's close-up (PNG) to this file");
   app.add_option("command", words, "the command and its arguments (see Commands below)")->required();
   try {
     app.parse(argc, argv);

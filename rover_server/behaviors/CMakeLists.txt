@@ -1,5 +1,5 @@
 # The command cycle: commands become behaviors, run one at a time with progress and cancel.
 add_library(rover_behaviors rover_state.cc drive_behaviors.cc command_factory.cc
-            command_executor.cc drive_options.cc)
+            command_executor.cc drive_options.cc arm_behaviors.cc)
 target_link_libraries(rover_behaviors PUBLIC rover_hardware rover_proto common_status
-                      common_geometry Threads::Threads)
+                      common_geometry rover_manipulation Threads::Threads)

@@ -14,15 +14,21 @@ struct Outcome {
   proto::AckState state = proto::ACK_COMPLETED;
   proto::Reason reason = proto::REASON_NONE;
   std::string message;
+  // An arm routine's result, carried in the final ack (the micro-camera's close-up among it).
+  bool has_arm_result = false;
+  proto::ArmRoutineResult arm_result;
 
-  static Outcome Completed(std::string message) {
-    return {proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)};
-  }
+  static Outcome Completed(std::string message) { return Make(proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)); }
   static Outcome Failed(proto::Reason reason, std::string message) {
-    return {proto::ACK_FAILED, reason, std::move(message)};
+    return Make(proto::ACK_FAILED, reason, std::move(message));
   }
-  static Outcome Cancelled(std::string message) {
-    return {proto::ACK_CANCELLED, proto::REASON_STOPPED, std::move(message)};
+  static Outcome Cancelled(std::string message) { return Make(proto::ACK_CANCELLED, proto::REASON_STOPPED, std::move(message)); }
+  static Outcome Make(proto::AckState state, proto::Reason reason, std::string message) {
+    Outcome out;
+    out.state = state;
+    out.reason = reason;
+    out.message = std::move(message);
+    return out;
   }
 };
 

@@ -5,6 +5,7 @@
 
 #include <google/protobuf/descriptor.h>
 
+#include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/drive_behaviors.h"
 
 namespace rover {
@@ -29,7 +30,7 @@ std::string CommandName(const proto::Command& command) {
   return field ? field->name() : "unknown";
 }
 
-BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive) {
+BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive, ArmServices* arm) {
   switch (command.kind_case()) {
     case proto::Command::kDriveForward: {
       const double d = command.drive_forward().distance_m();
@@ -47,6 +48,14 @@ BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::Dri
       }
       return {std::make_unique<RotateBehavior>(a, drive), proto::REASON_NONE, ""};
     }
+    case proto::Command::kHomeArm:
+    case proto::Command::kDesignateSample:
+    case proto::Command::kAcquireSample:
+    case proto::Command::kImageSample:
+    case proto::Command::kAbradeSample:
+    case proto::Command::kDeployInstrument:
+    case proto::Command::kDigTrench:
+      return MakeArmBehavior(command, arm);
     case proto::Command::KIND_NOT_SET:
       return Reject(proto::REASON_UNKNOWN_COMMAND,
                     "command kind not recognized by this server (empty, or from a newer protocol)");

@@ -19,8 +19,12 @@ struct BehaviorOrRejection {
 // The name acks and logs use for a command's kind, e.g. "drive_forward"; "unknown" when unset.
 std::string CommandName(const proto::Command& command);
 
+struct ArmServices;
+
 // Validates a motion command's arguments at the boundary and builds its behavior. Session-level
-// commands (stop, authority) are not behaviors; they are the server's to handle.
-BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive);
+// commands (stop, authority) are not behaviors; they are the server's to handle. Arm commands
+// need `arm` (rejected without one).
+BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive,
+                                 ArmServices* arm = nullptr);
 
 }  // namespace rover

@@ -18,9 +18,19 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
                          RoverHardware* hardware, RoverStateStore* state)
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
       acceptor_(strand_), telemetry_timer_(strand_) {
+  auto arm = MakeArmServices(hardware_, state_, config_.manipulation());
+  if (arm.ok()) {
+    arm_ = std::move(arm).value();
+  } else {
+    spdlog::error("MicroArm-I disabled: {}", arm.status().message());
+  }
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
       [this](const proto::CommandAck& ack) { BroadcastAck(ack); });
+  // The arm knows where it is only after homing (thesis 2.2.3): do it before any command runs.
+  if (arm_ && arm_->controller->options().homing().at_startup()) {
+    executor_->Submit(0, 0, MakeHomeArmBehavior(arm_.get()));
+  }
 }
 
 RoverServer::~RoverServer() {
@@ -217,7 +227,15 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
                : Describe(holder) + " holds command authority; this client observes");
     return;
   }
-  BehaviorOrRejection made = MakeBehavior(command, config_.drive());
+  if (IsArmCommand(command)) {
+    const CommandExecutor::Activity activity = executor_->Current();
+    if (activity.active_command == "drive_forward" || activity.active_command == "rotate") {
+      AckNow(session, command, proto::ACK_REJECTED, proto::REASON_BUSY,
+             "the rover is driving (" + activity.active_command + "); arm commands are refused until it stops");
+      return;
+    }
+  }
+  BehaviorOrRejection made = MakeBehavior(command, config_.drive(), arm_.get());
   if (!made.behavior) {
     AckNow(session, command, proto::ACK_REJECTED, made.reason, made.message);
     return;
@@ -281,6 +299,7 @@ void RoverServer::PublishTelemetry() {
   t->set_active_progress_pct(activity.progress_pct);
   t->set_queued_commands(static_cast<std::uint32_t>(activity.queued));
   t->set_commander_client_id(authority_.Holder());
+  if (arm_) *t->mutable_arm() = arm_->controller->Telemetry();
 
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   std::size_t welcomed = 0;

@@ -15,6 +15,7 @@
 #include "common/status/status.h"
 #include "proto/envelope.pb.h"
 #include "proto/options.pb.h"
+#include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/command_executor.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
@@ -78,6 +79,9 @@ class RoverServer : public SessionHost {
 
   mutable std::mutex sessions_mutex_;
   std::map<std::uint32_t, std::shared_ptr<Session>> sessions_;
+
+  // MicroArm-I's autonomy, when the hardware has an arm; outlives the executor that runs its behaviors.
+  std::unique_ptr<ArmServices> arm_;
 
   // Last, so it is destroyed first: its final acks still find the sessions above.
   std::unique_ptr<CommandExecutor> executor_;

@@ -24,5 +24,37 @@ TEST(CliStepsTest, ArityIsChecked) {
   EXPECT_NE(ParseCliStep({"warp"}).status().message().find("unknown command 'warp'"), std::string::npos);
 }
 
+TEST(CliStepsTest, ArmRoutinesTakeASampleIdOrARoverFramePoint) {
+  auto by_id = ParseCliStep({"acquire", "7"});
+  ASSERT_TRUE(by_id.ok()) << by_id.status().message();
+  EXPECT_EQ(by_id->command.acquire_sample().target().sample_id(), 7u);
+  auto by_point = ParseCliStep({"image", "0.62,-0.05,0.02"});
+  ASSERT_TRUE(by_point.ok()) << by_point.status().message();
+  EXPECT_DOUBLE_EQ(by_point->command.image_sample().target().point_rover_m().x_m(), 0.62);
+  EXPECT_DOUBLE_EQ(by_point->command.image_sample().target().point_rover_m().y_m(), -0.05);
+  EXPECT_TRUE(ParseCliStep({"abrade", "3"})->command.has_abrade_sample());
+  EXPECT_TRUE(ParseCliStep({"deploy", "0.8,0,0.02"})->command.has_deploy_instrument());
+  EXPECT_TRUE(ParseCliStep({"home-arm"})->command.has_home_arm());
+  for (const char* bad : {"0", "-2", "x", "1,2", "1,2,3,4", "0.6,nan,0", "3.5"}) {
+    EXPECT_FALSE(ParseCliStep({"acquire", bad}).ok()) << bad;
+  }
+  EXPECT_FALSE(ParseCliStep({"image"}).ok());
+}
+
+TEST(CliStepsTest, TrenchAndDesignate) {
+  auto trench = ParseCliStep({"trench", "0.7,0.05", "0.15", "0.03"});
+  ASSERT_TRUE(trench.ok()) << trench.status().message();
+  const auto& t = trench->command.dig_trench();
+  EXPECT_DOUBLE_EQ(t.x_m(), 0.7);
+  EXPECT_DOUBLE_EQ(t.y_m(), 0.05);
+  EXPECT_DOUBLE_EQ(t.length_m(), 0.15);
+  EXPECT_DOUBLE_EQ(t.depth_m(), 0.03);
+  EXPECT_FALSE(ParseCliStep({"trench", "0.7,0.05,0", "0.15", "0.03"}).ok());
+  EXPECT_FALSE(ParseCliStep({"trench", "0.7,0.05", "0.15"}).ok());
+  auto designate = ParseCliStep({"designate", "0.6,0,0.02", "0.04"});
+  ASSERT_TRUE(designate.ok());
+  EXPECT_DOUBLE_EQ(designate->command.designate_sample().size_m(), 0.04);
+}
+
 }  // namespace
 }  // namespace rover
