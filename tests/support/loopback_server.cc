@@ -9,7 +9,7 @@
 namespace rover::testing {
 
 proto::RoverConfig TestConfig() {
-  proto::RoverConfig config;
+  proto::RoverConfig config = SimRover::DefaultConfig();
   const Status loaded = LoadLayeredOptions(std::string(ROVER_SOURCE_DIR) + "/deploy/config", {}, &config);
   if (!loaded.ok()) throw std::runtime_error(loaded.message());
   config.mutable_server()->set_heartbeat_period_s(0.2);
