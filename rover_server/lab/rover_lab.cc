@@ -7,6 +7,7 @@
 
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
+#include "rover_server/lab/arm_command.h"
 #include "rover_server/lab/stereo_command.h"
 #include "rover_server/lab/sim_render_command.h"
 
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   rover::AddSimRenderCommand(app);
 
   rover::AddStereoCommand(app);
+  rover::AddArmCommands(app);
 
   try {
     app.parse(argc, argv);

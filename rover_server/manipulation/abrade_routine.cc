@@ -28,6 +28,15 @@ ArmStatus CheckAbrade(const ArmController& arm, const RoutineTarget& target) {
   StatusOr<Eigen::Vector3d> n = arm.DownwardPointing(
       ArmTool::kAbrader, {{c.x(), c.y(), z + o.approach_height_m()}, {c.x(), c.y(), z - o.max_below_m()}}, 0.0);
   if (!n.ok()) return ArmStatus::Error(ArmErrorKind::kUnreachable, "cannot bring the abrader onto the sample: " + n.status().message());
+  // The close-up camera looks for the rock's middle first, with room to look about.
+  const Eigen::Vector3d lens(c.x(), c.y(), z + arm.options().image().standoff_m());
+  std::vector<Eigen::Vector3d> views = {lens};
+  for (const Eigen::Vector3d& d : {Eigen::Vector3d(0.02, 0, 0), Eigen::Vector3d(-0.02, 0, 0), Eigen::Vector3d(0, 0.02, 0),
+                                  Eigen::Vector3d(0, -0.02, 0)}) {
+    views.push_back(lens + d);
+  }
+  StatusOr<Eigen::Vector3d> cam = arm.DownwardPointing(ArmTool::kMicroCamera, views, 0.0);
+  if (!cam.ok()) return ArmStatus::Error(ArmErrorKind::kUnreachable, "cannot look at the sample before abrading: " + cam.status().message());
   return ArmStatus::Ok();
 }
 
@@ -58,7 +67,14 @@ RoutineOutcome AbradeSample(ArmController& arm, const RoutineTarget& target, con
     // A miss lands beside the rock: try further along the line of sight, then nearer.
     const int k = (attempt + 1) / 2;
     const double offset = (attempt % 2 == 1 ? 1.0 : -1.0) * k * arm.options().acquire().retry_step_m();
-    const Eigen::Vector3d c = centre + offset * sight;
+    Eigen::Vector3d c = centre + offset * sight;
+    // The close-up camera finds the rock's middle first: the rotary tool must land on its top,
+    // which is narrower than the stereo fix is sure.
+    scope.Phase("looking for the rock", 0.05 + 0.2 * attempt / attempts);
+    StatusOr<RockSighting> sighting =
+        CentreOnRock(arm, c, z_located, arm.options().image().standoff_m(), 2, control);
+    if (control.Cancelled()) return fail(ArmStatus::Error(ArmErrorKind::kStopped, "stopped"));
+    if (sighting.ok()) c.head<2>() = sighting->centre.head<2>();
     const Eigen::Vector3d top(c.x(), c.y(), z_located + o.approach_height_m());
     const Eigen::Vector3d bottom(c.x(), c.y(), z_located - o.max_below_m());
     StatusOr<Eigen::Vector3d> pointing = arm.DownwardPointing(kAbrader, {top, bottom}, 0.0);
@@ -68,7 +84,8 @@ RoutineOutcome AbradeSample(ArmController& arm, const RoutineTarget& target, con
     if (!start.ok()) return fail(ArmStatus::Error(ArmErrorKind::kUnreachable, start.status().message()));
     arm.SetTool(kAbrader);
     scope.Phase("over the sample", 0.1 + 0.2 * attempt / attempts);
-    if (ArmStatus s = arm.Transit(*start, 0.03, control); !s.ok()) return fail(s);
+    // Clear of the rock's top while the wrist turns the abrader face down.
+    if (ArmStatus s = arm.Transit(*start, z_located + 0.04, control); !s.ok()) return fail(s);
     scope.Phase("feeling for the rock", 0.2 + 0.2 * attempt / attempts);
     bool touched = false;
     ArmStatus down = arm.MoveToolLinear(kAbrader, bottom, n, 0.0, step, control,

@@ -17,8 +17,9 @@ Status Require(bool ok, const std::string& what) { return ok ? Status::Ok() : St
 // ---------------------------------------------------------------------------------------------
 // Defaults.
 //  Joints: appendix A's branches (theta1 in [0, 180], theta2 in [-90, 90], theta3 in [0, 180])
-//    inside the arm's stops (theta3 175, theta4 +-170, jaw -10..100 deg). Home and stow: the
-//    folded pose (90, -80, 170, 0, 0) over the bench, where the IR windows are.
+//    inside the arm's stops (theta3 175, theta4 +-170, jaw -10..100 deg), kept 1 deg clear of
+//    every stop: homing leaves each joint's angle uncertain by up to about a degree. Home and stow:
+//    the folded pose (90, -80, 170, 0, 0) over the bench, where the IR windows are.
 //  Homing: 0.05 deg steps put the edge-to-edge centre within a step of the window's centre, well
 //    inside the thesis's ~1 deg; a +-15 deg search covers the encoders' +-10 deg power-up error.
 //  Hand-eye: the design mount (frame 0 at (0.30, -0.1478, 0.25), x0 to the rover's right) until a
@@ -39,21 +40,23 @@ Status Require(bool ok, const std::string& what) { return ok ? Status::Ok() : St
 //    point is soil beside the rock.
 //  Deploy: the last visual fix with the sample 0.5 m ahead, still in the cameras' view; then a
 //    blind leg to the pad and touch-downs 1.2 cm apart (under a small sample's width).
-//  Trench: 1.5 cm stroke steps, a 1 cm probing first pass, adaptive bites up to 4 cm aimed at 80%
-//    of the strain limit; the fixed baseline digs 1 cm a pass, the bite that keeps the yard's
-//    hardest soil under the same limit at the deepest trench the command takes (6 cm). The surface
-//    is found by feel: 3 microstrain is six times the gauges' noise, a few millimetres of soil.
+//  Trench: 1.5 cm stroke steps; the strain target is 80% of the limit (200 microstrain). The fixed
+//    pattern's bite, 2.5 cm, is the deepest constant bite that keeps the hardest simulant under
+//    that target at the deepest trench the command takes (6 cm): measured on the simulated arm,
+//    197 microstrain (2 cm: 192; 3 cm would pass it). The adaptive pattern starts from that
+//    known-safe bite and servoes it per station on the strain, up to 6 cm (the deepest trench) a bite. The surface is
+//    found by feel: 3 microstrain is six times the gauges' noise, a few millimetres of soil.
 // ---------------------------------------------------------------------------------------------
 proto::ManipulationOptions DefaultManipulationOptions() {
   proto::ManipulationOptions o;
   struct J {
     double min, max, home, stow;
   };
-  const J joints[5] = {{0.0, 180.0, 90.0, 90.0},
-                       {-90.0, 90.0, -80.0, -80.0},
-                       {0.0, 175.0, 170.0, 170.0},
-                       {-170.0, 170.0, 0.0, 0.0},
-                       {-10.0, 100.0, 0.0, 0.0}};
+  const J joints[5] = {{1.0, 179.0, 90.0, 90.0},
+                       {-89.0, 89.0, -80.0, -80.0},
+                       {0.0, 174.0, 170.0, 170.0},
+                       {-169.0, 169.0, 0.0, 0.0},
+                       {-9.0, 99.0, 0.0, 0.0}};
   for (const J& j : joints) {
     auto* joint = o.add_joints();
     joint->set_min_deg(j.min);
@@ -134,11 +137,11 @@ proto::ManipulationOptions DefaultManipulationOptions() {
   d->set_nominal_slip(0.2);
   auto* tc = o.mutable_trench();
   tc->set_stroke_step_m(0.015);
-  tc->set_first_bite_m(0.01);
+  tc->set_first_bite_m(0.025);
   tc->set_min_bite_m(0.005);
-  tc->set_max_bite_m(0.04);
+  tc->set_max_bite_m(0.06);
   tc->set_strain_target_fraction(0.8);
-  tc->set_fixed_bite_m(0.01);
+  tc->set_fixed_bite_m(0.025);
   tc->set_approach_height_m(0.03);
   tc->set_max_passes(12);
   tc->set_depth_tolerance_m(0.003);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
 
 #include "rover_server/manipulation/arm_controller.h"
 #include "rover_server/manipulation/routines.h"
@@ -44,6 +45,20 @@ void Retreat(ArmController& arm, ArmTool tool, double height_m);
 
 // Homes first if the arm has not been.
 ArmStatus EnsureHomed(ArmController& arm, const RoutineControl& control);
+
+// The micro-camera over a rock (thesis 2.1.2's close-range camera used as a positioning sensor):
+// looks down at `guess` from `lens_height_m` above `z_m`, finds the rock in the close-up by its
+// colour against the soil, learns how the image moves with the end effector from two 4 mm test
+// moves, and moves until the rock's centroid is at the image's centre. `centre` is where the
+// camera's central ray then meets the rock (at height z_m), `on_rock` whether the centre pixel is
+// rock. Fails with the reason when there is no rock in view.
+struct RockSighting {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  cv::Mat image;
+  bool on_rock = false;
+};
+StatusOr<RockSighting> CentreOnRock(ArmController& arm, const Eigen::Vector3d& guess, double z_m, double lens_height_m,
+                                    int passes, const RoutineControl& control);
 
 std::string Format(const char* format, double a = 0, double b = 0, double c = 0, double d = 0);
 proto::Point3 ToPoint(const Eigen::Vector3d& p);

@@ -112,54 +112,142 @@ RoutineOutcome DigTrench(ArmController& arm, const TrenchRequest& r, const Routi
     p.z() = surface_at(i) - depth;
     return p;
   };
-  double bite = r.adaptive ? o.first_bite_m() : o.fixed_bite_m();
+  const auto& g = arm.options().strain();
+  // The soil's push on the scoop against the pull (the gauges through the Jacobian, thesis 2.2.2).
+  auto resisting_n = [&]() {
+    const TipForceEstimate f = arm.TipForceRover(kScoop);
+    return f.ok ? std::max(0.0, -f.force_arm0_n.dot(dir)) : 0.0;
+  };
+  // The push the links take at a station's pose before either gauge reaches the target strain:
+  // strain_k = gain_k (J_k . u) f for a force f along u = -dir (the pull's resistance).
+  auto allowed_n = [&](int i, double depth) {
+    StatusOr<MicroArmJoints> q = arm.Solve(kScoop, point_at(i, depth), kDown, 0.0);
+    if (!q.ok()) return 0.0;
+    const Eigen::Matrix<double, 3, 5> J = arm.kinematics().PositionJacobian(kScoop, *q);
+    const Eigen::Vector3d u = arm.T_rover_arm0().linear().transpose() * (-dir);
+    const double per_n = std::max(std::abs(g.link2_microstrain_per_n_m() * J.col(1).dot(u)),
+                                  std::abs(g.link3_microstrain_per_n_m() * J.col(2).dot(u)));
+    return per_n > 1e-9 ? target_strain / per_n : 0.0;
+  };
+  // Adaptive: how hard the soil resists per metre of bite, learned from level pulls. It starts
+  // from a scratch test at the trench's start (one station pulled 1 cm deep), so the first pass
+  // already takes the bite this soil allows. The fixed pattern never asks.
+  double resistance_n_per_m = 0.0;
   const double goal = r.depth_m;
+  const double finished = goal - o.depth_tolerance_m();
   int passes = 0;
   double volume = 0.0;
+  auto bite_for = [&](int i) {
+    if (!r.adaptive || resistance_n_per_m <= 0.0) return r.adaptive ? o.first_bite_m() : o.fixed_bite_m();
+    const double planned = std::min(goal, dug[i] + o.max_bite_m());
+    return std::clamp(allowed_n(i, planned) / resistance_n_per_m, o.min_bite_m(), o.max_bite_m());
+  };
+  const double digging_start_s = arm.devices().clock->NowS();
+  if (r.adaptive) {
+    scope.Phase("feeling the soil", 0.05);
+    constexpr double kScratchM = 0.01;
+    ArmStatus s = arm.MoveToolLinear(kScoop, point_at(0, -o.approach_height_m()), kDown, 0.0, 0.03, control);
+    if (s.ok()) s = arm.MoveToolLinear(kScoop, point_at(0, kScratchM), kDown, 0.0, 0.01, control);
+    if (s.ok()) s = arm.MoveTool(kScoop, point_at(1, kScratchM), kDown, 0.0, control);
+    if (!s.ok()) return fail(s);
+    resistance_n_per_m = resisting_n() / kScratchM;
+    // The scratch's 1 cm is not counted as dug: the first pass's face there is its whole depth.
+    if (ArmStatus up = arm.MoveToolLinear(kScoop, point_at(1, -o.approach_height_m()), kDown, 0.0, 0.02, control); !up.ok()) {
+      return fail(up);
+    }
+  }
   while (passes < static_cast<int>(o.max_passes())) {
-    const double shallowest = *std::min_element(dug.begin(), dug.end());
-    if (shallowest >= goal - o.depth_tolerance_m()) break;
+    // The stations still short of the depth. The adaptive pattern strokes over just those; the
+    // fixed pattern always the whole trench.
+    int first = -1, last = -1;
+    for (int i = 0; i < stations; ++i) {
+      if (dug[i] < finished) {
+        if (first < 0) first = i;
+        last = i;
+      }
+    }
+    if (first < 0) break;
+    if (!r.adaptive) {
+      first = 0;
+      last = stations - 1;
+    }
     ++passes;
+    const double shallowest = *std::min_element(dug.begin(), dug.end());
     scope.Phase("pass " + std::to_string(passes), std::min(0.95, 0.1 + 0.85 * shallowest / goal));
-    // Above the start, then down to this pass's floor at the first station.
-    // Back along the trench above the surface (a joint-space move could dip into it).
-    if (ArmStatus s = arm.MoveToolLinear(kScoop, point_at(0, -o.approach_height_m()), kDown, 0.0, 0.03, control); !s.ok()) {
+    // Along the trench above the surface to the stroke's start (a joint-space move could dip in).
+    if (ArmStatus s = arm.MoveToolLinear(kScoop, point_at(first, -o.approach_height_m()), kDown, 0.0, 0.03, control); !s.ok()) {
       return fail(s);
     }
-    double lift = 0.0;  // raised mid-stroke when the soil pushes back harder than planned
-    double peak = 0.0;
-    for (int i = 0; i < stations; ++i) {
-      const double depth = std::clamp(std::min(goal, dug[i] + bite) - lift, dug[i], goal);
+    double previous_depth = -1.0;
+    double cut_cap = o.max_bite_m();  // lowered for the rest of a stroke that met harder soil
+    for (int i = first; i <= last; ++i) {
+      double depth = std::clamp(dug[i] + std::min(bite_for(i), cut_cap), dug[i], goal);
+      // A deeper bite comes in as a slope, at most 1 cm a station: a steep descent while pulling
+      // meets the face and the burial at once. Changes under 2 mm are not worth making: a pull
+      // that stays level is also the one whose reading says how the soil resists (a slight dip at
+      // the end of a move loads the links as a plunge does).
+      if (previous_depth >= 0.0) {
+        depth = std::max(dug[i], std::min(depth, previous_depth + 0.01));
+        if (std::abs(depth - previous_depth) < 0.002) depth = std::max(dug[i], previous_depth);
+      }
       const Eigen::Vector3d p = point_at(i, depth);
-      ArmStatus s = i == 0 ? arm.MoveToolLinear(kScoop, p, kDown, 0.0, 0.01, control) : arm.MoveTool(kScoop, p, kDown, 0.0, control);
+      ArmStatus s;
+      if (i == first) {
+        s = arm.MoveToolLinear(kScoop, p, kDown, 0.0, 0.01, control);
+      } else if (i == stations - 1) {
+        // The trench's end: pulled there, the scoop's leading edge would shove the end wall (the
+        // whole depth of uncut soil). Out of the cut, over, and straight down into it instead.
+        s = arm.MoveToolLinear(kScoop, point_at(i - 1, -0.005), kDown, 0.0, 0.02, control);
+        if (s.ok()) s = arm.MoveToolLinear(kScoop, point_at(i, -0.005), kDown, 0.0, 0.02, control);
+        if (s.ok()) s = arm.MoveToolLinear(kScoop, p, kDown, 0.0, 0.01, control);
+      } else if (r.adaptive) {
+        // Felt along the way, half a centimetre at a time: soil harder than the estimate (a
+        // patch, the burial near the trench's end) lifts the scoop for the rest of the stroke
+        // before the links take it.
+        bool harder = false;
+        s = arm.MoveToolLinear(kScoop, p, kDown, 0.0, 0.005, control,
+                               [&] { return MaxAbs(arm.ReadMicrostrain()) > 1.1 * target_strain; }, &harder);
+        if (s.ok() && harder) {
+          const double excess = target_strain / std::max(1.0, MaxAbs(arm.ReadMicrostrain()));
+          cut_cap = std::max(o.min_bite_m(), 0.7 * excess * std::max(o.min_bite_m(), depth - dug[i]));
+          depth = std::clamp(dug[i] + cut_cap, dug[i], goal);
+          s = arm.MoveToolLinear(kScoop, point_at(i, depth), kDown, 0.0, 0.005, control);
+          previous_depth = -1.0;  // not a level reading
+        }
+      } else {
+        s = arm.MoveTool(kScoop, p, kDown, 0.0, control);
+      }
       if (!s.ok()) {
-        // Over the limit or stalled: this is the stop the issue asks for; the scope lifts clear.
+        // Over the limit or stalled: the stop the limit is for; the scope lifts the scoop clear.
         result.set_passes(passes);
         result.set_trench_depth_m(*std::min_element(dug.begin(), dug.end()));
         result.set_trench_volume_m3(volume);
         return fail(s);
       }
-      const double strain = MaxAbs(arm.ReadMicrostrain());
-      peak = std::max(peak, strain);
-      volume += std::max(0.0, depth - dug[i]) * o.scoop_width_m() * (r.length_m / (stations - 1));
+      const double cut = std::max(0.0, depth - dug[i]);
+      volume += cut * o.scoop_width_m() * (r.length_m / (stations - 1));
       dug[i] = std::max(dug[i], depth);
-      if (r.adaptive && strain > 1.1 * target_strain) {
-        // Harder soil than the bite was planned for: ride up by the excess for the rest of the stroke.
-        lift += bite * std::min(1.0, (strain - target_strain) / std::max(strain, 1e-9));
+      // Only a level pull through a real bite tells how the soil answers one: a plunge or a
+      // descent loads the links differently, and a station finishing its last millimetres reads
+      // as soft soil. The estimate follows the soil along the trench (softer or harder patches)
+      // and the deepening trench (the burial adds to every bite): harder at once, softer only by
+      // a fifth a station, since one low reading followed by a deep bite is how links get overloaded.
+      const bool level = previous_depth >= 0.0 && std::abs(depth - previous_depth) < 0.002 && i != stations - 1;
+      previous_depth = depth;
+      if (r.adaptive && level && cut >= 0.005) {
+        const double measured = resisting_n() / cut;
+        resistance_n_per_m = std::clamp(measured, 0.8 * resistance_n_per_m, 3.0 * resistance_n_per_m);
       }
     }
-    // Out at the end, back above the start for the next pass.
-    const Eigen::Vector3d out = point_at(stations - 1, -o.approach_height_m());
-    if (ArmStatus s = arm.MoveToolLinear(kScoop, out, kDown, 0.0, 0.02, control); !s.ok()) return fail(s);
-    if (r.adaptive) {
-      // Next bite: scale to land the peak on the target (strain ~ cut depth), at most doubling.
-      const double scale = peak > 1.0 ? target_strain / peak : 2.0;
-      bite = std::clamp(bite * std::clamp(scale, 0.5, 2.0), o.min_bite_m(), o.max_bite_m());
+    // Out of the trench where the stroke ended.
+    if (ArmStatus s = arm.MoveToolLinear(kScoop, point_at(last, -o.approach_height_m()), kDown, 0.0, 0.02, control); !s.ok()) {
+      return fail(s);
     }
   }
   result.set_passes(passes);
   result.set_trench_depth_m(*std::min_element(dug.begin(), dug.end()));
   result.set_trench_volume_m3(volume);
+  result.set_digging_s(arm.devices().clock->NowS() - digging_start_s);
   const double reached = *std::min_element(dug.begin(), dug.end());
   scope.Phase("stowing", 0.97);
   if (ArmStatus s = arm.Stow(control); !s.ok()) return fail(s);

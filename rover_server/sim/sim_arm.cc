@@ -561,11 +561,14 @@ SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next
     }
     // In air inside its own cut (above the floor it left), the scoop feels nothing.
     if (depth <= 0.0 || p_next.z() > surface_next + 1e-3) continue;
-    // The face being cut: the soil up to half a scoop width ahead along the motion, as far ahead
+    // The face being cut: the soil just beyond the scoop's own cut (half a scoop width ahead, and a
+    // grid cell more so the cut's jagged edge on the excavation grid cannot hide it), as far ahead
     // as the motion is horizontal (a vertical plunge meets the soil under the tip).
     Eigen::Vector2d ahead(p_next.x(), p_next.y());
     const Eigen::Vector2d horizontal(disp.x(), disp.y());
-    if (horizontal.norm() > 1e-12) ahead += horizontal / std::max(disp.norm(), 1e-12) * (0.5 * options_.scoop_width_m());
+    if (horizontal.norm() > 1e-12) {
+      ahead += horizontal / std::max(disp.norm(), 1e-12) * (0.5 * options_.scoop_width_m() + options_.excavation_cell_m());
+    }
     const double face =
         std::max(0.0, world_->GroundHeight(ahead.x(), ahead.y()) - excavation_.LoweringM(ahead.x(), ahead.y()) - p_next.z());
     const double burial = options_.soil_burial_fraction();
@@ -658,11 +661,15 @@ ArmMotionResult SimArm::MoveLocked(JointAngles target, const std::string& limit_
       break;
     }
     q_true_ = q_next;
-    // The scoop cuts the soil it passes through.
+    // The scoop cuts the soil it passes through: the whole disc at every step while it is below
+    // the ground. (Testing only the tip's own cell, already lowered by the previous step's disc,
+    // left a level stroke cutting a disc only every disc radius, and the soil just ahead of it,
+    // and a plunge where a stroke had passed, uncut.) Cut lowers only cells still above the tip.
     const Eigen::Vector3d tip =
         T_world_arm0 * kinematics_.Tool(ArmTool::kGripperScoop, q_next).position_m;
-    const double surface = world_->GroundHeight(tip.x(), tip.y()) - excavation_.LoweringM(tip.x(), tip.y());
-    if (tip.z() < surface) excavation_.Cut(*world_, tip.x(), tip.y(), 0.5 * options_.scoop_width_m(), tip.z());
+    if (tip.z() < world_->GroundHeight(tip.x(), tip.y())) {
+      excavation_.Cut(*world_, tip.x(), tip.y(), 0.5 * options_.scoop_width_m(), tip.z());
+    }
     if (pace > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(step_time / pace));
     clock_->Advance(step_time);
   }

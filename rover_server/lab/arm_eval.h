@@ -1,0 +1,118 @@
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "common/camera/stereo_rig.h"
+#include "common/status/status.h"
+#include "proto/manipulation.pb.h"
+#include "rover_server/hardware/stereo_camera.h"
+
+namespace rover {
+
+struct StereoRender;
+
+// Where a sample is, the way an operator at the console finds it: the operator clicks the pixel
+// of the left image on the sample (here: where the sample's true centre projects, the operator's
+// eye), the correlator finds it in the right image along the calibrated rig's epipolar curve
+// (zero-mean NCC with subpixel, thesis 3.1.4), the calibrated rig triangulates it (3.1.5) and its
+// mount puts it in the rover frame. The routine then carries it into the arm's frame through the
+// hand-eye transform. Nothing but the click comes from the simulator's truth.
+class OperatorStereoLocator {
+ public:
+  // `true_rig`: the cameras as they are (for the operator's eye only); `calibrated`: as the rover
+  // believes them.
+  OperatorStereoLocator(const StereoRig& true_rig, const StereoRig& calibrated);
+
+  struct Fix {
+    Eigen::Vector3d p_rover_m = Eigen::Vector3d::Zero();
+    Eigen::Vector2d left_px = Eigen::Vector2d::Zero(), right_px = Eigen::Vector2d::Zero();
+    double score = 0.0;
+  };
+  // `render` holds the images and the true camera pose behind them; `target_world_m` is what the
+  // operator looks at.
+  StatusOr<Fix> Locate(const StereoRender& render, const Eigen::Vector3d& target_world_m) const;
+
+  // Triangulates a matched pair with the calibrated rig, in the rover frame.
+  StatusOr<Eigen::Vector3d> Triangulate(const Eigen::Vector2d& left_px, const Eigen::Vector2d& right_px) const;
+
+ private:
+  StereoRig true_rig_, calibrated_;
+};
+
+// The navigation pair calibrated as the field would (thesis 4.2): rendered chessboard views,
+// cv::calibrateCamera per camera, cv::stereoCalibrate for the pair. The mount (T_rover_leftcam)
+// is not observable by it and stays the design value.
+struct StereoCalibration {
+  StereoRig rig;
+  double rms_px = 0.0;
+  int views = 0;
+};
+StatusOr<StereoCalibration> CalibrateStereoRig(const StereoRig& true_rig, std::uint64_t seed);
+
+struct ArmEvalOptions {
+  int trials = 200;
+  std::uint64_t seed = 1;
+  std::vector<std::string> routines = {"acquire", "image", "abrade", "deploy", "trench"};
+  proto::ManipulationOptions manipulation;  // resolved and validated
+  // The arm's real mount differs from the design by up to this (mounting tolerance), so the
+  // hand-eye calibration has something to find.
+  double mount_tolerance_m = 0.005;
+  double mount_tolerance_deg = 0.5;
+  double fiducial_noise_px = 0.3;  // the end effector's fiducial as a detector finds it
+  // Designate in the full-resolution pair (512 x 486) rather than the subsampled one: a 2 cm
+  // pebble half a metre away is only ~3 pixels across at 256 x 243.
+  bool full_resolution = true;
+  std::function<void(const std::string&)> log;  // progress lines (stderr), may be empty
+};
+
+struct RoutineEvalStats {
+  int trials = 0;
+  int successes = 0;
+  double total_duration_s = 0.0;  // over the successful trials
+  std::map<std::string, int> failures;  // why, counted
+  double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0.0; }
+  double mean_duration_s() const { return successes ? total_duration_s / successes : 0.0; }
+};
+
+struct ArmEvalReport {
+  std::map<std::string, RoutineEvalStats> routines;
+  // Trench: excavated volume (the simulator's) per minute of routine time, adaptive and the fixed
+  // pattern on the same trials, and each one's peak link strain.
+  double trench_adaptive_m3_per_min = 0.0, trench_fixed_m3_per_min = 0.0;
+  double trench_volume_ratio_vs_fixed = 0.0;
+  // The same over the digging alone (the passes, and the adaptive pattern's scratch), leaving out
+  // what both patterns spend alike: swinging out from stow and back, finding the surface.
+  double trench_digging_ratio_vs_fixed = 0.0;
+  double trench_adaptive_peak_microstrain = 0.0, trench_fixed_peak_microstrain = 0.0;
+  int trench_fixed_successes = 0, trench_fixed_trials = 0;
+  double trench_fixed_bite_m = 0.0;  // the fixed pattern's bite at equal peak strain
+  // Calibration and location quality.
+  double stereo_calibration_rms_px = 0.0;
+  int stereo_calibration_views = 0;
+  double hand_eye_rms_m = 0.0;
+  double hand_eye_error_m = 0.0;    // calibrated T_rover_arm0's origin against the truth
+  double hand_eye_error_deg = 0.0;
+  int hand_eye_poses = 0;
+  double locate_error_median_m = 0.0;  // located point to the true visible surface point
+  double locate_error_p95_m = 0.0;
+  int locate_failures = 0;
+  int trials_per_routine = 0;
+  std::uint64_t seed = 0;
+};
+
+// Runs every routine on `trials` random reachable samples and soils in the simulated yard, each
+// target located through the cameras (OperatorStereoLocator) after the rig and the hand-eye
+// transform were calibrated, and checks each result against the simulator's truth.
+StatusOr<ArmEvalReport> RunArmEval(const ArmEvalOptions& options);
+
+std::string ArmEvalJson(const ArmEvalReport& report);
+std::string ArmEvalText(const ArmEvalReport& report);
+
+}  // namespace rover
