@@ -157,21 +157,46 @@ StatusOr<OperatorStereoLocator::Fix> OperatorStereoLocator::Locate(const StereoR
   const Eigen::Vector2d click = true_rig_.left.Project(p_cam);
   if (!true_rig_.left.InImage(click)) return Status::Error("the sample is outside the left image");
   const int u = static_cast<int>(std::lround(click.x())), v = static_cast<int>(std::lround(click.y()));
-  constexpr int kWindow = 9;
-  const NccMatcher matcher(render.left.image, render.right.image, kWindow);
-  if (!matcher.Inside(u, v)) return Status::Error("the sample is at the image's edge");
   const CalibratedGeometry geometry(calibrated_, 0.15, 4.0);
-  SearchBand band;
-  band.line = geometry.RightLineFor(u, v);
-  geometry.RightColumnRange(u, v, 0.0, 0.0, &band.u_min, &band.u_max);
-  band.band_rows = static_cast<int>(std::ceil(geometry.MaxCurveDeviationPx())) + 2;
-  band.slack_cols = 2;
-  band.max_row_offset = 60;
-  const NccMatch m = matcher.Match(NccMatcher::kLeft, u, v, band, true);
-  if (!m.found) return Status::Error("no match in the right image");
-  // Below the thesis's 0.8 (3.1.4): a designated point is one match the operator vouches for, and
-  // a rock's window sees the ground behind it shift between the cameras.
-  if (m.score < 0.6) return Status::Error(Fmt("the best right-image match scores only %.2f", m.score));
+  const int band_rows = static_cast<int>(std::ceil(geometry.MaxCurveDeviationPx())) + 2;
+  // A small window first (a pebble is a few pixels across and the ground behind it shifts
+  // between the cameras), larger ones when it does not match back: the match must find the
+  // clicked pixel again searching from the right image (the left-right check of 3.1.4's
+  // correlator), which is what catches a window locked on the ground instead of the rock.
+  NccMatch m;
+  std::string why = "no match in the right image";
+  bool matched = false;
+  for (int window : {7, 9, 11}) {
+    const NccMatcher matcher(render.left.image, render.right.image, window);
+    if (!matcher.Inside(u, v)) continue;
+    SearchBand band;
+    band.line = geometry.RightLineFor(u, v);
+    geometry.RightColumnRange(u, v, 0.0, 0.0, &band.u_min, &band.u_max);
+    band.band_rows = band_rows;
+    band.slack_cols = 2;
+    band.max_row_offset = 60;
+    m = matcher.Match(NccMatcher::kLeft, u, v, band, true);
+    if (!m.found) continue;
+    // Below the thesis's 0.8 (3.1.4): a designated point is one match the operator vouches for.
+    if (m.score < 0.6) {
+      why = Fmt("the best right-image match scores only %.2f", m.score);
+      continue;
+    }
+    SearchBand back;
+    back.line = geometry.LeftLineFor(m.u, m.v);
+    back.u_min = 0;
+    back.u_max = render.left.image.cols - 1;
+    back.band_rows = band_rows;
+    back.slack_cols = 2;
+    back.max_row_offset = 60;
+    const NccMatch reverse = matcher.Match(NccMatcher::kRight, m.u, m.v, back, false);
+    if (reverse.found && std::abs(reverse.u - u) <= 1 && std::abs(reverse.v - v) <= 1) {
+      matched = true;
+      break;
+    }
+    why = "the match does not find the clicked pixel again (left-right check)";
+  }
+  if (!matched) return Status::Error(why);
   Fix fix;
   fix.left_px = {u, v};
   fix.right_px = {m.u_sub, m.v_sub};

@@ -72,7 +72,7 @@ RoutineOutcome AbradeSample(ArmController& arm, const RoutineTarget& target, con
     // which is narrower than the stereo fix is sure.
     scope.Phase("looking for the rock", 0.05 + 0.2 * attempt / attempts);
     StatusOr<RockSighting> sighting =
-        CentreOnRock(arm, c, z_located, arm.options().image().standoff_m(), 2, control);
+        CentreOnRock(arm, c, z_located, arm.options().image().standoff_m(), 3, control);
     if (control.Cancelled()) return fail(ArmStatus::Error(ArmErrorKind::kStopped, "stopped"));
     if (sighting.ok()) c.head<2>() = sighting->centre.head<2>();
     const Eigen::Vector3d top(c.x(), c.y(), z_located + o.approach_height_m());

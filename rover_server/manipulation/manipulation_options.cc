@@ -33,8 +33,8 @@ Status Require(bool ok, const std::string& what) { return ok ? Status::Ok() : St
 //  Acquire: jaw 60 deg (a 6 cm sample needs 52), the closed-jaw tip 2.5 cm under the sample's
 //    located point so the mouth line runs through the rock, three tries 1.5 cm apart (the
 //    grasp's tolerance), lifted to 0.30 m (the cache's height) before it swings over.
-//  Image: lens 8 cm above the rock's located point (the close-up camera's 4 cm field); one
-//    re-centring pass on the rock's blob in the first image.
+//  Image: lens 8 cm above the rock's located point (the close-up camera's 4 cm field); up to
+//    three re-centring moves on the rock's blob.
 //  Abrade: 5-15 N (a light abrading load; the abrader's 2 N/mm head takes 2.5-7.5 mm of it),
 //    1.5 mm steps while feeling for the rock, 10 s in the band, a contact 1.5 cm under the located
 //    point is soil beside the rock.
@@ -115,7 +115,8 @@ proto::ManipulationOptions DefaultManipulationOptions() {
   a->set_nominal_sample_diameter_m(0.04);
   auto* im = o.mutable_image();
   im->set_standoff_m(0.08);
-  im->set_recentre_passes(1);
+  im->set_recentre_passes(3);
+  im->set_field_m(0.04);
   auto* ab = o.mutable_abrade();
   ab->set_force_min_n(5.0);
   ab->set_force_max_n(15.0);
@@ -232,8 +233,8 @@ Status ValidateManipulationOptions(const proto::ManipulationOptions& o) {
         "[0, jaw_open_deg], nominal_sample_diameter_m in (0, 0.3]");
   }
   const auto& im = o.image();
-  if (!InRange(im.standoff_m(), 0.01, 0.3) || im.recentre_passes() > 5) {
-    return Status::Error("manipulation.image: standoff_m in [0.01, 0.3], recentre_passes <= 5");
+  if (!InRange(im.standoff_m(), 0.01, 0.3) || im.recentre_passes() > 5 || !InRange(im.field_m(), 1e-3, 1.0)) {
+    return Status::Error("manipulation.image: standoff_m in [0.01, 0.3], recentre_passes <= 5, field_m in (0, 1]");
   }
   const auto& ab = o.abrade();
   if (!InRange(ab.force_min_n(), 0.1, 200) || !InRange(ab.force_max_n(), ab.force_min_n() + 0.1, 200) ||

@@ -1,10 +1,12 @@
 #include "rover_server/manipulation/routine_common.h"
 
 #include <optional>
+#include <vector>
 
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/SVD>
 #include <opencv2/imgproc.hpp>
 
 namespace rover::routine_internal {
@@ -130,7 +132,14 @@ StatusOr<RockSighting> CentreOnRock(ArmController& arm, const Eigen::Vector3d& g
   constexpr ArmTool kCamera = ArmTool::kMicroCamera;
   ArmInterface* hw = arm.devices().arm;
   Eigen::Vector3d lens(guess.x(), guess.y(), z_m + lens_height_m);
-  StatusOr<Eigen::Vector3d> pointing = arm.DownwardPointing(kCamera, {lens}, 0.0);
+  // One working direction for the whole search, good for views 2 cm about the first.
+  std::vector<Eigen::Vector3d> views = {lens};
+  for (const Eigen::Vector3d& d : {Eigen::Vector3d(0.02, 0, 0), Eigen::Vector3d(-0.02, 0, 0), Eigen::Vector3d(0, 0.02, 0),
+                                   Eigen::Vector3d(0, -0.02, 0)}) {
+    views.push_back(lens + d);
+  }
+  StatusOr<Eigen::Vector3d> pointing = arm.DownwardPointing(kCamera, views, 0.0);
+  if (!pointing.ok()) pointing = arm.DownwardPointing(kCamera, {lens}, 0.0);
   if (!pointing.ok()) return pointing.status();
   const Eigen::Vector3d n = *pointing;
   bool first = true;
@@ -181,6 +190,11 @@ StatusOr<RockSighting> CentreOnRock(ArmController& arm, const Eigen::Vector3d& g
     image_per_m.col(axis) = (*c - *c0) / kProbeM;
   }
   if (std::abs(image_per_m.determinant()) < 1e3) return Status::Error("the close-up does not move with the camera");
+  // The test moves give the image's orientation; its scale is the camera's own (pixels over its
+  // field of view), which a rock cut off at the image's edge would make the test moves
+  // underestimate. The nearest rotation (or reflection) to the measured map, at that scale.
+  const Eigen::JacobiSVD<Eigen::Matrix2d> svd(image_per_m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  image_per_m = (out.image.cols / arm.options().image().field_m()) * (svd.matrixU() * svd.matrixV().transpose());
   const Eigen::Vector2d middle(0.5 * (out.image.cols - 1), 0.5 * (out.image.rows - 1));
   Eigen::Vector2d c = *c0;
   for (int pass = 0; pass < std::max(1, passes); ++pass) {
