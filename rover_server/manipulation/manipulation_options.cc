@@ -38,8 +38,10 @@ Status Require(bool ok, const std::string& what) { return ok ? Status::Ok() : St
 //  Abrade: 5-15 N (a light abrading load; the abrader's 2 N/mm head takes 2.5-7.5 mm of it),
 //    1.5 mm steps while feeling for the rock, 10 s in the band, a contact 1.5 cm under the located
 //    point is soil beside the rock.
-//  Deploy: the last visual fix with the sample 0.5 m ahead, still in the cameras' view; then a
-//    blind leg to the pad and touch-downs 1.2 cm apart (under a small sample's width).
+//  Deploy: the last visual fix with the sample 0.5 m ahead, still in the cameras' view, turning
+//    until it is within 4 mm of the centre line (the pad senses a 2 cm pebble only if its centre or
+//    one of its rim points lands on it); then a blind leg to the pad and touch-downs 1.2 cm apart
+//    (under a small sample's width).
 //  Trench: 1.5 cm stroke steps; the strain target is 80% of the limit (200 microstrain). The fixed
 //    pattern's bite, 2.5 cm, is the deepest constant bite that keeps the hardest simulant under
 //    that target at the deepest trench the command takes (6 cm): measured on the simulated arm,
@@ -130,7 +132,7 @@ proto::ManipulationOptions DefaultManipulationOptions() {
   auto* d = o.mutable_deploy();
   d->set_fix_at_x_m(0.50);
   d->set_max_range_m(2.0);
-  d->set_align_tolerance_m(0.01);
+  d->set_align_tolerance_m(0.004);
   d->set_search_step_m(0.012);
   d->set_search_steps(4);
   d->set_contact_height_fraction(0.5);
