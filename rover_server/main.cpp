@@ -20,6 +20,8 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/drive_options.h"
+#include "rover_server/behaviors/perception_service.h"
+#include "rover_server/ground_truth/sky_image_source.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/manipulation/manipulation_options.h"
 #include "rover_server/server/rover_server.h"
@@ -87,7 +89,9 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
 
+  // Every part's documented defaults first; the text files merge over them field by field.
   rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
+  *config.mutable_perception() = rover::DefaultPerceptionOptions();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;
@@ -113,9 +117,24 @@ int main(int argc, char** argv) {
   const rover::Pose2 start = yard.start_pose();
 
   // Autonomy and server.
+  auto perception = rover::PerceptionService::Create(config.perception(), rover::DefaultDeployDir());
+  if (!perception.ok()) {
+    std::cerr << "rover_server: perception: " << perception.status().message() << "\n";
+    return kExitConfig;
+  }
+  // The sky camera's view for the console, through its floor calibration (ground-truth tooling).
+  if (!config.perception().sky_calibration_file().empty()) {
+    auto sky = rover::MakeSkyImageSource(hardware.sky, config.perception().sky_calibration_file(),
+                                         rover::DefaultDeployDir());
+    if (!sky.ok()) {
+      std::cerr << "rover_server: sky camera: " << sky.status().message() << "\n";
+      return kExitConfig;
+    }
+    (*perception)->SetSkySource(*sky);
+  }
   rover::RoverStateStore state(start);
   boost::asio::io_context io;
-  rover::RoverServer server(io, config, &hardware, &state);
+  rover::RoverServer server(io, config, &hardware, &state, perception->get());
   if (auto s = server.Listen(bind_address, static_cast<std::uint16_t>(port)); !s.ok()) {
     std::cerr << "rover_server: " << s.message() << "\n";
     return kExitListen;

@@ -10,6 +10,7 @@
 #include "ground_station/gui/event_log.h"
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/map_view.h"
+#include "ground_station/gui/micro_camera_view.h"
 #include "ground_station/gui/routines_panel.h"
 #include "ground_station/gui/sky_view.h"
 #include "ground_station/gui/stereo_view.h"
@@ -28,6 +29,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   stereo_view_ = new StereoView;
   sky_view_ = new SkyView;
   terrain_view_ = new TerrainView;
+  micro_camera_view_ = new MicroCameraView;
   routines_ = new RoutinesPanel(link_);
   event_log_ = new EventLog;
 
@@ -35,6 +37,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   views->addTab(stereo_view_, "Stereo images");
   views->addTab(terrain_view_, "3D terrain");
   views->addTab(sky_view_, "Sky camera");
+  views->addTab(micro_camera_view_, "Micro-camera");
   auto* top = new QSplitter(Qt::Horizontal);
   top->addWidget(map_view_);
   top->addWidget(views);
@@ -65,6 +68,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
     map_view_->SetPose(estimate, truth);
     sky_view_->SetPose(estimate, truth);
     terrain_view_->SetRoverPose(estimate);
+    if (t.has_arm()) terrain_view_->SetArm(t.arm());
     statusBar()->showMessage(QString("rover time %1 s   odometer %2 m   %3 client(s)   %4")
                                  .arg(t.rover_time_s(), 0, 'f', 1)
                                  .arg(t.odometer_m(), 0, 'f', 2)
@@ -74,6 +78,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
                                           : QString("%1 %2%").arg(QString::fromStdString(t.active_command())).arg(t.active_progress_pct())));
   });
   connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
+  connect(link_, &LinkBridge::ackReceived, micro_camera_view_, &MicroCameraView::OnAck);
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
   connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
   connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);

@@ -8,6 +8,7 @@ class ConnectionBar;
 class EventLog;
 class LinkBridge;
 class MapView;
+class MicroCameraView;
 class RoutinesPanel;
 class SkyView;
 class StereoView;
@@ -27,6 +28,7 @@ class MainWindow : public QMainWindow {
   StereoView* stereo_view() const { return stereo_view_; }
   SkyView* sky_view() const { return sky_view_; }
   TerrainView* terrain_view() const { return terrain_view_; }
+  MicroCameraView* micro_camera_view() const { return micro_camera_view_; }
   RoutinesPanel* routines() const { return routines_; }
   EventLog* event_log() const { return event_log_; }
 
@@ -37,6 +39,7 @@ class MainWindow : public QMainWindow {
   StereoView* stereo_view_;
   SkyView* sky_view_;
   TerrainView* terrain_view_;
+  MicroCameraView* micro_camera_view_;
   RoutinesPanel* routines_;
   EventLog* event_log_;
 };

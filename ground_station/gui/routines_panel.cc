@@ -48,6 +48,8 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   stop->setStyleSheet("QPushButton { background: #c62828; color: white; font-weight: bold; padding: 4px 18px; }");
   stop->setToolTip("Stops the rover and cancels every queued command (any client may stop)");
   auto* take = new QPushButton("Take authority");
+  auto* look = new QPushButton("Look");
+  look->setToolTip("Take a stereo pair and build its terrain map");
 
   layout->addWidget(new QLabel("Drive"), 0, 0);
   layout->addWidget(distance_m_, 0, 1);
@@ -55,8 +57,9 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   layout->addWidget(new QLabel("Rotate (CCW +)"), 0, 3);
   layout->addWidget(angle_deg_, 0, 4);
   layout->addWidget(rotate, 0, 5);
-  layout->addWidget(take, 0, 6);
-  layout->addWidget(stop, 0, 7);
+  layout->addWidget(look, 0, 6);
+  layout->addWidget(take, 0, 7);
+  layout->addWidget(stop, 0, 8);
 
   table_ = new QTableWidget(0, kColumns);
   table_->setHorizontalHeaderLabels({"client #seq", "command", "state", "progress", "message"});
@@ -64,7 +67,7 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->setSelectionMode(QAbstractItemView::NoSelection);
-  layout->addWidget(table_, 1, 0, 1, 8);
+  layout->addWidget(table_, 1, 0, 1, 9);
 
   connect(drive, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -80,6 +83,11 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
     proto::Command c;
     c.mutable_stop();
     Request(c, "stop");
+  });
+  connect(look, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_look();
+    Request(c, "look");
   });
   connect(take, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -120,6 +128,23 @@ int RoutinesPanel::RowFor(quint32 client_id, quint32 sequence, const QString& de
   return 0;
 }
 
+namespace {
+// What an arm routine reported, in a few words after the ack's own sentence.
+QString ArmResultSummary(const proto::ArmRoutineResult& r) {
+  QString text = QString(" (%1 s").arg(r.duration_s(), 0, 'f', 1);
+  if (r.routine() == "acquire") text += QString(", cache %1% full").arg(100.0 * r.cache_fill_fraction(), 0, 'f', 0);
+  if (r.routine() == "abrade") text += QString(", %1 N").arg(r.force_n(), 0, 'f', 1);
+  if (r.routine() == "trench") {
+    text += QString(", %1 cm deep, %2 cm3 in %3 passes")
+                .arg(100.0 * r.trench_depth_m(), 0, 'f', 1)
+                .arg(1e6 * r.trench_volume_m3(), 0, 'f', 0)
+                .arg(r.passes());
+  }
+  if (r.peak_microstrain() > 0) text += QString(", peak %1 microstrain").arg(r.peak_microstrain(), 0, 'f', 0);
+  return text + ")";
+}
+}  // namespace
+
 void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   const int row = RowFor(ack.client_id(), ack.sequence(), QString::fromStdString(ack.command_name()));
   auto* state = table_->item(row, kState);
@@ -128,8 +153,9 @@ void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   if (auto* bar = qobject_cast<QProgressBar*>(table_->cellWidget(row, kProgress))) {
     bar->setValue(static_cast<int>(ack.progress_pct()));
   }
-  if (!ack.message().empty() || ack.reason() != proto::REASON_NONE) {
+  if (!ack.message().empty() || ack.reason() != proto::REASON_NONE || ack.has_arm_result()) {
     QString text = QString::fromStdString(ack.message());
+    if (ack.has_arm_result()) text += ArmResultSummary(ack.arm_result());
     if (ack.reason() != proto::REASON_NONE) text += QString(" [%1]").arg(QString::fromStdString(proto::Reason_Name(ack.reason())));
     table_->item(row, kMessage)->setText(text);
   }

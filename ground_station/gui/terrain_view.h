@@ -6,6 +6,7 @@
 
 #include "common/geometry/pose2.h"
 #include "proto/imagery.pb.h"
+#include "proto/manipulation.pb.h"
 
 class QVTKOpenGLNativeWidget;
 class vtkActor;
@@ -14,8 +15,8 @@ class vtkRenderer;
 
 namespace rover::gui {
 
-// The 3D view: a VTK scene with the yard floor and the rover. Terrain meshes and the arm join
-// it as the rover starts sending them.
+// The 3D view: a VTK scene with the yard floor, the rover and its arm, the latest terrain mesh and
+// the world map, each as the rover sends it.
 class TerrainView : public QWidget {
   Q_OBJECT
 
@@ -29,6 +30,10 @@ class TerrainView : public QWidget {
   void SetTerrainMap(const proto::TerrainMapData& map);
   // The world map so far, as points coloured by height.
   void SetWorldMap(const proto::WorldMapData& map);
+  // MicroArm-I as its telemetry reports it: links through the frame origins, the active tool's
+  // point as a ball, drawn on the rover (it moves with SetRoverPose).
+  void SetArm(const proto::ArmTelemetry& arm);
+  std::size_t arm_links() const { return arm_links_; }
   std::size_t mesh_triangles() const { return mesh_triangles_; }
   std::size_t world_points() const { return world_points_; }
   vtkRenderer* renderer() const;
@@ -43,6 +48,9 @@ class TerrainView : public QWidget {
   vtkSmartPointer<vtkActor> rover_;
   vtkSmartPointer<vtkActor> mesh_;
   vtkSmartPointer<vtkActor> world_;
+  vtkSmartPointer<vtkActor> arm_;
+  vtkSmartPointer<vtkActor> tool_;
+  std::size_t arm_links_ = 0;
   std::size_t mesh_triangles_ = 0;
   std::size_t world_points_ = 0;
 };

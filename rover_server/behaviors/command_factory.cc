@@ -7,6 +7,7 @@
 
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/drive_behaviors.h"
+#include "rover_server/behaviors/look_behavior.h"
 
 namespace rover {
 namespace {
@@ -56,6 +57,8 @@ BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::Dri
     case proto::Command::kDeployInstrument:
     case proto::Command::kDigTrench:
       return MakeArmBehavior(command, arm);
+    case proto::Command::kLook:
+      return {std::make_unique<LookBehavior>(), proto::REASON_NONE, ""};
     case proto::Command::KIND_NOT_SET:
       return Reject(proto::REASON_UNKNOWN_COMMAND,
                     "command kind not recognized by this server (empty, or from a newer protocol)");

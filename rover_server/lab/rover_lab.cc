@@ -8,7 +8,11 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/lab/arm_command.h"
+#include "rover_server/lab/eval_stereo_command.h"
+#include "rover_server/lab/calibrate_command.h"
+#include "rover_server/lab/sky_command.h"
 #include "rover_server/lab/stereo_command.h"
+#include "rover_server/lab/sim_calibration_command.h"
 #include "rover_server/lab/sim_render_command.h"
 
 int main(int argc, char** argv) {
@@ -25,9 +29,15 @@ int main(int argc, char** argv) {
   check->add_option("--config", files, "more files, merged in order");
   check->add_flag("--json", json, "print the merged configuration as JSON");
   rover::AddSimRenderCommand(app);
+  rover::AddSimCalibrationCommands(*app.get_subcommand("sim"));
 
   rover::AddStereoCommand(app);
-  rover::AddArmCommands(app);
+  CLI::App* eval = app.add_subcommand("eval", "evaluations of the algorithms in the simulated yard");
+  eval->require_subcommand(1);
+  rover::AddEvalStereoCommand(*eval);
+  rover::AddArmCommands(app);  // ik, fk and eval arm
+  rover::AddCalibrateCommand(app);
+  rover::AddSkyCommand(app);
 
   try {
     app.parse(argc, argv);

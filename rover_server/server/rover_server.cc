@@ -15,7 +15,7 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 
 RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
-                         RoverHardware* hardware, RoverStateStore* state)
+                         RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception)
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
       acceptor_(strand_), telemetry_timer_(strand_) {
   auto arm = MakeArmServices(hardware_, state_, config_.manipulation());
@@ -26,10 +26,18 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   }
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
-      [this](const proto::CommandAck& ack) { BroadcastAck(ack); });
+      [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
   // The arm knows where it is only after homing (thesis 2.2.3): do it before any command runs.
   if (arm_ && arm_->controller->options().homing().at_startup()) {
     executor_->Submit(0, 0, MakeHomeArmBehavior(arm_.get()));
+  }
+}
+
+void RoverServer::PublishData(const proto::Envelope& envelope) {
+  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  for (auto& [id, session] : sessions_) {
+    if (session->welcomed()) session->SendLatest(static_cast<int>(envelope.body_case()), frame);
   }
 }
 

@@ -41,11 +41,8 @@ SyntheticPair MakePair() {
 }
 
 proto::TerrainMapOptions RectifiedOptions(std::uint32_t final_step) {
-  proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+  proto::TerrainMapOptions o = RectifiedPairOptions();
   o.set_final_step_px(final_step);
-  o.set_epipolar_band_rows(0);
-  o.set_max_row_offset_px(0);
-  o.set_epipolar_slack_cols(0);
   return o;
 }
 
@@ -94,6 +91,23 @@ TEST(TerrainMapperTest, EachLevelHalvesTheStepAndRefinesOnlyAroundPoints) {
   for (const TerrainPoint& pt : map->points) {
     EXPECT_TRUE(pt.step_px == 16 || pt.step_px == 8 || pt.step_px == 4 || pt.step_px == 2);
   }
+}
+
+TEST(TerrainMapperTest, PseudoCodeReachRefinesTwiceAsFarAsTheProse) {
+  // The prose's (step)^2 area holds the 8 neighbours at half the step; the pseudo-code's
+  // +- step holds 24, reaching points a whole coarse step away.
+  const SyntheticPair p = MakePair();
+  proto::TerrainMapOptions prose = RectifiedOptions(4);
+  proto::TerrainMapOptions pseudo = prose;
+  pseudo.set_refine_full_step_reach(true);
+  auto a = TerrainMapper::Create(prose)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(pseudo)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->levels.size(), b->levels.size());
+  EXPECT_EQ(a->levels[0].matched, b->levels[0].matched);
+  EXPECT_LE(b->levels[1].examined, 24 * b->levels[0].dangerous);
+  EXPECT_GT(b->levels[1].examined, a->levels[1].examined);
+  EXPECT_GT(b->points.size(), a->points.size());
 }
 
 TEST(TerrainMapperTest, DangerRuleStopsRefinementOfFarPoints) {

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "rover_server/ground_truth/sky_image_source.h"
+
 #include <spdlog/spdlog.h>
 
 #include "common/options/options_loader.h"
@@ -10,6 +12,7 @@ namespace rover::testing {
 
 proto::RoverConfig TestConfig() {
   proto::RoverConfig config = SimRover::DefaultConfig();
+  *config.mutable_perception() = DefaultPerceptionOptions();
   const Status loaded = LoadLayeredOptions(std::string(ROVER_SOURCE_DIR) + "/deploy/config", {}, &config);
   if (!loaded.ok()) throw std::runtime_error(loaded.message());
   config.mutable_server()->set_heartbeat_period_s(0.2);
@@ -18,6 +21,8 @@ proto::RoverConfig TestConfig() {
   config.mutable_server()->set_hello_timeout_s(2.0);
   config.mutable_sim()->set_world_file(TestWorldPath());
   config.mutable_sim()->set_ideal_drive(true);
+  // Looks cost a render each; the tests that want them ask (the `look` command works regardless).
+  config.mutable_perception()->set_look_after_motion(false);
   return config;
 }
 
@@ -29,7 +34,14 @@ LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t p
   if (!sim.ok()) throw std::runtime_error(sim.status().message());
   sim_ = std::move(sim).value();
   state_ = std::make_unique<RoverStateStore>(sim_->start_pose());
-  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get());
+  auto perception = PerceptionService::Create(config_.perception(), std::string(ROVER_SOURCE_DIR) + "/deploy");
+  if (!perception.ok()) throw std::runtime_error(perception.status().message());
+  perception_ = std::move(perception).value();
+  auto sky = MakeSkyImageSource(sim_->hardware().sky, config_.perception().sky_calibration_file(),
+                                std::string(ROVER_SOURCE_DIR) + "/deploy");
+  if (!sky.ok()) throw std::runtime_error(sky.status().message());
+  perception_->SetSkySource(*sky);
+  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get(), perception_.get());
   const Status listening = server_->Listen("127.0.0.1", port);
   if (!listening.ok()) throw std::runtime_error(listening.message());
   for (int i = 0; i < 2; ++i) threads_.emplace_back([this] { io_.run(); });

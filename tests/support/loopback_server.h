@@ -11,13 +11,14 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/server/rover_server.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/sim/sim_rover.h"
 
 namespace rover::testing {
 
 // The deploy/config defaults with quicker heartbeats (so link-loss tests finish in seconds), on
 // the flat test yard (tests/data/worlds) with the ideal drive: the rover starts at (0.5, 3.0),
-// facing east, and goes exactly where it is told.
+// facing east, and goes exactly where it is told. No look after each motion (see the .cc).
 proto::RoverConfig TestConfig();
 
 // The flat test yard's path.
@@ -39,6 +40,7 @@ class LoopbackServer {
  private:
   proto::RoverConfig config_;
   std::unique_ptr<SimRover> sim_;
+  std::unique_ptr<PerceptionService> perception_;
   std::unique_ptr<RoverStateStore> state_;
   boost::asio::io_context io_;
   std::unique_ptr<RoverServer> server_;
