@@ -16,3 +16,5 @@ rover_add_bench(NAME sim_physics_bench SOURCES sim_physics_bench.cc
                 LIBS rover_sim common_kinematics common_options)
 
 rover_add_bench(NAME sim_render_bench SOURCES sim_render_bench.cc LIBS rover_sim_cameras)
+
+rover_add_bench(NAME micro_arm_ik_bench SOURCES micro_arm_ik_bench.cc LIBS common_kinematics)

@@ -128,6 +128,23 @@ int RoutinesPanel::RowFor(quint32 client_id, quint32 sequence, const QString& de
   return 0;
 }
 
+namespace {
+// What an arm routine reported, in a few words after the ack's own sentence.
+QString ArmResultSummary(const proto::ArmRoutineResult& r) {
+  QString text = QString(" (%1 s").arg(r.duration_s(), 0, 'f', 1);
+  if (r.routine() == "acquire") text += QString(", cache %1% full").arg(100.0 * r.cache_fill_fraction(), 0, 'f', 0);
+  if (r.routine() == "abrade") text += QString(", %1 N").arg(r.force_n(), 0, 'f', 1);
+  if (r.routine() == "trench") {
+    text += QString(", %1 cm deep, %2 cm3 in %3 passes")
+                .arg(100.0 * r.trench_depth_m(), 0, 'f', 1)
+                .arg(1e6 * r.trench_volume_m3(), 0, 'f', 0)
+                .arg(r.passes());
+  }
+  if (r.peak_microstrain() > 0) text += QString(", peak %1 microstrain").arg(r.peak_microstrain(), 0, 'f', 0);
+  return text + ")";
+}
+}  // namespace
+
 void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   const int row = RowFor(ack.client_id(), ack.sequence(), QString::fromStdString(ack.command_name()));
   auto* state = table_->item(row, kState);
@@ -136,8 +153,9 @@ void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   if (auto* bar = qobject_cast<QProgressBar*>(table_->cellWidget(row, kProgress))) {
     bar->setValue(static_cast<int>(ack.progress_pct()));
   }
-  if (!ack.message().empty() || ack.reason() != proto::REASON_NONE) {
+  if (!ack.message().empty() || ack.reason() != proto::REASON_NONE || ack.has_arm_result()) {
     QString text = QString::fromStdString(ack.message());
+    if (ack.has_arm_result()) text += ArmResultSummary(ack.arm_result());
     if (ack.reason() != proto::REASON_NONE) text += QString(" [%1]").arg(QString::fromStdString(proto::Reason_Name(ack.reason())));
     table_->item(row, kMessage)->setText(text);
   }

@@ -18,6 +18,8 @@
 #include <vtkPolyDataMapper.h>
 #include <vtkProperty.h>
 #include <vtkRenderer.h>
+#include <vtkSphereSource.h>
+#include <vtkTubeFilter.h>
 
 namespace rover::gui {
 
@@ -59,6 +61,14 @@ TerrainView::TerrainView(QWidget* parent) : QWidget(parent) {
   world_->GetProperty()->SetPointSize(2);
   world_->VisibilityOff();
   renderer_->AddActor(world_);
+  arm_ = vtkSmartPointer<vtkActor>::New();
+  arm_->GetProperty()->SetColor(0.95, 0.75, 0.2);
+  arm_->VisibilityOff();
+  renderer_->AddActor(arm_);
+  tool_ = vtkSmartPointer<vtkActor>::New();
+  tool_->GetProperty()->SetColor(0.9, 0.25, 0.2);
+  tool_->VisibilityOff();
+  renderer_->AddActor(tool_);
   SetYardSize(6.0, 6.0);
 }
 
@@ -126,6 +136,45 @@ void TerrainView::SetWorldMap(const proto::WorldMapData& map) {
   Render();
 }
 
+void TerrainView::SetArm(const proto::ArmTelemetry& arm) {
+  // Rover-frame geometry; the actors share the rover body's placement.
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  for (const proto::Point3& p : arm.frames_rover_m()) {
+    if (!std::isfinite(p.x_m()) || !std::isfinite(p.y_m()) || !std::isfinite(p.z_m())) continue;
+    points->InsertNextPoint(p.x_m(), p.y_m(), p.z_m());
+  }
+  const vtkIdType n = points->GetNumberOfPoints();
+  arm_links_ = n > 1 ? static_cast<std::size_t>(n - 1) : 0;
+  if (arm_links_ > 0) {
+    auto line = vtkSmartPointer<vtkCellArray>::New();
+    line->InsertNextCell(n);
+    for (vtkIdType i = 0; i < n; ++i) line->InsertCellPoint(i);
+    auto data = vtkSmartPointer<vtkPolyData>::New();
+    data->SetPoints(points);
+    data->SetLines(line);
+    vtkNew<vtkTubeFilter> tube;
+    tube->SetInputData(data);
+    tube->SetRadius(0.008);
+    tube->SetNumberOfSides(8);
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputConnection(tube->GetOutputPort());
+    arm_->SetMapper(mapper);
+  }
+  arm_->SetVisibility(arm_links_ > 0);
+  const proto::Point3& t = arm.tool_rover_m();
+  const bool tool_known = arm.has_tool_rover_m() && std::isfinite(t.x_m()) && std::isfinite(t.y_m()) && std::isfinite(t.z_m());
+  if (tool_known) {
+    vtkNew<vtkSphereSource> ball;
+    ball->SetCenter(t.x_m(), t.y_m(), t.z_m());
+    ball->SetRadius(0.015);
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputConnection(ball->GetOutputPort());
+    tool_->SetMapper(mapper);
+  }
+  tool_->SetVisibility(tool_known && arm_links_ > 0);
+  Render();
+}
+
 TerrainView::~TerrainView() = default;
 
 vtkRenderer* TerrainView::renderer() const { return renderer_; }
@@ -150,6 +199,10 @@ void TerrainView::SetYardSize(double size_x_m, double size_y_m) {
 void TerrainView::SetRoverPose(const Pose2& pose) {
   rover_->SetPosition(pose.x_m, pose.y_m, 0);
   rover_->SetOrientation(0, 0, RadToDeg(pose.yaw_rad));
+  for (vtkActor* on_rover : {arm_.Get(), tool_.Get()}) {
+    on_rover->SetPosition(pose.x_m, pose.y_m, 0);
+    on_rover->SetOrientation(0, 0, RadToDeg(pose.yaw_rad));
+  }
   Render();
 }
 

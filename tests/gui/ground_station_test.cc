@@ -94,6 +94,8 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   ASSERT_TRUE(ProcessUntil([&] { return window.stereo_view()->has_images(); }, 10.0));
   ASSERT_TRUE(ProcessUntil([&] { return window.terrain_view()->world_points() > 0; }, 10.0));
   ASSERT_TRUE(ProcessUntil([&] { return window.sky_view()->has_image(); }, 10.0));
+  // The arm's telemetry draws MicroArm-I on the rover: base, shoulder, elbow, wrist, tool.
+  ASSERT_TRUE(ProcessUntil([&] { return window.terrain_view()->arm_links() >= 3; }, 5.0));
   Pump(0.5);
   const std::string main_shot = Screenshot(window, "ground_station.png");
   EXPECT_TRUE(std::filesystem::file_size(main_shot) > 10000u);
