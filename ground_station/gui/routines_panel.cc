@@ -50,6 +50,8 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   auto* take = new QPushButton("Take authority");
   auto* look = new QPushButton("Look");
   look->setToolTip("Take a stereo pair and build its terrain map");
+  auto* home_arm = new QPushButton("Home arm");
+  home_arm->setToolTip("Home MicroArm-I on its IR sensors and stow it");
 
   layout->addWidget(new QLabel("Drive"), 0, 0);
   layout->addWidget(distance_m_, 0, 1);
@@ -58,8 +60,9 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   layout->addWidget(angle_deg_, 0, 4);
   layout->addWidget(rotate, 0, 5);
   layout->addWidget(look, 0, 6);
-  layout->addWidget(take, 0, 7);
-  layout->addWidget(stop, 0, 8);
+  layout->addWidget(home_arm, 0, 7);
+  layout->addWidget(take, 0, 8);
+  layout->addWidget(stop, 0, 9);
 
   table_ = new QTableWidget(0, kColumns);
   table_->setHorizontalHeaderLabels({"client #seq", "command", "state", "progress", "message"});
@@ -67,7 +70,7 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->setSelectionMode(QAbstractItemView::NoSelection);
-  layout->addWidget(table_, 1, 0, 1, 9);
+  layout->addWidget(table_, 1, 0, 1, 10);
 
   connect(drive, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -88,6 +91,11 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
     proto::Command c;
     c.mutable_look();
     Request(c, "look");
+  });
+  connect(home_arm, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_home_arm();
+    Request(c, "home arm");
   });
   connect(take, &QPushButton::clicked, this, [this] {
     proto::Command c;
