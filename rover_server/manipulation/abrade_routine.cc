@@ -2,6 +2,7 @@
 // measured through the links' strain gauges (2.2.2).
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "rover_server/manipulation/routine_common.h"
 #include "rover_server/manipulation/routines.h"
@@ -77,7 +78,11 @@ RoutineOutcome AbradeSample(ArmController& arm, const RoutineTarget& target, con
     if (sighting.ok()) c.head<2>() = sighting->centre.head<2>();
     const Eigen::Vector3d top(c.x(), c.y(), z_located + o.approach_height_m());
     const Eigen::Vector3d bottom(c.x(), c.y(), z_located - o.max_below_m());
-    StatusOr<Eigen::Vector3d> pointing = arm.DownwardPointing(kAbrader, {top, bottom}, 0.0);
+    // The whole descent, not only its ends: near the wrist's stops theta4 can leave its range
+    // between two reachable ends, and the straight-line move would fail halfway down.
+    std::vector<Eigen::Vector3d> descent;
+    for (int k = 0; k <= 8; ++k) descent.push_back(top + (bottom - top) * (k / 8.0));
+    StatusOr<Eigen::Vector3d> pointing = arm.DownwardPointing(kAbrader, descent, 0.0);
     if (!pointing.ok()) return fail(ArmStatus::Error(ArmErrorKind::kUnreachable, pointing.status().message()));
     const Eigen::Vector3d n = *pointing;
     StatusOr<MicroArmJoints> start = arm.Solve(kAbrader, top, n, 0.0);

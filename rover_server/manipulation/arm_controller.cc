@@ -16,6 +16,8 @@ std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
   return text;
 }
 
+}  // namespace
+
 proto::Point3 ToPoint(const Eigen::Vector3d& p) {
   proto::Point3 out;
   out.set_x_m(p.x());
@@ -23,8 +25,6 @@ proto::Point3 ToPoint(const Eigen::Vector3d& p) {
   out.set_z_m(p.z());
   return out;
 }
-
-}  // namespace
 
 ArmController::ArmController(const ArmDevices& devices, const proto::ManipulationOptions& options)
     : devices_(devices),

@@ -66,6 +66,9 @@ struct RoutineControl {
   }
 };
 
+// A rover-frame point as the wire carries it (telemetry, results).
+proto::Point3 ToPoint(const Eigen::Vector3d& p);
+
 // MicroArm-I as the autonomy drives it: homing on the IR sensors (thesis 2.2.3), joint angles
 // from encoders less the homing offsets, the hand-eye transform that puts the arm's base in the
 // rover frame the stereo cameras measure in, inverse kinematics with the joint limits, moves that

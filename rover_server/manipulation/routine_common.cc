@@ -17,13 +17,6 @@ std::string Format(const char* format, double a, double b, double c, double d) {
   return text;
 }
 
-proto::Point3 ToPoint(const Eigen::Vector3d& p) {
-  proto::Point3 out;
-  out.set_x_m(p.x());
-  out.set_y_m(p.y());
-  out.set_z_m(p.z());
-  return out;
-}
 
 ArmStatus CheckPoint(const ArmController& arm, const Eigen::Vector3d& p, const char* what) {
   if (!p.allFinite()) return ArmStatus::Error(ArmErrorKind::kRefused, std::string(what) + " is not a finite point");

@@ -61,7 +61,6 @@ StatusOr<RockSighting> CentreOnRock(ArmController& arm, const Eigen::Vector3d& g
                                     int passes, const RoutineControl& control);
 
 std::string Format(const char* format, double a = 0, double b = 0, double c = 0, double d = 0);
-proto::Point3 ToPoint(const Eigen::Vector3d& p);
 inline const Eigen::Vector3d kDown(0.0, 0.0, -1.0);
 
 }  // namespace rover::routine_internal

@@ -8,6 +8,8 @@
 #include <string>
 #include <thread>
 
+#include "common/kinematics/micro_arm_ik.h"
+
 namespace rover {
 namespace {
 
@@ -42,18 +44,6 @@ double DistanceToSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a, con
   const Eigen::Vector3d ab = b - a;
   const double t = std::clamp((p - a).dot(ab) / std::max(ab.squaredNorm(), 1e-18), 0.0, 1.0);
   return (a + t * ab - p).norm();
-}
-
-const char* ToolName(ArmTool tool) {
-  switch (tool) {
-    case ArmTool::kGripperScoop:
-      return "scoop";
-    case ArmTool::kAbrader:
-      return "abrader";
-    case ArmTool::kMicroCamera:
-      return "micro-camera";
-  }
-  return "tool";
 }
 
 // Smooth value noise in [0, 1): a hashed lattice, bilinearly blended.
@@ -480,7 +470,7 @@ SimArm::Contact SimArm::Evaluate(const JointAngles& q, const JointAngles& q_next
     const Eigen::Vector3d disp = p_next - p_now;
     const Eigen::Vector3d dir = disp.norm() > 1e-12 ? Eigen::Vector3d(disp.normalized())
                                                     : Eigen::Vector3d(-Eigen::Vector3d::UnitZ());
-    const std::string name = probe.is_wrist ? std::string("wrist") : ToolName(probe.tool);
+    const std::string name = probe.is_wrist ? std::string("wrist") : ArmToolName(probe.tool);
     // A rigid contact: the motors push until one stalls, the load along -dir on the probe.
     auto stall_against = [&](const std::string& what) {
       const Eigen::Vector3d unit_arm0 = R_arm0_world * (-dir);
