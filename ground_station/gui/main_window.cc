@@ -80,6 +80,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
   connect(link_, &LinkBridge::ackReceived, micro_camera_view_, &MicroCameraView::OnAck);
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
+  connect(stereo_view_, &StereoView::leftImageClicked, routines_, &RoutinesPanel::DesignateAt);
   connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
   connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);
   connect(link_, &LinkBridge::worldMapReceived, terrain_view_, &TerrainView::SetWorldMap);

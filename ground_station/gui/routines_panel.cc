@@ -3,6 +3,7 @@
 #include <QDoubleSpinBox>
 #include <QGridLayout>
 #include <QHeaderView>
+#include <QHBoxLayout>
 #include <QLabel>
 #include <QProgressBar>
 #include <QPushButton>
@@ -70,7 +71,39 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->setSelectionMode(QAbstractItemView::NoSelection);
-  layout->addWidget(table_, 1, 0, 1, 10);
+  layout->addWidget(table_, 2, 0, 1, 10);
+
+  // MicroArm-I on the designated sample (click it in the left stereo image).
+  sample_label_ = new QLabel("no sample: click one in the left stereo image");
+  layout->addWidget(sample_label_, 1, 0, 1, 3);
+  sample_buttons_ = new QWidget;
+  auto* arm_row = new QHBoxLayout(sample_buttons_);
+  arm_row->setContentsMargins(0, 0, 0, 0);
+  struct ArmButton {
+    const char* text;
+    const char* tip;
+    proto::ArmTarget* (*target)(proto::Command&);
+  };
+  const ArmButton arm_buttons[] = {
+      {"Acquire", "scoop the sample and put it in the cache", [](proto::Command& c) { return c.mutable_acquire_sample()->mutable_target(); }},
+      {"Image", "micro-camera close-up (shown in the Micro-camera tab)", [](proto::Command& c) { return c.mutable_image_sample()->mutable_target(); }},
+      {"Abrade", "hold the rotary abrader on the rock in its force band", [](proto::Command& c) { return c.mutable_abrade_sample()->mutable_target(); }},
+      {"Deploy", "drive over the sample and lower the instrument tray on it", [](proto::Command& c) { return c.mutable_deploy_instrument()->mutable_target(); }},
+  };
+  for (const ArmButton& b : arm_buttons) {
+    auto* button = new QPushButton(b.text);
+    button->setToolTip(b.tip);
+    arm_row->addWidget(button);
+    connect(button, &QPushButton::clicked, this, [this, b] {
+      if (selected_sample_ == 0) return;
+      proto::Command c;
+      b.target(c)->set_sample_id(selected_sample_);
+      Request(c, QString("%1 sample %2").arg(QString(b.text).toLower()).arg(selected_sample_));
+    });
+  }
+  arm_row->addStretch(1);
+  sample_buttons_->setEnabled(false);
+  layout->addWidget(sample_buttons_, 1, 3, 1, 7);
 
   connect(drive, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -106,6 +139,15 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
 }
 
 int RoutinesPanel::row_count() const { return table_->rowCount(); }
+
+quint32 RoutinesPanel::DesignateAt(quint64 frame_id, double u_px, double v_px) {
+  proto::Command c;
+  proto::StereoClick* click = c.mutable_designate_sample()->mutable_left_click();
+  click->set_frame_id(frame_id);
+  click->set_u_px(u_px);
+  click->set_v_px(v_px);
+  return Request(c, QString("designate at (%1, %2) in frame %3").arg(u_px, 0, 'f', 0).arg(v_px, 0, 'f', 0).arg(frame_id));
+}
 
 quint32 RoutinesPanel::Request(const proto::Command& command, const QString& description) {
   QString error;
@@ -155,6 +197,17 @@ QString ArmResultSummary(const proto::ArmRoutineResult& r) {
 
 void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   const int row = RowFor(ack.client_id(), ack.sequence(), QString::fromStdString(ack.command_name()));
+  if (ack.state() == proto::ACK_COMPLETED && ack.has_arm_result() && ack.arm_result().routine() == "designate_sample" &&
+      ack.arm_result().sample_id() != 0) {
+    selected_sample_ = ack.arm_result().sample_id();
+    const auto& p = ack.arm_result().target_rover_m();
+    sample_label_->setText(QString("sample %1 at (%2, %3, %4) m")
+                               .arg(selected_sample_)
+                               .arg(p.x_m(), 0, 'f', 3)
+                               .arg(p.y_m(), 0, 'f', 3)
+                               .arg(p.z_m(), 0, 'f', 3));
+    sample_buttons_->setEnabled(true);
+  }
   auto* state = table_->item(row, kState);
   state->setText(StateName(ack.state()));
   state->setBackground(StateColor(ack.state()));

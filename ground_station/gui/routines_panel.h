@@ -27,8 +27,13 @@ class RoutinesPanel : public QWidget {
   int row_count() const;
   // The state text shown for this client's command `sequence`, e.g. "COMPLETED"; for tests.
   QString StateOf(quint32 sequence) const;
+  // The sample the arm routine buttons work on: the last one designated (0: none yet).
+  quint32 selected_sample() const { return selected_sample_; }
 
  public slots:
+  // Asks the rover to designate a sample at a pixel of the left image of stereo frame `frame_id`.
+  quint32 DesignateAt(quint64 frame_id, double u_px, double v_px);
+
   void OnAck(const rover::proto::CommandAck& ack);
 
  signals:
@@ -41,6 +46,9 @@ class RoutinesPanel : public QWidget {
   QDoubleSpinBox* distance_m_;
   QDoubleSpinBox* angle_deg_;
   QTableWidget* table_;
+  QLabel* sample_label_;
+  QWidget* sample_buttons_;
+  quint32 selected_sample_ = 0;
   std::map<std::pair<quint32, quint32>, int> rows_;  // (client, sequence) -> row
 };
 

@@ -1,8 +1,11 @@
 #include "ground_station/gui/stereo_view.h"
 
+#include <algorithm>
+
 #include <QCheckBox>
 #include <QHBoxLayout>
 #include <QLabel>
+#include <QMouseEvent>
 #include <QPainter>
 #include <QPixmap>
 #include <QVBoxLayout>
@@ -33,7 +36,9 @@ StereoView::StereoView(QWidget* parent) : QWidget(parent) {
     (*label)->setStyleSheet("QLabel { background: #202020; color: #909090; }");
     images->addWidget(*label, 1);
   }
-  left_->setToolTip("left navigation camera");
+  left_->setToolTip("left navigation camera: click on a sample to designate it");
+  left_->installEventFilter(this);
+  left_->setCursor(Qt::CrossCursor);
   right_->setToolTip("right navigation camera");
   layout->addLayout(images, 1);
   auto* bar = new QHBoxLayout;
@@ -85,6 +90,51 @@ QImage StereoView::Overlaid(const QImage& base, bool left) const {
 void StereoView::resizeEvent(QResizeEvent* event) {
   QWidget::resizeEvent(event);
   Rescale();
+}
+
+QWidget* StereoView::left_label() const { return left_; }
+
+namespace {
+// The pixmap is the image scaled to fit the label, aspect kept, centred.
+struct Fit {
+  double scale = 0.0, x0 = 0.0, y0 = 0.0;
+};
+Fit FitOf(const QSize& image, const QSize& label) {
+  Fit f;
+  if (image.isEmpty() || label.isEmpty()) return f;
+  f.scale = std::min(static_cast<double>(label.width()) / image.width(), static_cast<double>(label.height()) / image.height());
+  f.x0 = 0.5 * (label.width() - f.scale * image.width());
+  f.y0 = 0.5 * (label.height() - f.scale * image.height());
+  return f;
+}
+}  // namespace
+
+std::optional<QPointF> StereoView::LeftImageToLabel(double u, double v) const {
+  const Fit f = FitOf(left_image_.size(), left_->size());
+  if (!has_images_ || f.scale <= 0.0 || u < 0 || v < 0 || u >= left_image_.width() || v >= left_image_.height()) return std::nullopt;
+  // Pixel centres: pixel u spans [u, u + 1) in image coordinates.
+  return QPointF(f.x0 + (u + 0.5) * f.scale, f.y0 + (v + 0.5) * f.scale);
+}
+
+std::optional<QPointF> StereoView::LeftLabelToImage(const QPointF& at) const {
+  const Fit f = FitOf(left_image_.size(), left_->size());
+  if (!has_images_ || f.scale <= 0.0) return std::nullopt;
+  const double u = (at.x() - f.x0) / f.scale - 0.5, v = (at.y() - f.y0) / f.scale - 0.5;
+  if (u < -0.5 || v < -0.5 || u > left_image_.width() - 0.5 || v > left_image_.height() - 0.5) return std::nullopt;
+  return QPointF(u, v);
+}
+
+bool StereoView::eventFilter(QObject* watched, QEvent* event) {
+  if (watched == left_ && event->type() == QEvent::MouseButtonRelease) {
+    const auto* mouse = static_cast<QMouseEvent*>(event);
+    if (mouse->button() == Qt::LeftButton) {
+      if (const std::optional<QPointF> uv = LeftLabelToImage(mouse->localPos())) {
+        emit leftImageClicked(frame_id_, uv->x(), uv->y());
+        return true;
+      }
+    }
+  }
+  return QWidget::eventFilter(watched, event);
 }
 
 void StereoView::Rescale() {

@@ -1,5 +1,7 @@
 #pragma once
 
+#include <optional>
+
 #include <QImage>
 #include <QWidget>
 
@@ -12,7 +14,8 @@ namespace rover::gui {
 
 // The left and right navigation camera images side by side; empty until the rover sends some.
 // The terrain map of the same frame can be overlaid: interesting points (grey), matched
-// points coloured by the level that found them, and their matches in the right image.
+// points coloured by the level that found them, and their matches in the right image. A click on
+// the left image designates a sample there (thesis 2.4: scientists pick samples in the images).
 class StereoView : public QWidget {
   Q_OBJECT
 
@@ -23,9 +26,18 @@ class StereoView : public QWidget {
   void SetTerrainMap(const proto::TerrainMapData& map);
   bool has_images() const { return has_images_; }
   quint64 frame_id() const { return frame_id_; }
+  // Where image pixel (u, v) of the left image is drawn, in the left label's coordinates, and back;
+  // nothing when no image is shown or the point is outside it.
+  std::optional<QPointF> LeftImageToLabel(double u, double v) const;
+  std::optional<QPointF> LeftLabelToImage(const QPointF& at) const;
+  QWidget* left_label() const;
+
+ signals:
+  void leftImageClicked(quint64 frame_id, double u_px, double v_px);
 
  protected:
   void resizeEvent(QResizeEvent* event) override;
+  bool eventFilter(QObject* watched, QEvent* event) override;
 
  private:
   void Rescale();

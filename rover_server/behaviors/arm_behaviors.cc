@@ -2,8 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
+#include <utility>
 
 #include "rover_server/behaviors/command_factory.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/manipulation/manipulation_options.h"
 
 namespace rover {
@@ -111,11 +114,23 @@ class HomeArmBehavior : public Behavior {
 class DesignateSampleBehavior : public Behavior {
  public:
   DesignateSampleBehavior(ArmServices* arm, Eigen::Vector3d p, double size) : arm_(arm), p_(p), size_(size) {}
+  DesignateSampleBehavior(ArmServices* arm, proto::StereoClick click, double size)
+      : arm_(arm), click_(std::move(click)), size_(size) {}
   std::string Name() const override { return "designate_sample"; }
   Outcome Run(BehaviorContext& context) override {
     const Pose2 pose = context.state ? context.state->Snapshot().T_world_rover : Pose2{};
+    std::string how = "given";
+    if (click_) {
+      if (!context.perception) return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "this rover has no calibrated cameras to locate a click with");
+      StatusOr<PerceptionService::ClickFix> fix = context.perception->LocateClick(click_->frame_id(), click_->u_px(), click_->v_px(), pose);
+      if (!fix.ok()) return Outcome::Failed(proto::REASON_NOT_ACHIEVED, "cannot locate the clicked pixel: " + fix.status().message());
+      p_ = fix->p_rover_m;
+      how = Fmt("clicked at (%.0f, %.0f) in frame ", click_->u_px(), click_->v_px()) + std::to_string(click_->frame_id()) +
+            Fmt(", matched with score %.2f, range sigma %.1f mm", fix->pixel.score, 1000.0 * fix->pixel.range_sigma_m);
+    }
     const std::uint32_t id = arm_->catalog.Add(p_, size_, pose);
-    Outcome out = Outcome::Completed(Fmt("sample %.0f at (%.3f, %.3f, %.3f) m in the rover frame", id, p_.x(), p_.y(), p_.z()));
+    Outcome out = Outcome::Completed(Fmt("sample %.0f at (%.3f, %.3f, %.3f) m in the rover frame", id, p_.x(), p_.y(), p_.z()) +
+                                     " (" + how + ")");
     out.arm_result.set_routine("designate_sample");
     out.arm_result.set_sample_id(id);
     out.arm_result.mutable_target_rover_m()->set_x_m(p_.x());
@@ -127,7 +142,8 @@ class DesignateSampleBehavior : public Behavior {
 
  private:
   ArmServices* arm_;
-  Eigen::Vector3d p_;
+  Eigen::Vector3d p_ = Eigen::Vector3d::Zero();
+  std::optional<proto::StereoClick> click_;
   double size_;
 };
 
@@ -274,6 +290,17 @@ BehaviorOrRejection MakeArmBehavior(const proto::Command& command, ArmServices* 
       return {MakeHomeArmBehavior(arm), proto::REASON_NONE, ""};
     case proto::Command::kDesignateSample: {
       const auto& d = command.designate_sample();
+      if (!std::isfinite(d.size_m()) || d.size_m() < 0.0 || d.size_m() > 0.5) {
+        return Reject(proto::REASON_OUT_OF_RANGE, "the sample's size must be in [0, 0.5] m (0: unknown)");
+      }
+      if (d.has_left_click()) {
+        const auto& c = d.left_click();
+        if (!std::isfinite(c.u_px()) || !std::isfinite(c.v_px()) || c.u_px() < 0.0 || c.v_px() < 0.0 || c.u_px() > 1e5 ||
+            c.v_px() > 1e5) {
+          return Reject(proto::REASON_OUT_OF_RANGE, "the clicked pixel must be finite and non-negative");
+        }
+        return {std::make_unique<DesignateSampleBehavior>(arm, c, d.size_m()), proto::REASON_NONE, ""};
+      }
       const Eigen::Vector3d p(d.point_rover_m().x_m(), d.point_rover_m().y_m(), d.point_rover_m().z_m());
       if (!p.allFinite() || p.norm() > 10.0) return Reject(proto::REASON_OUT_OF_RANGE, "the sample's point must be finite and within 10 m");
       if (!std::isfinite(d.size_m()) || d.size_m() < 0.0 || d.size_m() > 0.5) {

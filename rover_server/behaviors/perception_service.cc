@@ -96,6 +96,13 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
 
   LookResult result;
   result.frame_id = next_frame_id_++;
+  {
+    std::lock_guard<std::mutex> lock(latest_mutex_);
+    latest_.id = result.frame_id;
+    latest_.left = frame->left.clone();
+    latest_.right = frame->right.clone();
+    latest_.pose = state.T_world_rover;
+  }
   result.map = std::move(map).value();
   proto::TerrainMapData& data = result.data;
   data.set_frame_id(result.frame_id);
@@ -174,6 +181,29 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     }
   }
   return result;
+}
+
+StatusOr<PerceptionService::ClickFix> PerceptionService::LocateClick(std::uint64_t frame_id, double u_px, double v_px,
+                                                                      const Pose2& rover_now) const {
+  std::lock_guard<std::mutex> lock(latest_mutex_);
+  if (latest_.id == 0) return Status::Error("no stereo frame yet: look first");
+  if (frame_id != latest_.id) {
+    return Status::Error("frame " + std::to_string(frame_id) + " is not the latest stereo frame (" +
+                         std::to_string(latest_.id) + "): designate on the newest images");
+  }
+  const double moved_m = std::hypot(rover_now.x_m - latest_.pose.x_m, rover_now.y_m - latest_.pose.y_m);
+  const double turned_rad = std::abs(std::remainder(rover_now.yaw_rad - latest_.pose.yaw_rad, 2.0 * kPi));
+  if (moved_m > 0.01 || turned_rad > DegToRad(0.5)) {
+    return Status::Error("the rover has moved since frame " + std::to_string(frame_id) + " was taken: look again");
+  }
+  if (!std::isfinite(u_px) || !std::isfinite(v_px)) return Status::Error("the clicked pixel is not a number");
+  StatusOr<PixelFix> pixel = LocateClickedPixel(latest_.left, latest_.right, geometry_, static_cast<int>(std::lround(u_px)),
+                                                static_cast<int>(std::lround(v_px)));
+  if (!pixel.ok()) return pixel.status();
+  ClickFix fix;
+  fix.pixel = *pixel;
+  fix.p_rover_m = rig_.T_rover_leftcam * pixel->p_left_m.cast<double>();
+  return fix;
 }
 
 }  // namespace rover

@@ -15,6 +15,7 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/perception/calibrated_geometry.h"
+#include "rover_server/perception/pixel_locator.h"
 #include "rover_server/perception/terrain_mapper.h"
 #include "rover_server/perception/world_map.h"
 
@@ -45,6 +46,16 @@ class PerceptionService {
   // camera, a dropout, a calibration for another image size).
   StatusOr<LookResult> Look(RoverHardware& hardware, const RoverStateSnapshot& state, PublisherInterface* publisher);
 
+  // A point the operator clicked in the left image of frame `frame_id` (the console's sample
+  // designation), found in the right image and triangulated into the rover frame at that frame's
+  // capture. Only the latest frame is kept: an older id, or a rover that has moved since the
+  // capture (the point would be in the wrong place), is an error with the reason.
+  struct ClickFix {
+    PixelFix pixel;
+    Eigen::Vector3d p_rover_m = Eigen::Vector3d::Zero();
+  };
+  StatusOr<ClickFix> LocateClick(std::uint64_t frame_id, double u_px, double v_px, const Pose2& rover_now) const;
+
   // What publishes the sky camera's view with each look (the ground-truth tooling, outside the
   // autonomy: the composition root wires it). Returns nothing when there is no view to send.
   using SkySource = std::function<std::optional<proto::SkyImage>(double rover_time_s)>;
@@ -64,6 +75,14 @@ class PerceptionService {
   mutable std::mutex world_mutex_;
   WorldMap world_;
   std::uint64_t next_frame_id_ = 1;
+  // The latest pair, for designations by click.
+  struct LatestFrame {
+    std::uint64_t id = 0;
+    cv::Mat left, right;
+    Pose2 pose;  // the estimate at capture
+  };
+  mutable std::mutex latest_mutex_;
+  LatestFrame latest_;
   SkySource sky_source_;
 };
 

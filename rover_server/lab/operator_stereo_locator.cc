@@ -13,18 +13,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "rover_server/perception/calibrated_geometry.h"
-#include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/pixel_locator.h"
 #include "rover_server/sim/calibration_targets.h"
 #include "rover_server/sim/stereo_renderer.h"
 
 namespace rover {
 namespace {
-
-std::string Fmt(const char* format, double a) {
-  char text[160];
-  std::snprintf(text, sizeof(text), format, a);
-  return text;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Stereo calibration on rendered chessboards (thesis 4.2).
@@ -139,53 +133,15 @@ StatusOr<OperatorStereoLocator::Fix> OperatorStereoLocator::Locate(const StereoR
   const Eigen::Vector2d click = true_rig_.left.Project(p_cam);
   if (!true_rig_.left.InImage(click)) return Status::Error("the sample is outside the left image");
   const int u = static_cast<int>(std::lround(click.x())), v = static_cast<int>(std::lround(click.y()));
+  // What the console's click does on the rover (PerceptionService::LocateClick).
   const CalibratedGeometry geometry(calibrated_, 0.15, 4.0);
-  const int band_rows = static_cast<int>(std::ceil(geometry.MaxCurveDeviationPx())) + 2;
-  // A small window first (a pebble is a few pixels across and the ground behind it shifts
-  // between the cameras), larger ones when it does not match back: the match must find the
-  // clicked pixel again searching from the right image (the left-right check of 3.1.4's
-  // correlator), which is what catches a window locked on the ground instead of the rock.
-  NccMatch m;
-  std::string why = "no match in the right image";
-  bool matched = false;
-  for (int window : {7, 9, 11}) {
-    const NccMatcher matcher(render.left.image, render.right.image, window);
-    if (!matcher.Inside(u, v)) continue;
-    SearchBand band;
-    band.line = geometry.RightLineFor(u, v);
-    geometry.RightColumnRange(u, v, 0.0, 0.0, &band.u_min, &band.u_max);
-    band.band_rows = band_rows;
-    band.slack_cols = 2;
-    band.max_row_offset = 60;
-    m = matcher.Match(NccMatcher::kLeft, u, v, band, true);
-    if (!m.found) continue;
-    // Below the thesis's 0.8 (3.1.4): a designated point is one match the operator vouches for.
-    if (m.score < 0.6) {
-      why = Fmt("the best right-image match scores only %.2f", m.score);
-      continue;
-    }
-    SearchBand back;
-    back.line = geometry.LeftLineFor(m.u, m.v);
-    back.u_min = 0;
-    back.u_max = render.left.image.cols - 1;
-    back.band_rows = band_rows;
-    back.slack_cols = 2;
-    back.max_row_offset = 60;
-    const NccMatch reverse = matcher.Match(NccMatcher::kRight, m.u, m.v, back, false);
-    if (reverse.found && std::abs(reverse.u - u) <= 1 && std::abs(reverse.v - v) <= 1) {
-      matched = true;
-      break;
-    }
-    why = "the match does not find the clicked pixel again (left-right check)";
-  }
-  if (!matched) return Status::Error(why);
+  StatusOr<PixelFix> located = LocateClickedPixel(render.left.image, render.right.image, geometry, u, v);
+  if (!located.ok()) return located.status();
   Fix fix;
-  fix.left_px = {u, v};
-  fix.right_px = {m.u_sub, m.v_sub};
-  fix.score = m.score;
-  StatusOr<Eigen::Vector3d> p = Triangulate(fix.left_px, fix.right_px);
-  if (!p.ok()) return p.status();
-  fix.p_rover_m = *p;
+  fix.left_px = located->left_px;
+  fix.right_px = located->right_px;
+  fix.score = located->score;
+  fix.p_rover_m = calibrated_.T_rover_leftcam * located->p_left_m.cast<double>();
   return fix;
 }
 

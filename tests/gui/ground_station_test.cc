@@ -2,7 +2,10 @@
 // click, runs a command to completion, survives the server going away and reconnects by itself.
 // Saves screenshots for people to look at.
 #include <chrono>
+#include <algorithm>
 #include <filesystem>
+#include <numeric>
+#include <vector>
 #include <thread>
 
 #include <QApplication>
@@ -71,6 +74,9 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   const std::uint16_t port = server->port();
   MainWindow window("127.0.0.1", port);
   window.show();
+  proto::TerrainMapData latest_map;
+  QObject::connect(window.link(), &gui::LinkBridge::terrainMapReceived,
+                   [&](const proto::TerrainMapData& m) { latest_map = m; });
 
   ASSERT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
   ASSERT_TRUE(ProcessUntil([&] { return window.map_view()->track_length() > 0; }, 5.0));
@@ -94,6 +100,29 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   ASSERT_TRUE(ProcessUntil([&] { return window.stereo_view()->has_images(); }, 10.0));
   ASSERT_TRUE(ProcessUntil([&] { return window.terrain_view()->world_points() > 0; }, 10.0));
   ASSERT_TRUE(ProcessUntil([&] { return window.sky_view()->has_image(); }, 10.0));
+  // A click on a mapped pixel of the left image designates a sample there, and the arm's routine
+  // buttons then work on it. (A pixel can fail the click's own left-right check: try a few.)
+  ASSERT_TRUE(ProcessUntil([&] { return latest_map.pixels_uv_size() >= 2; }, 10.0)) << "no terrain map with points";
+  ASSERT_EQ(latest_map.frame_id(), window.stereo_view()->frame_id());
+  // Nearest points first (lowest in the image): the horizon's are beyond the triangulation's range.
+  std::vector<int> order(latest_map.pixels_uv_size() / 2);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return latest_map.pixels_uv(2 * a + 1) > latest_map.pixels_uv(2 * b + 1); });
+  for (std::size_t k = 0; k < std::min<std::size_t>(5, order.size()) && window.routines()->selected_sample() == 0; ++k) {
+    const int i = order[k];
+    const std::optional<QPointF> at =
+        window.stereo_view()->LeftImageToLabel(latest_map.pixels_uv(2 * i), latest_map.pixels_uv(2 * i + 1));
+    ASSERT_TRUE(at.has_value());
+    const std::optional<QPointF> back = window.stereo_view()->LeftLabelToImage(*at);
+    ASSERT_TRUE(back.has_value());
+    EXPECT_NEAR(back->x(), latest_map.pixels_uv(2 * i), 1e-6);
+    const int rows = window.routines()->row_count();
+    Click(window.stereo_view()->left_label(), *at);
+    ASSERT_EQ(window.routines()->row_count(), rows + 1) << "the click sent no designation";
+    ProcessUntil([&] { return window.routines()->selected_sample() != 0; }, 10.0);
+  }
+  EXPECT_NE(window.routines()->selected_sample(), 0u) << "no click on the map's points designated a sample";
+
   // The arm's telemetry draws MicroArm-I on the rover: base, shoulder, elbow, wrist, tool.
   ASSERT_TRUE(ProcessUntil([&] { return window.terrain_view()->arm_links() >= 3; }, 5.0));
   Pump(0.5);

@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 #include "common/framing/frame_codec.h"
@@ -322,6 +323,89 @@ TEST(ServerLinkTest, LookPublishesTheStereoPairTerrainMapWorldMapAndSkyImage) {
   for (float v : map.points_xyz_m()) EXPECT_TRUE(std::isfinite(v));
   EXPECT_TRUE(seen.count(proto::Envelope::kWorldMap));
   EXPECT_GT(seen[proto::Envelope::kSkyImage].sky_image().image().width(), 0u);
+}
+
+// Thesis 2.4: the scientist picks a sample in the images. A click on the rock in the left image
+// of the latest pair comes back as a rover-frame point where the terrain map has the rock; a
+// stale frame, a pixel outside the image and a rover that moved since the pair are refused with
+// the reason.
+TEST(ServerLinkTest, DesignationByClickTriangulatesThePixelOfTheLatestPair) {
+  proto::RoverConfig config = testing::TestConfig();
+  config.mutable_sim()->set_world_file(std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/rock_ahead_yard.textproto");
+  LoopbackServer server(config);
+  RoverLink link(Options(server.port(), "a"));
+  std::mutex mutex;
+  proto::TerrainMapData map;
+  link.OnData([&](const proto::Envelope& e) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (e.has_terrain_map()) map = e.terrain_map();
+  });
+  ASSERT_TRUE(link.Connect().ok());
+  proto::Command look;
+  look.mutable_look();
+  auto looked = link.Execute(look, 30.0);
+  ASSERT_TRUE(looked.ok() && looked->state() == proto::ACK_COMPLETED);
+  ASSERT_TRUE(WaitFor([&] {
+    std::lock_guard<std::mutex> lock(mutex);
+    return map.frame_id() != 0;
+  }, 10.0));
+  proto::TerrainMapData seen;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen = map;
+  }
+  // The map's point nearest the rock's middle in the image (the rock is straight ahead).
+  ASSERT_GT(seen.pixels_uv_size(), 0) << "the terrain map found nothing on the rock";
+  int best = 0;
+  double best_d = 1e9;
+  for (int i = 0; i < seen.pixels_uv_size() / 2; ++i) {
+    const double d = std::hypot(seen.pixels_uv(2 * i) - 128.0, seen.pixels_uv(2 * i + 1) - 150.0);
+    if (d < best_d) best_d = d, best = i;
+  }
+  const double u = seen.pixels_uv(2 * best), v = seen.pixels_uv(2 * best + 1);
+  const Eigen::Vector3d mapped(seen.points_xyz_m(3 * best), seen.points_xyz_m(3 * best + 1), seen.points_xyz_m(3 * best + 2));
+
+  auto designate = [&](std::uint64_t frame, double cu, double cv) {
+    proto::Command c;
+    proto::StereoClick* click = c.mutable_designate_sample()->mutable_left_click();
+    click->set_frame_id(frame);
+    click->set_u_px(cu);
+    click->set_v_px(cv);
+    return link.Execute(c, 60.0);
+  };
+  auto ack = designate(seen.frame_id(), u, v);
+  ASSERT_TRUE(ack.ok()) << ack.status().message();
+  ASSERT_EQ(ack->state(), proto::ACK_COMPLETED) << ack->message();
+  ASSERT_TRUE(ack->has_arm_result());
+  EXPECT_GT(ack->arm_result().sample_id(), 0u);
+  const auto& t = ack->arm_result().target_rover_m();
+  const Eigen::Vector3d located(t.x_m(), t.y_m(), t.z_m());
+  EXPECT_LT((located - mapped).norm(), 0.01) << ack->message();
+  // The rock is 0.7 m ahead of the rover's centre and stands above the ground.
+  EXPECT_NEAR(located.x(), 0.7, 0.15);
+  EXPECT_GT(located.z(), 0.01);
+
+  auto stale = designate(seen.frame_id() + 1, u, v);
+  ASSERT_TRUE(stale.ok());
+  EXPECT_EQ(stale->state(), proto::ACK_FAILED);
+  EXPECT_NE(stale->message().find("not the latest"), std::string::npos) << stale->message();
+  auto outside = designate(seen.frame_id(), 900, v);
+  ASSERT_TRUE(outside.ok());
+  EXPECT_EQ(outside->state(), proto::ACK_FAILED);
+  EXPECT_NE(outside->message().find("outside"), std::string::npos) << outside->message();
+  proto::Command nan_click;
+  nan_click.mutable_designate_sample()->mutable_left_click()->set_u_px(std::nan(""));
+  auto rejected = link.Execute(nan_click, 10.0);
+  ASSERT_TRUE(rejected.ok());
+  EXPECT_EQ(rejected->state(), proto::ACK_REJECTED);
+
+  proto::Command drive;
+  drive.mutable_rotate()->set_angle_deg(10.0);
+  ASSERT_EQ(link.Execute(drive, 30.0)->state(), proto::ACK_COMPLETED);
+  auto moved = designate(seen.frame_id(), u, v);
+  ASSERT_TRUE(moved.ok());
+  EXPECT_EQ(moved->state(), proto::ACK_FAILED);
+  EXPECT_NE(moved->message().find("moved"), std::string::npos) << moved->message();
 }
 
 TEST(ServerLinkTest, StoppingTheServerTellsClientsWhy) {
