@@ -297,15 +297,12 @@ BehaviorOrRejection MakeArmBehavior(const proto::Command& command, ArmServices* 
         const auto& c = d.left_click();
         if (!std::isfinite(c.u_px()) || !std::isfinite(c.v_px()) || c.u_px() < 0.0 || c.v_px() < 0.0 || c.u_px() > 1e5 ||
             c.v_px() > 1e5) {
-          return Reject(proto::REASON_OUT_OF_RANGE, "the clicked pixel must be finite and non-negative");
+          return Reject(proto::REASON_OUT_OF_RANGE, "the clicked pixel must be finite, non-negative and inside an image");
         }
         return {std::make_unique<DesignateSampleBehavior>(arm, c, d.size_m()), proto::REASON_NONE, ""};
       }
       const Eigen::Vector3d p(d.point_rover_m().x_m(), d.point_rover_m().y_m(), d.point_rover_m().z_m());
       if (!p.allFinite() || p.norm() > 10.0) return Reject(proto::REASON_OUT_OF_RANGE, "the sample's point must be finite and within 10 m");
-      if (!std::isfinite(d.size_m()) || d.size_m() < 0.0 || d.size_m() > 0.5) {
-        return Reject(proto::REASON_OUT_OF_RANGE, "the sample's size must be in [0, 0.5] m (0: unknown)");
-      }
       return {std::make_unique<DesignateSampleBehavior>(arm, p, d.size_m()), proto::REASON_NONE, ""};
     }
     case proto::Command::kAcquireSample:
