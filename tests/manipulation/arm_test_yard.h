@@ -15,38 +15,9 @@
 #include "rover_server/sim/kinematic_drive.h"
 #include "rover_server/sim/sim_arm.h"
 #include "rover_server/sim/sim_drive.h"
+#include "tests/support/flat_arm_yard.h"
 
 namespace rover::testing {
-
-inline constexpr double kRoverX = 2.0, kRoverY = 5.0;  // facing +x
-
-struct YardRock {
-  double x_rover, y_rover, radius, half_height, embed;
-  bool sample;
-};
-
-inline std::unique_ptr<SimWorld> FlatYard(double softness, const std::vector<YardRock>& rocks = {}) {
-  proto::World w;
-  w.set_name("flat");
-  w.set_size_x_m(10.0);
-  w.set_size_y_m(10.0);
-  w.set_base_softness(softness);
-  w.set_start_x_m(kRoverX);
-  w.set_start_y_m(kRoverY);
-  for (const YardRock& r : rocks) {
-    auto* rock = w.add_rocks();
-    rock->set_x_m(kRoverX + r.x_rover);
-    rock->set_y_m(kRoverY + r.y_rover);
-    rock->set_radius_x_m(r.radius);
-    rock->set_radius_y_m(r.radius);
-    rock->set_radius_z_m(r.half_height);
-    rock->set_embed_m(r.embed);
-    rock->set_sample(r.sample);
-  }
-  auto world = SimWorld::FromProto(w);
-  EXPECT_TRUE(world.ok()) << world.status().message();
-  return std::make_unique<SimWorld>(std::move(world).value());
-}
 
 // The tray as the routines see it, noting what the simulator says the pad touched at each
 // touch-down (the tray forgets it when it swings back up).

@@ -12,40 +12,15 @@
 
 #include "common/kinematics/micro_arm_ik.h"
 #include "rover_server/sim/sim_drive.h"
+#include "tests/support/flat_arm_yard.h"
 
 namespace rover {
 namespace {
 
-constexpr double kRoverX = 2.0, kRoverY = 5.0;  // the rover faces +x on flat ground
-
-struct RockSpec {
-  double x_rover, y_rover, radius, half_height, embed;
-  bool sample;
-};
-
-// A flat yard of one softness, with rocks placed in the rover's frame.
-std::unique_ptr<SimWorld> FlatWorld(double softness, const std::vector<RockSpec>& rocks = {}) {
-  proto::World w;
-  w.set_name("flat");
-  w.set_size_x_m(10.0);
-  w.set_size_y_m(10.0);
-  w.set_base_softness(softness);
-  w.set_start_x_m(kRoverX);
-  w.set_start_y_m(kRoverY);
-  for (const RockSpec& r : rocks) {
-    auto* rock = w.add_rocks();
-    rock->set_x_m(kRoverX + r.x_rover);
-    rock->set_y_m(kRoverY + r.y_rover);
-    rock->set_radius_x_m(r.radius);
-    rock->set_radius_y_m(r.radius);
-    rock->set_radius_z_m(r.half_height);
-    rock->set_embed_m(r.embed);
-    rock->set_sample(r.sample);
-  }
-  auto world = SimWorld::FromProto(w);
-  EXPECT_TRUE(world.ok()) << world.status().message();
-  return std::make_unique<SimWorld>(std::move(world).value());
-}
+using testing::FlatYard;
+using testing::kRoverX;
+using testing::kRoverY;
+using RockSpec = testing::YardRock;
 
 // One rover standing still with its arm, on a world of its own.
 struct Rig {
@@ -112,7 +87,7 @@ struct Stroke {
   std::string fault;
 };
 Stroke DigStroke(double softness, double depth_m) {
-  Rig rig(FlatWorld(softness));
+  Rig rig(FlatYard(softness));
   Stroke out;
   EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.03)).fault.empty());
   const ArmMotionResult down = rig.MoveTrue(rig.ScoopDownAt(0.70, -depth_m));
@@ -126,7 +101,7 @@ Stroke DigStroke(double softness, double depth_m) {
 }
 
 TEST(SimArmTest, StartsAtHomeWithAnUnknownEncoderOffset) {
-  Rig rig(FlatWorld(0.3));
+  Rig rig(FlatYard(0.3));
   const JointAngles enc = rig.arm->ReadJoints(), truth = rig.arm->TrueJoints();
   double largest = 0.0;
   for (int i = 0; i < kArmJoints; ++i) {
@@ -141,16 +116,16 @@ TEST(SimArmTest, StartsAtHomeWithAnUnknownEncoderOffset) {
 
 TEST(SimArmTest, SameSeedSameArmDifferentSeedDifferentArm) {
   proto::SimArmOptions o = DefaultSimArmOptions();
-  Rig a(FlatWorld(0.3), o), b(FlatWorld(0.3), o);
+  Rig a(FlatYard(0.3), o), b(FlatYard(0.3), o);
   o.set_seed(2);
-  Rig c(FlatWorld(0.3), o);
+  Rig c(FlatYard(0.3), o);
   EXPECT_EQ(a.arm->EncoderOffsetsRad(), b.arm->EncoderOffsetsRad());
   EXPECT_NE(a.arm->EncoderOffsetsRad(), c.arm->EncoderOffsetsRad());
   EXPECT_EQ(a.arm->ReadMicrostrain(), b.arm->ReadMicrostrain());
 }
 
 TEST(SimArmTest, MovesAtTheSpeedLimitAndAdvancesTheClock) {
-  Rig rig(FlatWorld(0.3));
+  Rig rig(FlatYard(0.3));
   JointAngles q = rig.arm->TrueJoints();
   q[0] += DegToRad(20.0);  // 20 deg at 4 deg/s
   q[3] += DegToRad(8.0);   // 2 s, in parallel
@@ -165,7 +140,7 @@ TEST(SimArmTest, MovesAtTheSpeedLimitAndAdvancesTheClock) {
 }
 
 TEST(SimArmTest, JointLimitStopsTheJointAndSaysSo) {
-  Rig rig(FlatWorld(0.3));
+  Rig rig(FlatYard(0.3));
   JointAngles q = rig.arm->TrueJoints();
   q[1] = DegToRad(-120.0);  // the shoulder's limit is -90
   const ArmMotionResult r = rig.MoveTrue(q);
@@ -204,7 +179,7 @@ TEST(SimArmTest, HomingFindsEveryJointWithinOneDegree) {
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
     proto::SimArmOptions o = DefaultSimArmOptions();
     o.set_seed(seed);
-    Rig rig(FlatWorld(0.3), o);
+    Rig rig(FlatYard(0.3), o);
     for (int j = 0; j < kArmJoints; ++j) {
       const double home_encoder = HomeEncoderAngle(rig, j);
       ASSERT_TRUE(std::isfinite(home_encoder)) << "seed " << seed << " joint " << j + 1;
@@ -219,7 +194,7 @@ TEST(SimArmTest, HomingFindsEveryJointWithinOneDegree) {
 }
 
 TEST(SimArmTest, StopFromAnotherThreadInterruptsAMove) {
-  Rig rig(FlatWorld(0.3), DefaultSimArmOptions(), 10.0);  // 10 simulated seconds per wall second
+  Rig rig(FlatYard(0.3), DefaultSimArmOptions(), 10.0);  // 10 simulated seconds per wall second
   JointAngles q = rig.arm->TrueJoints();
   q[0] = 0.0;  // 90 deg at 4 deg/s: 22.5 s simulated, 2.25 s of wall time if not stopped
   auto move = std::async(std::launch::async, [&] { return rig.MoveTrue(q); });
@@ -252,7 +227,7 @@ TEST(SimArmTest, StrainRisesWithScoopDepth) {
   EXPECT_GT(strokes[3].excavated_m3, 120e-6);
   EXPECT_LT(strokes[3].excavated_m3, 260e-6);
   // Out of the soil the gauges read only noise.
-  Rig idle(FlatWorld(0.5));
+  Rig idle(FlatYard(0.5));
   EXPECT_LT(std::abs(idle.MeanStrain()[0]), 1.0);
 }
 
@@ -273,7 +248,7 @@ TEST(SimArmTest, ScoopStallsInDeepHardSoil) {
 
 TEST(SimArmTest, RockStopsTheScoopAtContact) {
   // A 10 cm tall rock under the scoop's stroke.
-  Rig rig(FlatWorld(0.5, {{0.70, 0.0, 0.08, 0.07, 0.04, false}}));
+  Rig rig(FlatYard(0.5, {{0.70, 0.0, 0.08, 0.07, 0.04, false}}));
   const RockModel rock = rig.world->rocks()[0];
   ASSERT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.15)).fault.empty());
   const ArmMotionResult r = rig.MoveTrue(rig.ScoopDownAt(0.70, 0.0));
@@ -293,10 +268,10 @@ TEST(SimArmTest, RockStopsTheScoopAtContact) {
 
 TEST(SimArmTest, CollectsASampleIntoTheCacheAndTheRockLeavesTheWorld) {
   // A 4 cm sample on the ground where the scoop comes down.
-  auto world = FlatWorld(0.5, {{0.70, 0.0, 0.02, 0.015, 0.005, true}});
+  auto world = FlatYard(0.5, {{0.70, 0.0, 0.02, 0.015, 0.005, true}});
   const std::uint32_t id = world->rocks()[0].id;
   proto::SimArmOptions o = DefaultSimArmOptions();
-  Rig probe(FlatWorld(0.5), o);
+  Rig probe(FlatYard(0.5), o);
   // Put the cache's opening just under the scoop's mouth at a carrying pose.
   const JointAngles carry{kPi / 2, DegToRad(-40), DegToRad(100), DegToRad(30), DegToRad(60)};
   const Eigen::Isometry3d T_rover_arm0 = probe.arm->T_rover_arm0();
@@ -330,10 +305,10 @@ TEST(SimArmTest, CollectsASampleIntoTheCacheAndTheRockLeavesTheWorld) {
 }
 
 TEST(SimArmTest, FullCacheRefusesASampleAndTheGripperKeepsIt) {
-  auto world = FlatWorld(0.5, {{0.70, 0.0, 0.02, 0.015, 0.005, true}});
+  auto world = FlatYard(0.5, {{0.70, 0.0, 0.02, 0.015, 0.005, true}});
   const std::uint32_t id = world->rocks()[0].id;
   proto::SimArmOptions o = DefaultSimArmOptions();
-  Rig probe(FlatWorld(0.5), o);
+  Rig probe(FlatYard(0.5), o);
   const JointAngles carry{kPi / 2, DegToRad(-40), DegToRad(100), DegToRad(30), DegToRad(60)};
   const auto t4 = probe.arm->kinematics().FrameTransforms(carry)[4];
   const double a4 = probe.arm->kinematics().constants().a4_m, l5 = probe.arm->kinematics().constants().l5_m;
@@ -370,7 +345,7 @@ TEST(SampleCacheTest, RefusesWhatDoesNotFitAndKeepsWhatDid) {
 }
 
 TEST(SimArmTest, MicroCameraImagesTheSurfaceItFaces) {
-  Rig rig(FlatWorld(0.5));
+  Rig rig(FlatYard(0.5));
   // Wrist high, x4 pointing back: the camera (-y4) looks straight down.
   const JointAngles look{kPi / 2, DegToRad(-20), DegToRad(90), DegToRad(110), 0.0};
   const ArmMotionResult r = rig.MoveTrue(look);
@@ -392,19 +367,19 @@ TEST(SimArmTest, MicroCameraImagesTheSurfaceItFaces) {
 
 TEST(SimArmTest, AbraderWorksTheRockItIsPressedOn) {
   // Abrader face (-x4) down: x4 up, theta2 + theta3 + theta4 = -90 deg.
-  Rig rig(FlatWorld(0.5, {{0.0, 0.0, 0.03, 0.015, 0.0, false}}));
+  Rig rig(FlatYard(0.5, {{0.0, 0.0, 0.03, 0.015, 0.0, false}}));
   const JointAngles high{kPi / 2, DegToRad(-30), DegToRad(90), DegToRad(-150), 0.0};
   ASSERT_TRUE(rig.MoveTrue(high).fault.empty());
   // Find where the abrader will come down and put a fresh rig's rock there.
   const JointAngles low{kPi / 2, DegToRad(-15), DegToRad(90), DegToRad(-165), 0.0};
-  Rig probe(FlatWorld(0.5));
+  Rig probe(FlatYard(0.5));
   ASSERT_TRUE(probe.MoveTrue(high).fault.empty());
   const Eigen::Vector3d face_low = [&] {
     const auto t4 = probe.arm->kinematics().Tool(ArmTool::kAbrader, low);
     return Eigen::Vector3d(probe.arm->T_rover_arm0() * t4.position_m);
   }();
   ASSERT_LT(face_low.z(), 0.02);  // the low pose would put the face near or into the ground
-  Rig rocky(FlatWorld(0.5, {{face_low.x(), face_low.y(), 0.03, 0.02, 0.0, false}}));
+  Rig rocky(FlatYard(0.5, {{face_low.x(), face_low.y(), 0.03, 0.02, 0.0, false}}));
   const std::uint32_t id = rocky.world->rocks()[0].id;
   ASSERT_TRUE(rocky.MoveTrue(high).fault.empty());
   const ArmMotionResult press = rocky.MoveTrue(low);
@@ -429,7 +404,7 @@ JointAngles ToolDownAt(const Rig& rig, ArmTool tool, const Eigen::Vector3d& p_ro
 
 TEST(SimArmTest, AbraderSpringPushesBackInProportionToCompression) {
   // A broad, flat rock: its top at 4 cm under the abrader's path.
-  Rig rig(FlatWorld(0.5, {{0.65, 0.0, 0.08, 0.05, 0.01, false}}));
+  Rig rig(FlatYard(0.5, {{0.65, 0.0, 0.08, 0.05, 0.01, false}}));
   const double top = rig.world->rocks()[0].top_z_m() - rig.world->GroundHeight(kRoverX + 0.65, kRoverY);
   ASSERT_TRUE(rig.MoveTrue(ToolDownAt(rig, ArmTool::kAbrader, {0.65, 0.0, top + 0.02})).fault.empty());
   std::vector<double> force;
@@ -449,7 +424,7 @@ TEST(SimArmTest, AbraderSpringPushesBackInProportionToCompression) {
 TEST(SimArmTest, AShallowPassOnATrenchFloorIsEasierThanADeepBite) {
   // Same final depth, 3 cm: a 2 cm pass then a 1 cm pass along the same line, against one 3 cm bite.
   // Strokes end a step short of the first pass's end, where the face would be fresh soil again.
-  Rig two(FlatWorld(0.4));
+  Rig two(FlatYard(0.4));
   auto stroke = [](Rig& rig, double depth, int steps = 9) {
     EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.03)).fault.empty());
     EXPECT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, -depth)).fault.empty());
@@ -462,14 +437,14 @@ TEST(SimArmTest, AShallowPassOnATrenchFloorIsEasierThanADeepBite) {
   };
   stroke(two, 0.02, 10);
   const double shallow = stroke(two, 0.03);
-  Rig one(FlatWorld(0.4));
+  Rig one(FlatYard(0.4));
   const double deep = stroke(one, 0.03);
   EXPECT_LT(shallow, 0.7 * deep) << "shallow " << shallow << " deep " << deep;
   EXPECT_GT(shallow, 0.2 * deep);  // the burial still costs something
 }
 
 TEST(SimInstrumentTrayTest, SwingsDownUntilItTouchesTheGround) {
-  auto world = FlatWorld(0.5);
+  auto world = FlatYard(0.5);
   SimClock clock;
   const Eigen::Isometry3d pose = RoverPoseOnGround(*world, {kRoverX, kRoverY, 0.0});
   const proto::SimArmOptions o = DefaultSimArmOptions();
@@ -496,7 +471,7 @@ TEST(SimInstrumentTrayTest, TouchesASampleBeforeTheGround) {
   // The pad's ground contact point, with a 5 cm tall sample under it.
   const double a = std::asin(0.12 / 0.18);
   const double x = o.tray_pivot_x_m() - o.tray_link_m() * std::cos(a);
-  auto world = FlatWorld(0.5, {{x, 0.0, 0.03, 0.03, 0.01, true}});
+  auto world = FlatYard(0.5, {{x, 0.0, 0.03, 0.03, 0.01, true}});
   const std::uint32_t id = world->rocks()[0].id;
   SimClock clock;
   const Eigen::Isometry3d pose = RoverPoseOnGround(*world, {kRoverX, kRoverY, 0.0});
@@ -509,7 +484,7 @@ TEST(SimInstrumentTrayTest, TouchesASampleBeforeTheGround) {
 }
 
 TEST(SimArmTest, RidesOnTheDrivesTruePose) {
-  auto world = FlatWorld(0.5);
+  auto world = FlatYard(0.5);
   SimClock clock;
   SimDrive drive(world.get(), &clock, DefaultSimDriveOptions());
   SimArm arm(world.get(), &clock, FollowTruePose(world.get(), &drive), DefaultSimArmOptions());
