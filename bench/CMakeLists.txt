@@ -8,7 +8,7 @@ function(rover_add_bench)
 endfunction()
 
 rover_add_bench(NAME stereo_bench SOURCES stereo_bench.cc
-  LIBS rover_perception rover_sim_cameras opencv_calib3d opencv_imgcodecs opencv_imgproc)
+  LIBS rover_perception rover_sim_cameras common_options opencv_calib3d opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(stereo_bench PRIVATE ROVER_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
                            ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/camera/stereo_rig.h"
+#include "common/options/options_loader.h"
 #include "rover_server/perception/calibrated_geometry.h"
 #include "rover_server/perception/terrain_mapper.h"
 #include "rover_server/sim/rover_body.h"
@@ -81,25 +82,34 @@ void BM_OpenCvStereoSGBM(benchmark::State& state) {
 
 // Level 1 in rectified mode, every interesting point dangerous (as rover_lab stereo --rectified).
 // state.range(0) == 0: thesis-faithful (full-range search for every point);
-// state.range(0) == 1: refined points search near their parent's disparity, with a uniqueness test.
+// state.range(0) == 1: deploy/presets/stereo_improved.textproto merged over that, read from the
+// file so the benchmark measures exactly what the preset ships.
 void BM_TerrainMapperLevel1(benchmark::State& state) {
   const Pair& p = Cones();
   rover::proto::TerrainMapOptions options = rover::RectifiedPairOptions();
   options.set_final_step_px(1);
   if (state.range(0) == 1) {
-    options.set_refine_disparity_radius_px(2.0);
-    options.set_uniqueness_margin(0.05);
+    const rover::Status s = rover::MergeTextProtoFile(
+        std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_improved.textproto", &options);
+    if (!s.ok()) {
+      state.SkipWithError(s.message().c_str());
+      return;
+    }
   }
   auto mapper = rover::TerrainMapper::Create(options);
   rover::RectifiedGeometry geometry;
   rover::TerrainMap map;
+  // The map is computed over the last one, as the OpenCV peers write over their output Mat.
   for (auto _ : state) {
-    map = std::move(mapper->Compute(p.left, p.right, geometry, {}).value());
+    if (!mapper->Compute(p.left, p.right, geometry, {}, &map).ok()) std::abort();
     benchmark::DoNotOptimize(map.points.data());
   }
   cv::Mat d(p.left.size(), CV_32F, cv::Scalar(0));
   for (const auto& pt : map.points) d.at<float>(static_cast<int>(pt.v), static_cast<int>(pt.u)) = pt.disparity();
   Grade(state, static_cast<int>(map.points.size()), [&](int u, int v) { return d.at<float>(v, u); });
+  state.counters["interest_ms"] = map.times.interest_ms;
+  state.counters["correlation_ms"] = map.times.correlation_ms;
+  state.counters["triangulation_ms"] = map.times.triangulation_ms;
 }
 
 // The rover's own case: a rendered pair of the roaming yard facing a rock field, through the
@@ -132,7 +142,7 @@ void BM_TerrainMapperSimPair(benchmark::State& state) {
   danger.max_range_m = options.danger_distance_m();
   rover::TerrainMap map;
   for (auto _ : state) {
-    map = std::move(mapper->Compute(render.left.image, render.right.image, geometry, danger).value());
+    if (!mapper->Compute(render.left.image, render.right.image, geometry, danger, &map).ok()) std::abort();
     benchmark::DoNotOptimize(map.points.data());
   }
   state.counters["points"] = static_cast<double>(map.points.size());

@@ -60,13 +60,13 @@ float ParabolaOffset(float minus, float centre, float plus) {
 
 }  // namespace
 
-NccMatcher::ImageStats NccMatcher::MakeStats(const cv::Mat& image, int window) {
-  ImageStats s;
+void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
+  ImageStats& s = *out;
   // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
-  // last column stay inside the buffer.
-  cv::Mat padded(image.rows + 1, image.cols + kPatchStride, CV_8UC1, cv::Scalar(0));
-  image.copyTo(padded(cv::Rect(0, 0, image.cols, image.rows)));
-  s.image = padded;
+  // last column stay inside the buffer. create() keeps the buffer when the size is unchanged.
+  s.image.create(image.rows + 1, image.cols + kPatchStride, CV_8UC1);
+  s.image.setTo(cv::Scalar(0));
+  image.copyTo(s.image(cv::Rect(0, 0, image.cols, image.rows)));
   const int w = image.cols, h = image.rows, half = window / 2;
   s.sum.assign(static_cast<std::size_t>(w) * h, 0);
   s.inv_sqrt_var.assign(static_cast<std::size_t>(w) * h, 0.0f);
@@ -106,16 +106,20 @@ NccMatcher::ImageStats NccMatcher::MakeStats(const cv::Mat& image, int window) {
     // Windows flatter than about one grey level of standard deviation carry no signal.
     for (int i = 0; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
   }
-  return s;
 }
 
-NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window)
-    : window_(window), half_(window / 2), width_(left.cols), height_(left.rows) {
-  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
+NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window) : window_(window), half_(window / 2) {
   CV_Assert(window >= 3 && window % 2 == 1 && window <= kMaxWindow);
   for (int i = 0; i < 16; ++i) lane_mask_[i] = i < window ? -1 : 0;
-  stats_[kLeft] = MakeStats(left, window);
-  stats_[kRight] = MakeStats(right, window);
+  Reset(left, right);
+}
+
+void NccMatcher::Reset(const cv::Mat& left, const cv::Mat& right) {
+  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
+  width_ = left.cols;
+  height_ = left.rows;
+  MakeStats(left, window_, &stats_[kLeft]);
+  MakeStats(right, window_, &stats_[kRight]);
 }
 
 void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const {

@@ -42,6 +42,10 @@ class NccMatcher {
 
   // Both images CV_8UC1 of one size; `window` odd and >= 3.
   NccMatcher(const cv::Mat& left, const cv::Mat& right, int window);
+  // Recomputes the window statistics for a new pair (the same contract as the constructor),
+  // reusing the buffers of the last pair: a matcher kept from frame to frame allocates nothing
+  // once the image size settles, where a fresh one touches a few megabytes of new pages.
+  void Reset(const cv::Mat& left, const cv::Mat& right);
 
   // The best match in the other image for pixel (u, v) of `from`. Pixels whose window leaves the
   // image, and windows without variance, are not matched. The runner-up score is tracked only
@@ -73,7 +77,7 @@ class NccMatcher {
     std::vector<std::int32_t> sum;     // window sum per pixel (valid where Inside)
     std::vector<float> inv_sqrt_var;   // 1 / sqrt(w^2 * sum(I^2) - sum(I)^2), 0 without variance
   };
-  static ImageStats MakeStats(const cv::Mat& image, int window);
+  static void MakeStats(const cv::Mat& image, int window, ImageStats* s);
   // Zero-mean patch (w^2 * I - sum), so its dot product with raw pixels is w^2 * covariance.
   void Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const;
   float ScoreWithPatch(const std::int16_t* patch, float inv_a, Side other, int u2, int v2) const;

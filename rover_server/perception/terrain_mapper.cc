@@ -51,11 +51,6 @@ void RowMedianGround(const TextureField& field, int width, std::vector<std::arra
   }
 }
 
-struct Candidate {
-  int u, v;
-  float parent_disparity;  // NaN at the first level
-};
-
 }  // namespace
 
 proto::TerrainMapOptions DefaultTerrainMapOptions() {
@@ -166,6 +161,13 @@ bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kH
 
 StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right,
                                             const StereoGeometry& geometry, const DangerRule& danger) {
+  TerrainMap map;
+  if (Status s = Compute(left, right, geometry, danger, &map); !s.ok()) return s;
+  return map;
+}
+
+Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry,
+                              const DangerRule& danger, TerrainMap* out) {
   if (left.empty() || right.empty()) return Status::Error("empty image");
   if (left.type() != CV_8UC1 || right.type() != CV_8UC1) {
     return Status::Error("images must be 8-bit single-channel (grey), got types " + std::to_string(left.type()) +
@@ -183,9 +185,13 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   }
 
   const auto t0 = Clock::now();
-  TerrainMap map;
+  TerrainMap& map = *out;
   map.width = left.cols;
   map.height = left.rows;
+  map.points.clear();
+  map.levels.clear();
+  map.interesting_uv.clear();
+  map.times = TerrainStageTimes();
 
   // 3.1.1-3.1.2: wavelet of the left image (the only one the interest operator reads), signatures.
   const HaarPyramid pyramid =
@@ -208,7 +214,12 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   if (options_.ground_model() == proto::GROUND_ROW_MEDIAN) RowMedianGround(field, left.cols, &ground_by_row);
   const auto t2 = Clock::now();
 
-  NccMatcher matcher(left, right, static_cast<int>(options_.correlation_window()));
+  if (matcher_) {
+    matcher_->Reset(left, right);
+  } else {
+    matcher_.emplace(left, right, static_cast<int>(options_.correlation_window()));
+  }
+  NccMatcher& matcher = *matcher_;
   const auto t3 = Clock::now();
   map.times.wavelet_ms = Ms(t0, t1);
   map.times.signature_ms = Ms(t1, t2);
@@ -230,7 +241,8 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     parent_disparity_[i] = parent;
   };
 
-  std::vector<Candidate> candidates;
+  std::vector<Candidate>& candidates = candidates_;
+  candidates.clear();
   int step = static_cast<int>(options_.initial_step_px());
   for (int v = area.y0 + step / 2; v < area.y1; v += step) {
     for (int u = area.x0 + step / 2; u < area.x1; u += step) {
@@ -245,10 +257,10 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
   const bool want_runner_up = options_.uniqueness_margin() > 0.0;
-  std::vector<Candidate> interesting;
-  std::vector<std::pair<Candidate, NccMatch>> matched;
-  std::vector<NccMatch> run_matches;
-  std::vector<int> run_u, run_lo, run_hi;
+  std::vector<Candidate>& interesting = interesting_;
+  std::vector<std::pair<Candidate, NccMatch>>& matched = matched_;
+  std::vector<NccMatch>& run_matches = run_matches_;
+  std::vector<int>&run_u = run_u_, &run_lo = run_lo_, &run_hi = run_hi_;
   auto disparity_range = [&](const Candidate& c, double* lo, double* hi) {
     *lo = options_.min_disparity_px();
     *hi = options_.max_disparity_px();
@@ -405,7 +417,7 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     step /= 2;
   }
   map.times.total_ms = Ms(t0, Clock::now());
-  return map;
+  return Status::Ok();
 }
 
 }  // namespace rover

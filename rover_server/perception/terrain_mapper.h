@@ -1,12 +1,15 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
 #include "common/status/status.h"
 #include "proto/perception.pb.h"
+#include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/stereo_geometry.h"
 #include "rover_server/perception/terrain_map.h"
 
@@ -41,6 +44,11 @@ class TerrainMapper {
   // single-channel, or too small for the windows. A textureless pair gives an empty map.
   StatusOr<TerrainMap> Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry,
                                const DangerRule& danger);
+  // The same map, written over `map` (whose old contents are dropped) so that its buffers, and
+  // the mapper's scratch, are reused from frame to frame: the way OpenCV's matchers reuse their
+  // output arrays. At Level 1 a fresh map and matcher cost megabytes of new pages a frame.
+  Status Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry, const DangerRule& danger,
+                 TerrainMap* map);
 
   const proto::TerrainMapOptions& options() const { return options_; }
 
@@ -48,9 +56,20 @@ class TerrainMapper {
   explicit TerrainMapper(const proto::TerrainMapOptions& options) : options_(options) {}
   bool IsInteresting(const float signature[kHaarChannels], const float ground[kHaarChannels]) const;
 
+  struct Candidate {
+    int u, v;
+    float parent_disparity;  // NaN at the first level
+  };
+
   proto::TerrainMapOptions options_;
   std::vector<unsigned char> level_of_;   // per pixel: the level that examined it (0 = none yet)
   std::vector<float> parent_disparity_;  // per pixel: disparity of the point that scheduled it
+  // Scratch reused between frames.
+  std::optional<NccMatcher> matcher_;
+  std::vector<Candidate> candidates_, interesting_;
+  std::vector<std::pair<Candidate, NccMatch>> matched_;
+  std::vector<NccMatch> run_matches_;
+  std::vector<int> run_u_, run_lo_, run_hi_;
 };
 
 }  // namespace rover

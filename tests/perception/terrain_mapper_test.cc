@@ -110,6 +110,30 @@ TEST(TerrainMapperTest, PseudoCodeReachRefinesTwiceAsFarAsTheProse) {
   EXPECT_GT(b->points.size(), a->points.size());
 }
 
+TEST(TerrainMapperTest, ReusedMapAndMapperGiveTheSameMapAsFreshOnes) {
+  // A second frame computed over the first's map and scratch must carry nothing over: the same
+  // points as a fresh mapper gives, even when the first frame was bigger.
+  const SyntheticPair p = MakePair();
+  cv::Mat small_left = p.left(cv::Rect(0, 0, 200, 180)).clone(), small_right = p.right(cv::Rect(0, 0, 200, 180)).clone();
+  auto reused = TerrainMapper::Create(RectifiedOptions(2));
+  TerrainMap map;
+  ASSERT_TRUE(reused->Compute(p.left, p.right, RectifiedGeometry(), {}, &map).ok());
+  const std::size_t first_points = map.points.size();
+  ASSERT_TRUE(reused->Compute(small_left, small_right, RectifiedGeometry(), {}, &map).ok());
+  auto fresh = TerrainMapper::Create(RectifiedOptions(2))->Compute(small_left, small_right, RectifiedGeometry(), {});
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_NE(first_points, fresh->points.size());
+  EXPECT_EQ(map.width, 200);
+  ASSERT_EQ(map.points.size(), fresh->points.size());
+  ASSERT_EQ(map.levels.size(), fresh->levels.size());
+  EXPECT_EQ(map.interesting_uv, fresh->interesting_uv);
+  for (std::size_t i = 0; i < map.points.size(); ++i) {
+    EXPECT_EQ(map.points[i].u, fresh->points[i].u);
+    EXPECT_EQ(map.points[i].v, fresh->points[i].v);
+    EXPECT_EQ(map.points[i].u_right, fresh->points[i].u_right);
+  }
+}
+
 TEST(TerrainMapperTest, DangerRuleStopsRefinementOfFarPoints) {
   const SyntheticPair p = MakePair();
   auto mapper = TerrainMapper::Create(RectifiedOptions(1));
