@@ -70,9 +70,9 @@ void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
   const int w = image.cols, h = image.rows, half = window / 2;
   s.sum.assign(static_cast<std::size_t>(w) * h, 0);
   s.inv_sqrt_var.assign(static_cast<std::size_t>(w) * h, 0.0f);
-  // Vertical window sums per column, slid down the image; horizontal sums as differences of a
-  // running prefix. Squares fit int32: 11 * 11 * 255^2 < 2^31. The loops over x vectorize.
-  std::vector<std::int32_t> col_sum(w, 0), col_sq(w, 0), prefix_sum(w + 1, 0), prefix_sq(w + 1, 0);
+  // Vertical window sums per column, slid down the image, then horizontal sums of those. Squares
+  // fit int32: 11 * 11 * 255^2 < 2^31. The loops over x vectorize.
+  std::vector<std::int32_t> col_sum(w, 0), col_sq(w, 0), row_sum(w, 0), row_sq(w, 0);
   std::vector<float> var(w);
   const float n = static_cast<float>(window * window);
   for (int y = 0; y < h; ++y) {
@@ -89,22 +89,42 @@ void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
       }
     }
     if (y < window - 1) continue;
-    for (int x = 0; x < w; ++x) {
-      prefix_sum[x + 1] = prefix_sum[x] + col_sum[x];
-      prefix_sq[x + 1] = prefix_sq[x] + col_sq[x];
-    }
     const int cy = y - half;
     std::int32_t* sum_row = s.sum.data() + static_cast<std::size_t>(cy) * w;
     float* inv_row = s.inv_sqrt_var.data() + static_cast<std::size_t>(cy) * w;
     const int count = w - window + 1;
+    // Horizontal sums of `window` column sums, added directly: independent per output, so the
+    // loop vectorizes, where a running prefix is one serial chain per row (it was most of the
+    // cost of this function). Integer sums: the same values either way.
+    std::int32_t* __restrict hsum = row_sum.data();
+    std::int32_t* __restrict hsq = row_sq.data();
     for (int i = 0; i < count; ++i) {
-      const std::int32_t sum = prefix_sum[i + window] - prefix_sum[i];
-      const std::int32_t sq = prefix_sq[i + window] - prefix_sq[i];
-      sum_row[i + half] = sum;
-      var[i] = n * static_cast<float>(sq) - static_cast<float>(sum) * static_cast<float>(sum);
+      hsum[i] = col_sum[i];
+      hsq[i] = col_sq[i];
     }
-    // Windows flatter than about one grey level of standard deviation carry no signal.
-    for (int i = 0; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
+    for (int k = 1; k < window; ++k) {
+      const std::int32_t* __restrict cs = col_sum.data() + k;
+      const std::int32_t* __restrict cq = col_sq.data() + k;
+      for (int i = 0; i < count; ++i) {
+        hsum[i] += cs[i];
+        hsq[i] += cq[i];
+      }
+    }
+    for (int i = 0; i < count; ++i) {
+      sum_row[i + half] = hsum[i];
+      var[i] = n * static_cast<float>(hsq[i]) - static_cast<float>(hsum[i]) * static_cast<float>(hsum[i]);
+    }
+    // Windows flatter than about one grey level of standard deviation carry no signal. Four at a
+    // time by hand: std::sqrt's errno path keeps the compiler from vectorizing, and sqrtps and
+    // divps round exactly as their scalar forms do.
+    int i = 0;
+    const __m128 floor_var = _mm_set1_ps(n * n), one = _mm_set1_ps(1.0f);
+    for (; i + 4 <= count; i += 4) {
+      const __m128 v = _mm_loadu_ps(var.data() + i);
+      const __m128 inv = _mm_div_ps(one, _mm_sqrt_ps(v));
+      _mm_storeu_ps(inv_row + i + half, _mm_and_ps(inv, _mm_cmpgt_ps(v, floor_var)));
+    }
+    for (; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
   }
 }
 
@@ -455,10 +475,22 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       m.runner_up = second;
     }
     if (subpixel) {
-      // Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1; outside this pixel's range
-      // they were not scored here, so score them directly.
-      const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : ScoreWithPatchAt(u, v, m.u - 1);
-      const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : ScoreWithPatchAt(u, v, m.u + 1);
+      // Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1. Outside this pixel's range
+      // they were not scored here; the run's table usually still holds their cross terms (near-
+      // parent ranges sit at the edge of their own few disparities often), else score directly.
+      // Either way the same value Score() gives, -1 for a window off the image or without variance.
+      auto neighbour = [&](int d) {
+        const int u2 = u - d;
+        if (u2 < half_ || u2 > width_ - 1 - half_) return -1.0f;
+        const int j = d_hi - d;
+        if (j < 0 || j >= table_depth) return ScoreWithPatchAt(u, v, u2);
+        if (inv_r[u2] == 0.0f) return -1.0f;
+        const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+        return static_cast<float>(covariance) * il * inv_r[u2];
+      };
+      const int d_best = d_lo + best;
+      const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : neighbour(d_best + 1);
+      const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : neighbour(d_best - 1);
       if (minus > -1.0f && plus > -1.0f) m.u_sub += ParabolaOffset(minus, best_score, plus);
     }
   }

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 
+#include <immintrin.h>
+
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/texture_signature.h"
@@ -48,6 +50,26 @@ void RowMedianGround(const TextureField& field, int width, std::vector<std::arra
       median[c] = values[values.size() / 2];
     }
     for (int vv = v; vv < std::min(rows, v + kRowStep); ++vv) (*ground)[vv] = median;
+  }
+}
+
+// Calls f(u) for each u in [x0, x1) with row[u] == mark, in increasing order. Sixteen bytes at a
+// time: at the coarse levels nearly every block holds no mark, and a byte-by-byte scan of the
+// whole image five times a frame cost more than Level 16's correlation.
+template <typename F>
+void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark, F&& f) {
+  const __m128i m = _mm_set1_epi8(static_cast<char>(mark));
+  int u = x0;
+  for (; u + 16 <= x1; u += 16) {
+    unsigned bits = static_cast<unsigned>(
+        _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + u)), m)));
+    while (bits) {
+      f(u + __builtin_ctz(bits));
+      bits &= bits - 1;
+    }
+  }
+  for (; u < x1; ++u) {
+    if (row[u] == mark) f(u);
   }
 }
 
@@ -408,10 +430,10 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     candidates.clear();
     const unsigned char mark = static_cast<unsigned char>(level_index);
     for (int v = area.y0; v < area.y1; ++v) {
-      const unsigned char* row = level_of_.data() + static_cast<std::size_t>(v) * left.cols;
-      for (int u = area.x0; u < area.x1; ++u) {
-        if (row[u] == mark) candidates.push_back({u, v, parent_disparity_[static_cast<std::size_t>(v) * left.cols + u]});
-      }
+      const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
+      const float* parents = parent_disparity_.data() + row_start;
+      ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
+                    [&](int u) { candidates.push_back({u, v, parents[u]}); });
     }
     if (candidates.empty()) break;
     step /= 2;

@@ -2,7 +2,13 @@
 
 #include <algorithm>
 
+#include <immintrin.h>
+
 namespace rover {
+
+namespace {
+constexpr int kLanes = 4;  // channels per integral entry: H, V, D and a zero
+}  // namespace
 
 TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows) {
   const int n = std::min<int>(static_cast<int>(pyramid.levels.size()), static_cast<int>(windows.size()));
@@ -15,18 +21,17 @@ TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& w
     out.window = std::max(1, windows[l]);
     out.inverse_area = 1.0f / static_cast<float>(out.window * out.window);
     const int stride = in.width + 1;
+    out.integral.assign(static_cast<std::size_t>(stride) * (in.height + 1) * kLanes, 0);
     for (int c = 0; c < kHaarChannels; ++c) {
-      std::vector<int>& integral = out.integral[c];
-      integral.assign(static_cast<std::size_t>(stride) * (in.height + 1), 0);
       const unsigned char* bits = in.bits[c].data();
       for (int y = 0; y < in.height; ++y) {
         int row_sum = 0;
-        int* dst = integral.data() + static_cast<std::size_t>(y + 1) * stride + 1;
-        const int* above = dst - stride;
+        int* dst = out.integral.data() + (static_cast<std::size_t>(y + 1) * stride + 1) * kLanes + c;
+        const int* above = dst - static_cast<std::size_t>(stride) * kLanes;
         const unsigned char* src = bits + static_cast<std::size_t>(y) * in.width;
         for (int x = 0; x < in.width; ++x) {
           row_sum += src[x];
-          dst[x] = above[x] + row_sum;
+          dst[x * kLanes] = above[x * kLanes] + row_sum;
         }
       }
     }
@@ -45,9 +50,10 @@ TextureSignature TextureField::At(int x_px, int y_px) const {
     const int area = (x1 - x0) * (y1 - y0);
     if (area <= 0) continue;
     const int stride = level.width + 1;
+    const int* I = level.integral.data();
     for (int c = 0; c < kHaarChannels; ++c) {
-      const int* I = level.integral[c].data();
-      const int sum = I[y1 * stride + x1] - I[y0 * stride + x1] - I[y1 * stride + x0] + I[y0 * stride + x0];
+      auto at = [&](int x, int y) { return I[(y * stride + x) * kLanes + c]; };
+      const int sum = at(x1, y1) - at(x1, y0) - at(x0, y1) + at(x0, y0);
       signature.channel[c] += static_cast<double>(sum) / area;
     }
   }
@@ -56,7 +62,8 @@ TextureSignature TextureField::At(int x_px, int y_px) const {
 }
 
 void TextureField::AtFloat(int x_px, int y_px, float out[kHaarChannels]) const {
-  out[0] = out[1] = out[2] = 0.f;
+  // Lane by lane the same single-precision operations in the same order as a per-channel loop.
+  __m128 total = _mm_setzero_ps();
   for (int l = 0; l < static_cast<int>(levels_.size()); ++l) {
     const Level& level = levels_[l];
     const int half = level.window / 2;
@@ -73,14 +80,18 @@ void TextureField::AtFloat(int x_px, int y_px, float out[kHaarChannels]) const {
       inverse_area = 1.0f / static_cast<float>(area);
     }
     const int stride = level.width + 1;
-    const int i11 = y1 * stride + x1, i01 = y0 * stride + x1, i10 = y1 * stride + x0, i00 = y0 * stride + x0;
-    for (int c = 0; c < kHaarChannels; ++c) {
-      const int* I = level.integral[c].data();
-      out[c] += static_cast<float>(I[i11] - I[i01] - I[i10] + I[i00]) * inverse_area;
-    }
+    const int* I = level.integral.data();
+    auto corner = [&](int x, int y) {
+      return _mm_loadu_si128(reinterpret_cast<const __m128i*>(I + (y * stride + x) * kLanes));
+    };
+    const __m128i sum = _mm_add_epi32(_mm_sub_epi32(_mm_sub_epi32(corner(x1, y1), corner(x1, y0)), corner(x0, y1)),
+                                      corner(x0, y0));
+    total = _mm_add_ps(total, _mm_mul_ps(_mm_cvtepi32_ps(sum), _mm_set1_ps(inverse_area)));
   }
   const float inverse_levels = 1.0f / static_cast<float>(levels_.size());
-  for (int c = 0; c < kHaarChannels; ++c) out[c] *= inverse_levels;
+  alignas(16) float lanes[kLanes];
+  _mm_store_ps(lanes, _mm_mul_ps(total, _mm_set1_ps(inverse_levels)));
+  for (int c = 0; c < kHaarChannels; ++c) out[c] = lanes[c];
 }
 
 TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {

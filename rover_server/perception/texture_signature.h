@@ -34,8 +34,9 @@ class TextureField {
   struct Level {
     int width = 0, height = 0, window = 0;
     float inverse_area = 0.f;  // of an unclipped window
-    // (width + 1) x (height + 1) inclusive prefix sums per channel.
-    std::array<std::vector<int>, kHaarChannels> integral;
+    // (width + 1) x (height + 1) inclusive prefix sums, the channels of an entry side by side
+    // (H, V, D, 0) so one vector load fetches a corner of all three.
+    std::vector<int> integral;
   };
   std::vector<Level> levels_;
 };
