@@ -358,6 +358,48 @@ void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, c
   }
 }
 
+// Horizontal maximum of eight floats, in every lane.
+__attribute__((target("avx2"))) inline __m256 MaxAllLanes(__m256 x) {
+  x = _mm256_max_ps(x, _mm256_permute2f128_ps(x, x, 1));
+  x = _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(1, 0, 3, 2)));
+  return _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(2, 3, 0, 1)));
+}
+
+// One window against the eight table offsets j = 0..7 (disparities d_hi - j), its cross terms
+// upper - lower: writes the eight scores (the scalar loop's arithmetic lane by lane: int32
+// covariance, then float(covariance) * il * inv_r, so the same values) and returns the best offset
+// in [j_lo, j_hi] with its score and the runner-up more than one offset away (-2 if none). Ties go
+// to the largest j (smallest disparity), as the scalar loop's first strict maximum over rising
+// disparities does. Branch-free: which lane wins is data, and the scalar loop's compares were
+// mispredicted about once a point. sum_r and inv_r point at offset 0's column.
+__attribute__((target("avx2")))
+int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::int32_t n, std::int32_t sl,
+                    const std::int32_t* sum_r, float il, const float* inv_r, int j_lo, int j_hi, float* eight,
+                    float* best_score, float* second) {
+  const __m256i cross = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(upper)),
+                                         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lower)));
+  const __m256i sums = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sum_r));
+  const __m256i covariance = _mm256_sub_epi32(_mm256_mullo_epi32(cross, _mm256_set1_epi32(n)),
+                                              _mm256_mullo_epi32(sums, _mm256_set1_epi32(sl)));
+  const __m256 scores =
+      _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(covariance), _mm256_set1_ps(il)), _mm256_loadu_ps(inv_r));
+  _mm256_storeu_ps(eight, scores);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i in_range = _mm256_andnot_si256(_mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_hi)),
+                                               _mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_lo - 1)));
+  const __m256 low = _mm256_set1_ps(-3.0f);
+  const __m256 own = _mm256_blendv_ps(low, scores, _mm256_castsi256_ps(in_range));
+  const __m256 top = MaxAllLanes(own);
+  const int ties = _mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(own, top, _CMP_EQ_OQ), _mm256_castsi256_ps(in_range)));
+  const int j = 31 - __builtin_clz(static_cast<unsigned>(ties));
+  *best_score = _mm256_cvtss_f32(top);
+  const __m256i far = _mm256_and_si256(
+      in_range, _mm256_cmpgt_epi32(_mm256_abs_epi32(_mm256_sub_epi32(lane, _mm256_set1_epi32(j))), _mm256_set1_epi32(1)));
+  const float rest = _mm256_cvtss_f32(MaxAllLanes(_mm256_blendv_ps(low, scores, _mm256_castsi256_ps(far))));
+  *second = rest < -2.5f ? -2.0f : rest;
+  return j;
+}
+
 // Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
 int TableDepth(int depth) { return depth <= 8 ? 8 : depth <= 16 ? 16 : depth; }
 
@@ -432,6 +474,33 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   const float* inv_r = R.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
   run_scores_.resize(static_cast<std::size_t>(depth));
   float* scores = run_scores_.data();
+  // Eq. 3.5 along the row for pixel u whose best is scores[best] (disparity d_lo + best), own
+  // range [lo, hi]. Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1. Outside this
+  // pixel's range they were not scored; the run's table usually still holds their cross terms
+  // (near-parent ranges often peak at their edge), else they are scored directly. Either way the
+  // same value Score() gives, -1 for a window off the image or without variance.
+  const float* inv_l_row = inv_l;
+  auto Subpixel = [&](int u, int best, int lo, int hi, NccMatch* m) {
+    const float il = inv_l_row[u];
+    const std::int32_t* upper = column_products_.data() + static_cast<std::size_t>(u + half_ + 1 - x0) * table_depth;
+    const std::int32_t* lower = column_products_.data() + static_cast<std::size_t>(u - half_ - x0) * table_depth;
+    const std::int32_t sl = sum_l[u];
+    auto neighbour = [&](int d) {
+      const int u2 = u - d;
+      if (u2 < half_ || u2 > width_ - 1 - half_) return -1.0f;
+      const int j = d_hi - d;
+      if (j < 0 || j >= table_depth) return ScoreWithPatchAt(u, v, u2);
+      if (inv_r[u2] == 0.0f) return -1.0f;
+      const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+      return static_cast<float>(covariance) * il * inv_r[u2];
+    };
+    const int d_best = d_lo + best;
+    const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : neighbour(d_best + 1);
+    const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : neighbour(d_best - 1);
+    if (minus > -1.0f && plus > -1.0f) m->u_sub += ParabolaOffset(minus, m->score, plus);
+  };
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  const bool eight_lanes = have_avx2 && table_depth == 8;
   for (int i = 0; i < count; ++i) {
     const int u = us[i];
     const float il = inv_l[u];
@@ -445,17 +514,38 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
     const std::int32_t sl = sum_l[u];
     int best = -1;
     float best_score = -1.5f;
-    for (int d = lo; d <= hi; ++d) {
-      const int di = d - d_lo;
-      const int j = d_hi - d;
-      const int u2 = u - d;
-      // n * sum(LR) - sum(L) sum(R) = n^2 * covariance, exact in int32 for windows up to 11:
-      // the same quantity Match() computes. A flat right window has inverse 0 and scores 0.
-      const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
-      scores[di] = static_cast<float>(covariance) * il * inv_r[u2];
-      if (scores[di] > best_score) {
-        best_score = scores[di];
-        best = di;
+    if (eight_lanes && u - d_hi >= 0 && u - d_hi + 8 <= width_) {
+      // Scores, best and runner-up in vector registers; scores[] is filled for the parabola.
+      alignas(32) float eight[8];
+      float second;
+      const int j = BestOfEightAvx2(upper, lower, n, sl, sum_r + (u - d_hi), il, inv_r + (u - d_hi), d_hi - hi,
+                                    d_hi - lo, eight, &best_score, &second);
+      best = d_hi - j - d_lo;
+      for (int d = lo; d <= hi; ++d) scores[d - d_lo] = eight[d_hi - d];
+      NccMatch& m = out[i];
+      m.found = true;
+      m.u = u - (d_lo + best);
+      m.v = v;
+      m.score = best_score;
+      m.runner_up = runner_up ? second : -1.0f;
+      m.candidates = hi - lo + 1;
+      m.u_sub = static_cast<float>(m.u);
+      m.v_sub = static_cast<float>(v);
+      if (subpixel) Subpixel(u, best, lo, hi, &m);
+      continue;
+    } else {
+      for (int d = lo; d <= hi; ++d) {
+        const int di = d - d_lo;
+        const int j = d_hi - d;
+        const int u2 = u - d;
+        // n * sum(LR) - sum(L) sum(R) = n^2 * covariance, exact in int32 for windows up to 11:
+        // the same quantity Match() computes. A flat right window has inverse 0 and scores 0.
+        const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+        scores[di] = static_cast<float>(covariance) * il * inv_r[u2];
+        if (scores[di] > best_score) {
+          best_score = scores[di];
+          best = di;
+        }
       }
     }
     if (best < 0) continue;
@@ -474,25 +564,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       }
       m.runner_up = second;
     }
-    if (subpixel) {
-      // Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1. Outside this pixel's range
-      // they were not scored here; the run's table usually still holds their cross terms (near-
-      // parent ranges sit at the edge of their own few disparities often), else score directly.
-      // Either way the same value Score() gives, -1 for a window off the image or without variance.
-      auto neighbour = [&](int d) {
-        const int u2 = u - d;
-        if (u2 < half_ || u2 > width_ - 1 - half_) return -1.0f;
-        const int j = d_hi - d;
-        if (j < 0 || j >= table_depth) return ScoreWithPatchAt(u, v, u2);
-        if (inv_r[u2] == 0.0f) return -1.0f;
-        const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
-        return static_cast<float>(covariance) * il * inv_r[u2];
-      };
-      const int d_best = d_lo + best;
-      const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : neighbour(d_best + 1);
-      const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : neighbour(d_best - 1);
-      if (minus > -1.0f && plus > -1.0f) m.u_sub += ParabolaOffset(minus, best_score, plus);
-    }
+    if (subpixel) Subpixel(u, best, lo, hi, &m);
   }
 }
 

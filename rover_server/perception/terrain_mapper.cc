@@ -263,24 +263,45 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     parent_disparity_[i] = parent;
   };
 
-  std::vector<Candidate>& candidates = candidates_;
-  candidates.clear();
+  const int cache_width = (left.cols + 1) / 2;
+  const std::size_t cache_cells = static_cast<std::size_t>(cache_width) * ((left.rows + 1) / 2);
+  if (signature_stamp_.size() != cache_cells || ++frame_ == 0) {
+    signature_cache_.assign(cache_cells, {});
+    signature_stamp_.assign(cache_cells, 0);
+    frame_ = 1;
+  }
   int step = static_cast<int>(options_.initial_step_px());
+  // The interest operator, applied as each candidate is found: on interesting ones, a candidate
+  // for correlation.
+  std::vector<Candidate>& interesting = interesting_;
+  int examined = 0;
+  auto consider = [&](int u, int v, float parent) {
+    ++examined;
+    const std::size_t cell = static_cast<std::size_t>(v >> 1) * cache_width + (u >> 1);
+    float* signature = signature_cache_[cell].data();
+    if (signature_stamp_[cell] != frame_) {
+      field.AtFloat(u, v, signature);
+      signature_stamp_[cell] = frame_;
+    }
+    if (IsInteresting(signature, ground_by_row[v].data())) {
+      interesting.push_back({u, v, parent});
+      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+    }
+  };
+  interesting.clear();
+  auto ti = Clock::now();
   for (int v = area.y0 + step / 2; v < area.y1; v += step) {
     for (int u = area.x0 + step / 2; u < area.x1; u += step) {
-      const std::size_t i = static_cast<std::size_t>(v) * left.cols + u;
-      level_of_[i] = 1;
-      candidates.push_back({u, v, std::nanf("")});
+      level_of_[static_cast<std::size_t>(v) * left.cols + u] = 1;
+      consider(u, v, std::nanf(""));
     }
   }
-  map.points.reserve(candidates.size() * 4);
+  map.points.reserve(static_cast<std::size_t>(examined) * 4);
 
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
   const bool want_runner_up = options_.uniqueness_margin() > 0.0;
-  std::vector<Candidate>& interesting = interesting_;
-  std::vector<std::pair<Candidate, NccMatch>>& matched = matched_;
   std::vector<NccMatch>& run_matches = run_matches_;
   std::vector<int>&run_u = run_u_, &run_lo = run_lo_, &run_hi = run_hi_;
   auto disparity_range = [&](const Candidate& c, double* lo, double* hi) {
@@ -291,7 +312,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       *hi = std::min(*hi, c.parent_disparity + options_.refine_disparity_radius_px());
     }
   };
-  auto accept = [&](const Candidate& c, const NccMatch& match, double d_lo, double d_hi) {
+  // Accepted matches become the map's points straight away (triangulated in the next pass).
+  auto accept = [&](const Candidate& c, const NccMatch& match) {
     bool ok = match.found && match.score >= options_.correlation_threshold();
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
     if (ok && options_.left_right_check()) {
@@ -308,9 +330,13 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       ok = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
            std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
     }
-    (void)d_lo;
-    (void)d_hi;
-    if (ok) matched.emplace_back(c, match);
+    if (!ok) return;
+    TerrainPoint& p = map.points.emplace_back();
+    p.u = static_cast<float>(c.u);
+    p.v = static_cast<float>(c.v);
+    p.u_right = match.u_sub;
+    p.v_right = match.v_sub;
+    p.score = match.score;
   };
 
   // Each level runs in passes (interest, correlation, triangulation and refinement) so the stage
@@ -318,23 +344,12 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   for (;;) {
     TerrainLevelStats stats;
     stats.step_px = step;
-    stats.examined = static_cast<int>(candidates.size());
-    const bool last = step <= static_cast<int>(options_.final_step_px());
-
-    const auto ti = Clock::now();
-    interesting.clear();
-    float signature[kHaarChannels];
-    for (const Candidate& c : candidates) {
-      field.AtFloat(c.u, c.v, signature);
-      if (IsInteresting(signature, ground_by_row[c.v].data())) {
-        interesting.push_back(c);
-        map.interesting_uv.push_back(static_cast<std::uint32_t>(c.u) | (static_cast<std::uint32_t>(c.v) << 16));
-      }
-    }
+    stats.examined = examined;
     stats.interesting = static_cast<int>(interesting.size());
+    const bool last = step <= static_cast<int>(options_.final_step_px());
     const auto tc = Clock::now();
 
-    matched.clear();
+    const std::size_t level_begin = map.points.size();
     if (rows_only && step <= 2) {
       // Dense levels of a rectified pair: nearby points of a row share column products. A run
       // tolerates small gaps (pixels examined at earlier levels) and a bounded disparity union.
@@ -370,7 +385,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         run_matches.resize(j - i + 1);
         matcher.MatchRowRun(interesting[i].v, run_u.data(), static_cast<int>(run_u.size()), run_d_lo, run_d_hi,
                             run_lo.data(), run_hi.data(), options_.subpixel(), want_runner_up, run_matches.data());
-        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i], run_lo[k - i], run_hi[k - i]);
+        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i]);
         i = j + 1;
       }
     } else {
@@ -389,35 +404,30 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         band.band_rows = static_cast<int>(options_.epipolar_band_rows());
         band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
         band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
-        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up), d_lo, d_hi);
+        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up));
       }
     }
-    stats.matched = static_cast<int>(matched.size());
+    stats.matched = static_cast<int>(map.points.size() - level_begin);
     const auto tt = Clock::now();
 
     ++level_index;
-    for (const auto& [c, match] : matched) {
-      TerrainPoint p;
-      p.u = static_cast<float>(c.u);
-      p.v = static_cast<float>(c.v);
-      p.u_right = match.u_sub;
-      p.v_right = match.v_sub;
-      p.score = match.score;
+    const int half = step / 2;
+    // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
+    // +- step (the pseudo-code).
+    const int reach = options_.refine_full_step_reach() ? step : half;
+    for (std::size_t k = level_begin; k < map.points.size(); ++k) {
+      TerrainPoint& p = map.points[k];
       p.step_px = static_cast<std::uint8_t>(step);
       p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
-      map.points.push_back(p);
       const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
                              : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
                                                             : true;
       if (!dangerous) continue;
       ++stats.dangerous;
       if (last) continue;
-      // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
-      // +- step (the pseudo-code).
-      const int half = step / 2;
-      const int reach = options_.refine_full_step_reach() ? step : half;
+      const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
       for (int dy = -reach; dy <= reach; dy += half) {
-        for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, p.disparity());
+        for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, p.disparity());
       }
     }
     const auto te = Clock::now();
@@ -426,17 +436,19 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     map.times.triangulation_ms += Ms(tt, te);
     map.levels.push_back(stats);
     if (last || stats.dangerous == 0) break;
-    // The next level's candidates, in raster order.
-    candidates.clear();
+    // The next level's candidates, read back in raster order, through the interest operator.
+    ti = Clock::now();
+    step /= 2;
+    examined = 0;
+    interesting.clear();
     const unsigned char mark = static_cast<unsigned char>(level_index);
     for (int v = area.y0; v < area.y1; ++v) {
       const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
       const float* parents = parent_disparity_.data() + row_start;
       ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
-                    [&](int u) { candidates.push_back({u, v, parents[u]}); });
+                    [&](int u) { consider(u, v, parents[u]); });
     }
-    if (candidates.empty()) break;
-    step /= 2;
+    if (examined == 0) break;
   }
   map.times.total_ms = Ms(t0, Clock::now());
   return Status::Ok();

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <utility>
@@ -9,6 +10,7 @@
 
 #include "common/status/status.h"
 #include "proto/perception.pb.h"
+#include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/stereo_geometry.h"
 #include "rover_server/perception/terrain_map.h"
@@ -64,10 +66,15 @@ class TerrainMapper {
   proto::TerrainMapOptions options_;
   std::vector<unsigned char> level_of_;   // per pixel: the level that examined it (0 = none yet)
   std::vector<float> parent_disparity_;  // per pixel: disparity of the point that scheduled it
+  // The texture signature depends only on a pixel's level-1 coefficient (u >> 1, v >> 1), so the
+  // dense levels' 2x2 blocks of candidates share one: computed once per frame, stamped with the
+  // frame it was computed in.
+  std::vector<std::array<float, kHaarChannels>> signature_cache_;
+  std::vector<std::uint32_t> signature_stamp_;
+  std::uint32_t frame_ = 0;
   // Scratch reused between frames.
   std::optional<NccMatcher> matcher_;
-  std::vector<Candidate> candidates_, interesting_;
-  std::vector<std::pair<Candidate, NccMatch>> matched_;
+  std::vector<Candidate> interesting_;
   std::vector<NccMatch> run_matches_;
   std::vector<int> run_u_, run_lo_, run_hi_;
 };
