@@ -338,8 +338,10 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
   }
 }
 
-// Depth 8 in AVX2 by hand: one 8-lane multiply-add per window row and column, the column's sums
-// kept in a register.
+// Depth 8 in AVX2 by hand, two window rows per multiply-add: the right pixels of rows dy and
+// dy + 1 interleaved as 16-bit pairs, against the pair (left[dy], left[dy + 1]), give eight
+// l0 * r0 + l1 * r1 sums in one pmaddwd (exact: at most 2 * 255^2). An odd window's last row pairs
+// with a zero weight. The column's sums stay in a register.
 __attribute__((target("avx2")))
 void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
                               std::size_t stride_r, int window, int span, std::int32_t* table) {
@@ -349,9 +351,18 @@ void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, c
     __m256i column = _mm256_setzero_si256();
     const unsigned char* l = left + x;
     const unsigned char* r = right + x;
-    for (int dy = 0; dy < window; ++dy, l += stride_l, r += stride_r) {
-      const __m256i pixels = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)));
-      column = _mm256_add_epi32(column, _mm256_mullo_epi32(pixels, _mm256_set1_epi32(*l)));
+    int dy = 0;
+    for (; dy + 1 < window; dy += 2, l += 2 * stride_l, r += 2 * stride_r) {
+      const __m128i r0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r));
+      const __m128i r1 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r + stride_r));
+      const __m256i pairs = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(r0, r1));
+      const __m256i weights = _mm256_set1_epi32(static_cast<int>(l[0]) | (static_cast<int>(l[stride_l]) << 16));
+      column = _mm256_add_epi32(column, _mm256_madd_epi16(pairs, weights));
+    }
+    if (dy < window) {
+      const __m256i pixels = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(
+          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)), _mm_setzero_si128()));
+      column = _mm256_add_epi32(column, _mm256_madd_epi16(pixels, _mm256_set1_epi32(static_cast<int>(l[0]))));
     }
     running = _mm256_add_epi32(running, column);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(table + static_cast<std::size_t>(x + 1) * 8), running);

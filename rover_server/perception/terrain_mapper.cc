@@ -350,7 +350,11 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tc = Clock::now();
 
     const std::size_t level_begin = map.points.size();
-    if (rows_only && step <= 2) {
+    // Near-parent searches of a rectified pair go through the run path at every refined level:
+    // for a handful of disparities its fixed cost is a fraction of Match()'s (the same scores and
+    // runner-up on a single row; only exact ties may resolve to the other disparity).
+    const bool near_parent = options_.refine_disparity_radius_px() > 0.0 && level_index > 1;
+    if (rows_only && (step <= 2 || near_parent)) {
       // Dense levels of a rectified pair: nearby points of a row share column products. A run
       // tolerates small gaps (pixels examined at earlier levels) and a bounded disparity union.
       const double radius = options_.refine_disparity_radius_px();
