@@ -60,54 +60,53 @@ float ParabolaOffset(float minus, float centre, float plus) {
 
 }  // namespace
 
-void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
-  ImageStats& s = *out;
-  // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
-  // last column stay inside the buffer. create() keeps the buffer when the size is unchanged.
-  s.image.create(image.rows + 1, image.cols + kPatchStride, CV_8UC1);
-  s.image.setTo(cv::Scalar(0));
-  image.copyTo(s.image(cv::Rect(0, 0, image.cols, image.rows)));
-  const int w = image.cols, h = image.rows, half = window / 2;
-  s.sum.assign(static_cast<std::size_t>(w) * h, 0);
-  s.inv_sqrt_var.assign(static_cast<std::size_t>(w) * h, 0.0f);
-  // Vertical window sums per column, slid down the image, then horizontal sums of those. Squares
-  // fit int32: 11 * 11 * 255^2 < 2^31. The loops over x vectorize.
-  std::vector<std::int32_t> col_sum(w, 0), col_sq(w, 0), row_sum(w, 0), row_sq(w, 0);
-  std::vector<float> var(w);
+namespace {
+
+// Window sums and 1 / sqrt(n * sum(I^2) - sum(I)^2) of every pixel whose window fits the image;
+// the rest of each output row is left alone. Vertical window sums per column, slid down the
+// image, then horizontal sums of those added directly (independent per output, so they
+// vectorize, where a running prefix is one serial chain a row). Squares fit int32:
+// 11 * 11 * 255^2 < 2^31. Integer sums, so every clone computes the same values; the AVX2 clone
+// has the 32-bit multiplies SSE2 lacks.
+__attribute__((target_clones("avx2", "default")))
+void WindowStats(const unsigned char* image, std::size_t step, int w, int h, int window, std::int32_t* col_sum,
+                 std::int32_t* col_sq, std::int32_t* __restrict hsum, std::int32_t* __restrict hsq,
+                 float* __restrict var, std::int32_t* sum, float* inv_sqrt_var) {
+  const int half = window / 2;
   const float n = static_cast<float>(window * window);
+  for (int x = 0; x < w; ++x) col_sum[x] = col_sq[x] = 0;
   for (int y = 0; y < h; ++y) {
-    const unsigned char* add = image.ptr<unsigned char>(y);
+    const unsigned char* __restrict add = image + static_cast<std::size_t>(y) * step;
+    std::int32_t* __restrict cs = col_sum;
+    std::int32_t* __restrict cq = col_sq;
     for (int x = 0; x < w; ++x) {
-      col_sum[x] += add[x];
-      col_sq[x] += add[x] * add[x];
+      const std::int32_t a = add[x];
+      cs[x] += a;
+      cq[x] += a * a;
     }
     if (y >= window) {
-      const unsigned char* drop = image.ptr<unsigned char>(y - window);
+      const unsigned char* __restrict drop = image + static_cast<std::size_t>(y - window) * step;
       for (int x = 0; x < w; ++x) {
-        col_sum[x] -= drop[x];
-        col_sq[x] -= drop[x] * drop[x];
+        const std::int32_t d = drop[x];
+        cs[x] -= d;
+        cq[x] -= d * d;
       }
     }
     if (y < window - 1) continue;
     const int cy = y - half;
-    std::int32_t* sum_row = s.sum.data() + static_cast<std::size_t>(cy) * w;
-    float* inv_row = s.inv_sqrt_var.data() + static_cast<std::size_t>(cy) * w;
+    std::int32_t* __restrict sum_row = sum + static_cast<std::size_t>(cy) * w;
+    float* inv_row = inv_sqrt_var + static_cast<std::size_t>(cy) * w;
     const int count = w - window + 1;
-    // Horizontal sums of `window` column sums, added directly: independent per output, so the
-    // loop vectorizes, where a running prefix is one serial chain per row (it was most of the
-    // cost of this function). Integer sums: the same values either way.
-    std::int32_t* __restrict hsum = row_sum.data();
-    std::int32_t* __restrict hsq = row_sq.data();
     for (int i = 0; i < count; ++i) {
-      hsum[i] = col_sum[i];
-      hsq[i] = col_sq[i];
+      hsum[i] = cs[i];
+      hsq[i] = cq[i];
     }
     for (int k = 1; k < window; ++k) {
-      const std::int32_t* __restrict cs = col_sum.data() + k;
-      const std::int32_t* __restrict cq = col_sq.data() + k;
+      const std::int32_t* __restrict ck = cs + k;
+      const std::int32_t* __restrict qk = cq + k;
       for (int i = 0; i < count; ++i) {
-        hsum[i] += cs[i];
-        hsq[i] += cq[i];
+        hsum[i] += ck[i];
+        hsq[i] += qk[i];
       }
     }
     for (int i = 0; i < count; ++i) {
@@ -120,12 +119,43 @@ void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
     int i = 0;
     const __m128 floor_var = _mm_set1_ps(n * n), one = _mm_set1_ps(1.0f);
     for (; i + 4 <= count; i += 4) {
-      const __m128 v = _mm_loadu_ps(var.data() + i);
+      const __m128 v = _mm_loadu_ps(var + i);
       const __m128 inv = _mm_div_ps(one, _mm_sqrt_ps(v));
       _mm_storeu_ps(inv_row + i + half, _mm_and_ps(inv, _mm_cmpgt_ps(v, floor_var)));
     }
     for (; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
   }
+}
+
+}  // namespace
+
+void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
+  ImageStats& s = *out;
+  // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
+  // last column stay inside the buffer. create() keeps the buffer when the size is unchanged.
+  s.image.create(image.rows + 1, image.cols + kPatchStride, CV_8UC1);
+  s.image.setTo(cv::Scalar(0));
+  image.copyTo(s.image(cv::Rect(0, 0, image.cols, image.rows)));
+  const int w = image.cols, h = image.rows, half = window / 2;
+  const std::size_t pixels = static_cast<std::size_t>(w) * h;
+  // Zeros where the window leaves the image (the border rows, and the border columns of the
+  // others); WindowStats writes everything else, so the buffers need no clearing beyond that.
+  s.sum.resize(pixels);
+  s.inv_sqrt_var.resize(pixels);
+  auto clear = [&](std::size_t from, std::size_t count) {
+    std::fill_n(s.sum.data() + from, count, 0);
+    std::fill_n(s.inv_sqrt_var.data() + from, count, 0.0f);
+  };
+  clear(0, static_cast<std::size_t>(half) * w);
+  clear(static_cast<std::size_t>(h - half) * w, static_cast<std::size_t>(half) * w);
+  for (int y = half; y < h - half; ++y) {
+    clear(static_cast<std::size_t>(y) * w, half);
+    clear(static_cast<std::size_t>(y) * w + w - half, half);
+  }
+  std::vector<std::int32_t> col_sum(w), col_sq(w), row_sum(w), row_sq(w);
+  std::vector<float> var(w);
+  WindowStats(image.data, image.step, w, h, window, col_sum.data(), col_sq.data(), row_sum.data(), row_sq.data(),
+              var.data(), s.sum.data(), s.inv_sqrt_var.data());
 }
 
 NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window) : window_(window), half_(window / 2) {

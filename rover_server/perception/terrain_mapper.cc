@@ -73,6 +73,17 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
   }
 }
 
+// std::floor and std::ceil of a double in int range, as integers: the same values, without the
+// libm sequence that x86-64's baseline (no SSE4.1 roundsd) needs, twice per dense-level point.
+inline int FloorToInt(double x) {
+  const int i = static_cast<int>(x);
+  return i - (static_cast<double>(i) > x);
+}
+inline int CeilToInt(double x) {
+  const int i = static_cast<int>(x);
+  return i + (static_cast<double>(i) < x);
+}
+
 }  // namespace
 
 proto::TerrainMapOptions DefaultTerrainMapOptions() {
@@ -168,7 +179,8 @@ StatusOr<TerrainMapper> TerrainMapper::Create(const proto::TerrainMapOptions& op
   return TerrainMapper(options);
 }
 
-bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kHaarChannels]) const {
+inline __attribute__((always_inline)) bool TerrainMapper::IsInteresting(const float s[kHaarChannels],
+                                                                        const float g[kHaarChannels]) const {
   auto difference = [&](int c) {
     return options_.interest_excess_only() ? std::max(0.0f, s[c] - g[c]) : std::abs(s[c] - g[c]);
   };
@@ -367,7 +379,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       for (std::size_t i = 0; i < interesting.size();) {
         double lo, hi;
         disparity_range(interesting[i], &lo, &hi);
-        int run_d_lo = static_cast<int>(std::ceil(lo)), run_d_hi = static_cast<int>(std::floor(hi));
+        int run_d_lo = CeilToInt(lo), run_d_hi = FloorToInt(hi);
         run_u.assign(1, interesting[i].u);
         run_lo.assign(1, run_d_lo);
         run_hi.assign(1, run_d_hi);
@@ -377,7 +389,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
                interesting[j + 1].u - interesting[i].u < kMaxRunColumns) {
           double nlo, nhi;
           disparity_range(interesting[j + 1], &nlo, &nhi);
-          const int a = static_cast<int>(std::ceil(nlo)), b = static_cast<int>(std::floor(nhi));
+          const int a = CeilToInt(nlo), b = FloorToInt(nhi);
           if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
           run_d_lo = std::min(run_d_lo, a);
           run_d_hi = std::max(run_d_hi, b);
