@@ -216,6 +216,31 @@ float NccMatcher::Score(Side from, int u1, int v1, int u2, int v2) const {
   return ScoreWithPatch(patch, inv_a, static_cast<Side>(1 - from), u2, v2);
 }
 
+float NccMatcher::SubWindowScore(Side from, int u1, int v1, int u2, int v2, int x0, int y0, int x1, int y1) const {
+  if (!Inside(u1, v1) || !Inside(u2, v2)) return -1.0f;
+  const cv::Mat& a = stats_[from].image;
+  const cv::Mat& b = stats_[1 - from].image;
+  std::int64_t sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  for (int dy = y0; dy <= y1; ++dy) {
+    const unsigned char* ra = a.ptr<unsigned char>(v1 + dy) + u1;
+    const unsigned char* rb = b.ptr<unsigned char>(v2 + dy) + u2;
+    for (int dx = x0; dx <= x1; ++dx) {
+      const std::int64_t pa = ra[dx], pb = rb[dx];
+      sa += pa;
+      sb += pb;
+      saa += pa * pa;
+      sbb += pb * pb;
+      sab += pa * pb;
+    }
+  }
+  const std::int64_t n = static_cast<std::int64_t>(x1 - x0 + 1) * (y1 - y0 + 1);
+  const double var_a = static_cast<double>(n * saa - sa * sa), var_b = static_cast<double>(n * sbb - sb * sb);
+  // The same floor as the full windows': about one grey level of standard deviation.
+  const double floor_var = static_cast<double>(n) * static_cast<double>(n);
+  if (!(var_a > floor_var) || !(var_b > floor_var)) return -2.0f;
+  return static_cast<float>(static_cast<double>(n * sab - sa * sb) / std::sqrt(var_a * var_b));
+}
+
 NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool subpixel, bool runner_up) const {
   NccMatch best;
   if (!Inside(u, v)) return best;
@@ -314,7 +339,10 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
       return k >= 0 && k < best_row_count ? best_row_scores[k] : ScoreWithPatch(patch, inv_a, other, uu, best_v);
     };
     const float left = row_score(best_u - 1), right = row_score(best_u + 1);
-    if (left > -1.0f && right > -1.0f) best.u_sub += ParabolaOffset(left, best_score, right);
+    if (left > -1.0f && right > -1.0f) {
+      best.u_sub += ParabolaOffset(left, best_score, right);
+      best.sharpness = 2.0f * best_score - left - right;
+    }
     if (band.band_rows > 0 || band.max_row_offset > 0) {
       const float up = ScoreWithPatch(patch, inv_a, other, best_u, best_v - 1);
       const float down = ScoreWithPatch(patch, inv_a, other, best_u, best_v + 1);
@@ -538,7 +566,10 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
     const int d_best = d_lo + best;
     const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : neighbour(d_best + 1);
     const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : neighbour(d_best - 1);
-    if (minus > -1.0f && plus > -1.0f) m->u_sub += ParabolaOffset(minus, m->score, plus);
+    if (minus > -1.0f && plus > -1.0f) {
+      m->u_sub += ParabolaOffset(minus, m->score, plus);
+      m->sharpness = 2.0f * m->score - minus - plus;
+    }
   };
   static const bool have_avx2 = __builtin_cpu_supports("avx2");
   const bool eight_lanes = have_avx2 && table_depth == 8;

@@ -26,6 +26,7 @@ struct NccMatch {
   float u_sub = 0.f, v_sub = 0.f;  // after the eq. 3.5 parabola fits (== u, v without subpixel)
   float score = -1.f;          // best zero-mean normalized correlation, in [-1, 1]
   float runner_up = -1.f;      // best score more than one pixel away from the best
+  float sharpness = 0.f;       // 2 S - S_col- - S_col+ of the row fit (subpixel only; 0 without it)
   int candidates = 0;          // positions scored
 };
 
@@ -64,6 +65,12 @@ class NccMatcher {
   // The score between pixel (u1, v1) of `from` and (u2, v2) of the other image (-1 when either
   // window leaves its image or has no variance).
   float Score(Side from, int u1, int v1, int u2, int v2) const;
+
+  // The score over a sub-rectangle of the window: offsets [x0, x1] x [y0, y1] from the centres
+  // (inclusive, within +-half). -1 when either rectangle leaves its image, -2 when either has
+  // less than about one grey level of standard deviation (no evidence either way).
+  // For checks on accepted matches, not for searching: it reads the pixels directly.
+  float SubWindowScore(Side from, int u1, int v1, int u2, int v2, int x0, int y0, int x1, int y1) const;
 
   int window() const { return window_; }
   int half() const { return half_; }

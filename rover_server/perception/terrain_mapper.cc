@@ -118,6 +118,10 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_danger_distance_m(1.5);
   o.set_uniqueness_margin(0.0);
   o.set_ground_model(proto::GROUND_BOTTOM_PATCHES);
+  o.set_half_window_min_score(0.0);
+  o.set_min_peak_sharpness(0.0);
+  o.set_consistency_radius_px(0.0);
+  o.set_consistency_max_range_deviation(0.0);
   return o;
 }
 
@@ -153,6 +157,9 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
     return Status::Error("initial_step_px and final_step_px must be powers of two, final <= initial <= 64 "
                          "(thesis: 16 down to 4)");
   }
+  if (o.min_peak_sharpness() > 0.0 && !o.subpixel()) {
+    return Status::Error("min_peak_sharpness needs subpixel: the sharpness is the row fit's");
+  }
   if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
   if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");
   if (o.correlation_window() < 3 || o.correlation_window() > 11 || o.correlation_window() % 2 == 0) {
@@ -168,8 +175,11 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
     return Status::Error("need min_disparity_px <= max_disparity_px <= 1024");
   }
   if (!(o.left_right_tolerance_px() >= 0.0) || !(o.refine_disparity_radius_px() >= 0.0) ||
-      !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0)) {
-    return Status::Error("tolerances, radii, margins and distances must be >= 0");
+      !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0) || !(o.half_window_min_score() >= 0.0) ||
+      !(o.half_window_min_score() <= 1.0) || !(o.min_peak_sharpness() >= 0.0) || !(o.consistency_radius_px() >= 0.0) ||
+      !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0)) {
+    return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
+                         "consistency_radius_px <= 64)");
   }
   return Status::Ok();
 }
@@ -325,6 +335,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     }
   };
   // Accepted matches become the map's points straight away (triangulated in the next pass).
+  const bool refine_unmatched = options_.refine_unmatched_interesting();
+  std::vector<Candidate>& unmatched = unmatched_;
   auto accept = [&](const Candidate& c, const NccMatch& match) {
     bool ok = match.found && match.score >= options_.correlation_threshold();
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
@@ -342,7 +354,22 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       ok = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
            std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
     }
-    if (!ok) return;
+    if (ok && options_.min_peak_sharpness() > 0.0) ok = match.sharpness >= options_.min_peak_sharpness();
+    if (ok && options_.half_window_min_score() > 0.0) {
+      const int h = matcher.half();
+      const float need = static_cast<float>(options_.half_window_min_score());
+      // A flat half (score -2) says nothing about the match and does not veto it; a half with
+      // texture that does not match at this offset does.
+      auto half_agrees = [&](int x0, int y0, int x1, int y1) {
+        const float score = matcher.SubWindowScore(NccMatcher::kLeft, c.u, c.v, match.u, match.v, x0, y0, x1, y1);
+        return score == -2.0f || score >= need;
+      };
+      ok = half_agrees(-h, -h, 0, h) && half_agrees(0, -h, h, h) && half_agrees(-h, -h, h, 0) && half_agrees(-h, 0, h, h);
+    }
+    if (!ok) {
+      if (refine_unmatched) unmatched.push_back(c);
+      return;
+    }
     TerrainPoint& p = map.points.emplace_back();
     p.u = static_cast<float>(c.u);
     p.v = static_cast<float>(c.v);
@@ -362,6 +389,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tc = Clock::now();
 
     const std::size_t level_begin = map.points.size();
+    unmatched.clear();
     // Near-parent searches of a rectified pair go through the run path at every refined level:
     // for a handful of disparities its fixed cost is a fraction of Match()'s (the same scores and
     // runner-up on a single row; only exact ties may resolve to the other disparity).
@@ -446,12 +474,22 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, p.disparity());
       }
     }
+    // Interesting points without a match have no depth to call them safe: with the option they
+    // are refined as if dangerous, their children searching the whole range.
+    const bool refine_blind = !last && !unmatched.empty();
+    if (refine_blind) {
+      for (const Candidate& c : unmatched) {
+        for (int dy = -reach; dy <= reach; dy += half) {
+          for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, std::nanf(""));
+        }
+      }
+    }
     const auto te = Clock::now();
     map.times.interest_ms += Ms(ti, tc);
     map.times.correlation_ms += Ms(tc, tt);
     map.times.triangulation_ms += Ms(tt, te);
     map.levels.push_back(stats);
-    if (last || stats.dangerous == 0) break;
+    if (last || (stats.dangerous == 0 && !refine_blind)) break;
     // The next level's candidates, read back in raster order, through the interest operator.
     ti = Clock::now();
     step /= 2;
@@ -466,8 +504,49 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     }
     if (examined == 0) break;
   }
+  if (options_.consistency_radius_px() > 0.0) {
+    DropInconsistentPoints(options_.consistency_radius_px(), options_.consistency_max_range_deviation(), &map);
+  }
   map.times.total_ms = Ms(t0, Clock::now());
   return Status::Ok();
+}
+
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map) {
+  // Range where the geometry is metric, else disparity (its reciprocal up to scale): a relative
+  // deviation means about the same in either.
+  auto depth = [](const TerrainPoint& p) { return p.has_xyz ? p.p_left_m.norm() : p.disparity(); };
+  const int width = map->width, height = map->height;
+  std::vector<int> point_at(static_cast<std::size_t>(width) * height, -1);
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    const TerrainPoint& p = map->points[i];
+    point_at[static_cast<std::size_t>(p.v) * width + static_cast<std::size_t>(p.u)] = static_cast<int>(i);
+  }
+  const int radius = static_cast<int>(radius_px);
+  const double r2 = radius_px * radius_px;
+  std::vector<unsigned char> keep(map->points.size(), 1);
+  std::vector<float> around;
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    const TerrainPoint& p = map->points[i];
+    const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+    around.clear();
+    for (int y = std::max(0, v - radius); y <= std::min(height - 1, v + radius); ++y) {
+      for (int x = std::max(0, u - radius); x <= std::min(width - 1, u + radius); ++x) {
+        const int j = point_at[static_cast<std::size_t>(y) * width + x];
+        if (j < 0 || j == static_cast<int>(i) || (x - u) * (x - u) + (y - v) * (y - v) > r2) continue;
+        around.push_back(depth(map->points[j]));
+      }
+    }
+    if (around.size() < 2) continue;
+    std::nth_element(around.begin(), around.begin() + static_cast<std::ptrdiff_t>(around.size() / 2), around.end());
+    const double median = around[around.size() / 2];
+    if (std::abs(depth(p) - median) > max_deviation * std::abs(median)) keep[i] = 0;
+  }
+  // Judged against the unfiltered map (so the order of points does not matter), then dropped.
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    if (keep[i]) map->points[out++] = map->points[i];
+  }
+  map->points.resize(out);
 }
 
 }  // namespace rover

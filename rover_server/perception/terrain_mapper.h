@@ -34,6 +34,13 @@ struct DangerRule {
   double min_disparity_px = 0.0;
 };
 
+// Drops the points of `map` whose depth (range with metric geometry, else disparity) departs
+// from the median depth of the other points within radius_px image pixels by more than
+// max_deviation times that median. Points with fewer than two neighbours are kept; every point is
+// judged against the unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the
+// last level.
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map);
+
 // Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
 // signature against the ground's, interest points from a coarse grid, epipolar correlation with
 // subpixel fits, triangulation, and refinement around dangerous points down to the final level.
@@ -74,7 +81,7 @@ class TerrainMapper {
   std::uint32_t frame_ = 0;
   // Scratch reused between frames.
   std::optional<NccMatcher> matcher_;
-  std::vector<Candidate> interesting_;
+  std::vector<Candidate> interesting_, unmatched_;
   std::vector<NccMatch> run_matches_;
   std::vector<int> run_u_, run_lo_, run_hi_;
 };

@@ -190,6 +190,121 @@ TEST(TerrainMapperTest, OptionsAreValidated) {
   EXPECT_FALSE(TerrainMapper::Create(o).ok());
 }
 
+// Points on the soil just outside the rock whose disparity is the rock's: "fattening", a window
+// straddling the outline matched through its rock half.
+int FattenedPoints(const TerrainMap& map, const cv::Rect& rock) {
+  const cv::Rect band(rock.x - 4, rock.y - 4, rock.width + 8, rock.height + 8);
+  int fattened = 0;
+  for (const TerrainPoint& pt : map.points) {
+    const cv::Point at(static_cast<int>(pt.u), static_cast<int>(pt.v));
+    if (band.contains(at) && !rock.contains(at) && std::abs(pt.disparity() - 20.0f) < 1.0f) ++fattened;
+  }
+  return fattened;
+}
+
+int PointsInside(const TerrainMap& map, const cv::Rect& r) {
+  int n = 0;
+  for (const TerrainPoint& pt : map.points) n += r.contains(cv::Point(static_cast<int>(pt.u), static_cast<int>(pt.v)));
+  return n;
+}
+
+TEST(TerrainMapperTest, HalfWindowCheckRemovesFattenedSoilPointsAndKeepsTheRock) {
+  // Soil with texture of its own (sigma 6) so that its half of a straddling window has evidence.
+  SyntheticPair p = MakePair();
+  cv::RNG rng(5);
+  cv::Mat soil_noise(p.left.size(), CV_8UC1);
+  rng.fill(soil_noise, cv::RNG::NORMAL, 128, 6);
+  const int w = p.left.cols;
+  for (int y = 0; y < p.left.rows; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!p.rock.contains({x, y})) p.left.at<unsigned char>(y, x) = soil_noise.at<unsigned char>(y, x);
+      const int xr = std::min(w - 1, x + 20), xs = std::min(w - 1, x + 8);
+      if (!p.rock.contains({xr, y})) p.right.at<unsigned char>(y, x) = soil_noise.at<unsigned char>(y, xs);
+    }
+  proto::TerrainMapOptions thesis = RectifiedOptions(2);
+  proto::TerrainMapOptions checked = thesis;
+  checked.set_half_window_min_score(0.5);
+  auto a = TerrainMapper::Create(thesis)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(checked)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  const cv::Rect interior(p.rock.x + 4, p.rock.y + 4, p.rock.width - 8, p.rock.height - 8);
+  ASSERT_GT(FattenedPoints(*a, p.rock), 10);  // the thesis's window does fatten the rock
+  EXPECT_LT(FattenedPoints(*b, p.rock), FattenedPoints(*a, p.rock) / 5);
+  EXPECT_GT(PointsInside(*b, interior), 0.9 * PointsInside(*a, interior));
+}
+
+TEST(TerrainMapperTest, PeakSharpnessRejectsMatchesOnHorizontallySmoothTexture) {
+  // The same rock, its texture smeared along the rows: the score peaks broadly along the search
+  // line and the option drops it, where the crisp rock keeps its points.
+  const SyntheticPair crisp = MakePair();
+  SyntheticPair smooth = MakePair();
+  for (cv::Mat* image : {&smooth.left, &smooth.right}) {
+    cv::Mat blurred;
+    cv::GaussianBlur(*image, blurred, cv::Size(0, 0), 5.0, 0.3);
+    const cv::Rect rock_in_image = image == &smooth.left ? smooth.rock : smooth.rock - cv::Point(20, 0);
+    const cv::Rect inner(rock_in_image.x + 6, rock_in_image.y, rock_in_image.width - 12, rock_in_image.height);
+    blurred(inner).copyTo((*image)(inner));
+  }
+  proto::TerrainMapOptions o = RectifiedOptions(4);
+  o.set_min_peak_sharpness(0.1);
+  const cv::Rect interior(crisp.rock.x + 8, crisp.rock.y + 4, crisp.rock.width - 16, crisp.rock.height - 8);
+  auto on_crisp = TerrainMapper::Create(o)->Compute(crisp.left, crisp.right, RectifiedGeometry(), {});
+  auto on_smooth = TerrainMapper::Create(o)->Compute(smooth.left, smooth.right, RectifiedGeometry(), {});
+  auto thesis_smooth = TerrainMapper::Create(RectifiedOptions(4))->Compute(smooth.left, smooth.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(on_crisp.ok() && on_smooth.ok() && thesis_smooth.ok());
+  EXPECT_GT(PointsInside(*on_crisp, interior), 30);
+  EXPECT_GT(PointsInside(*thesis_smooth, interior), 10);  // without the option they are matched
+  EXPECT_LT(PointsInside(*on_smooth, interior), PointsInside(*thesis_smooth, interior) / 3);
+}
+
+TEST(TerrainMapperTest, RefiningUnmatchedInterestingPointsMapsARockWhoseCoarsePointsFail) {
+  // Flat 9x9 patches on the rock at every Level-16 grid point: their 7x7 windows have no variance
+  // and never match, so the thesis never refines the rock; the option refines around them and
+  // the Level-8 neighbours, off the patches, match.
+  SyntheticPair p = MakePair();
+  const int step = 16;
+  for (int v = step / 2; v < p.left.rows; v += step)
+    for (int u = step / 2; u < p.left.cols; u += step) {
+      if (!p.rock.contains({u, v})) continue;
+      p.left(cv::Rect(u - 4, v - 4, 9, 9)).setTo(cv::Scalar(128));
+      p.right(cv::Rect(u - 4 - 20, v - 4, 9, 9)).setTo(cv::Scalar(128));
+    }
+  proto::TerrainMapOptions thesis = RectifiedOptions(4);
+  proto::TerrainMapOptions blind = thesis;
+  blind.set_refine_unmatched_interesting(true);
+  auto a = TerrainMapper::Create(thesis)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(blind)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_GT(PointsInside(*b, p.rock), 3 * PointsInside(*a, p.rock)) << PointsInside(*a, p.rock);
+  int correct = 0;
+  for (const TerrainPoint& pt : b->points) {
+    if (p.rock.contains(cv::Point(static_cast<int>(pt.u), static_cast<int>(pt.v)))) correct += std::abs(pt.disparity() - 20.0f) < 0.5f;
+  }
+  EXPECT_GT(correct, 0.95 * PointsInside(*b, p.rock));
+}
+
+TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbours) {
+  TerrainMap map;
+  map.width = 40;
+  map.height = 40;
+  auto add = [&](int u, int v, float disparity) {
+    TerrainPoint pt;
+    pt.u = static_cast<float>(u);
+    pt.v = static_cast<float>(v);
+    pt.u_right = pt.u - disparity;
+    pt.v_right = pt.v;
+    map.points.push_back(pt);
+  };
+  for (int v = 10; v <= 20; v += 2)
+    for (int u = 10; u <= 20; u += 2) add(u, v, u == 14 && v == 14 ? 16.0f : 10.0f + 0.05f * u);
+  add(35, 35, 3.0f);  // alone: nothing to disagree with
+  const std::size_t before = map.points.size();
+  DropInconsistentPoints(4.0, 0.1, &map);
+  ASSERT_EQ(map.points.size(), before - 1);
+  for (const TerrainPoint& pt : map.points) EXPECT_FALSE(pt.u == 14.0f && pt.v == 14.0f);
+  EXPECT_EQ(map.points.back().u, 35.0f);
+}
+
 // The real Middlebury "cones" pair, rectified mode, Level 1, as rover_lab stereo --rectified.
 struct ConesResult {
   std::size_t points = 0;
