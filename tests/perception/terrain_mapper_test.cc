@@ -1,8 +1,12 @@
 #include "rover_server/perception/terrain_mapper.h"
 
+#include <filesystem>
+
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "common/options/options_loader.h"
 
 namespace rover {
 namespace {
@@ -303,6 +307,25 @@ TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbou
   ASSERT_EQ(map.points.size(), before - 1);
   for (const TerrainPoint& pt : map.points) EXPECT_FALSE(pt.u == 14.0f && pt.v == 14.0f);
   EXPECT_EQ(map.points.back().u, 35.0f);
+}
+
+TEST(TerrainMapperTest, ShippedPresetsMergeOverTheDefaultsAndValidate) {
+  // A preset that names a field the proto lacks, or sets a value out of range, fails here rather
+  // than on the rover.
+  int presets = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(ROVER_SOURCE_DIR) + "/deploy/presets")) {
+    if (entry.path().extension() != ".textproto") continue;
+    proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+    const Status merged = MergeTextProtoFile(entry.path().string(), &o);
+    ASSERT_TRUE(merged.ok()) << entry.path() << ": " << merged.message();
+    EXPECT_TRUE(ValidateTerrainMapOptions(o).ok()) << entry.path();
+    ++presets;
+  }
+  EXPECT_GE(presets, 2);
+  proto::TerrainMapOptions sim = DefaultTerrainMapOptions();
+  ASSERT_TRUE(MergeTextProtoFile(std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_sim.textproto", &sim).ok());
+  EXPECT_TRUE(sim.left_right_check() && sim.refine_unmatched_interesting());
+  EXPECT_GT(sim.consistency_radius_px(), 0.0);
 }
 
 // The real Middlebury "cones" pair, rectified mode, Level 1, as rover_lab stereo --rectified.
