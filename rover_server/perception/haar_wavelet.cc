@@ -45,16 +45,24 @@ void DecomposeLevel(const std::vector<int>& approx, int width, int height, doubl
 }  // namespace
 
 HaarPyramid ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold) {
-  CV_Assert(gray.type() == CV_8UC1 && levels >= 1 && gray.cols >= (1 << levels) && gray.rows >= (1 << levels));
   HaarPyramid pyramid;
+  HaarScratch scratch;
+  ComputeHaarPyramid(gray, levels, threshold, &pyramid, &scratch);
+  return pyramid;
+}
+
+void ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold, HaarPyramid* out, HaarScratch* scratch) {
+  CV_Assert(gray.type() == CV_8UC1 && levels >= 1 && gray.cols >= (1 << levels) && gray.rows >= (1 << levels));
+  HaarPyramid& pyramid = *out;
   pyramid.levels.resize(static_cast<std::size_t>(levels));
   int width = gray.cols & ~1, height = gray.rows & ~1;
-  std::vector<int> approx(static_cast<std::size_t>(width) * height);
+  std::vector<int>& approx = scratch->approx;
+  approx.resize(static_cast<std::size_t>(width) * height);
   for (int y = 0; y < height; ++y) {
     const unsigned char* row = gray.ptr<unsigned char>(y);
     for (int x = 0; x < width; ++x) approx[static_cast<std::size_t>(y) * width + x] = row[x];
   }
-  std::vector<int> next;
+  std::vector<int>& next = scratch->next;
   for (int l = 0; l < levels; ++l) {
     DecomposeLevel(approx, width, height, threshold, l + 1, &pyramid.levels[l], &next);
     width = pyramid.levels[l].width;
@@ -63,7 +71,8 @@ HaarPyramid ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold
     // The next level needs even dimensions too.
     if ((width & 1) || (height & 1)) {
       const int ew = width & ~1, eh = height & ~1;
-      std::vector<int> cropped(static_cast<std::size_t>(ew) * eh);
+      std::vector<int>& cropped = scratch->cropped;
+      cropped.resize(static_cast<std::size_t>(ew) * eh);
       for (int y = 0; y < eh; ++y) {
         for (int x = 0; x < ew; ++x) cropped[static_cast<std::size_t>(y) * ew + x] = approx[static_cast<std::size_t>(y) * width + x];
       }
@@ -72,7 +81,6 @@ HaarPyramid ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold
       height = eh;
     }
   }
-  return pyramid;
 }
 
 cv::Mat HaarCoefficients(const cv::Mat& gray, int level, HaarChannel channel) {

@@ -36,6 +36,12 @@ struct HaarPyramid {
 
 // `gray` must be CV_8UC1 with at least 2^levels rows and columns.
 HaarPyramid ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold);
+// The same into `out`, reusing its buffers and `scratch`'s (the approximations between levels)
+// from the last call: a pipeline that keeps both allocates nothing once the size settles.
+struct HaarScratch {
+  std::vector<int> approx, next, cropped;
+};
+void ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold, HaarPyramid* out, HaarScratch* scratch);
 
 // The unthresholded coefficients of one channel at one level (1-based), for tests and pictures.
 cv::Mat HaarCoefficients(const cv::Mat& gray, int level, HaarChannel channel);

@@ -442,7 +442,7 @@ __attribute__((target("avx2"))) inline __m256 MaxAllLanes(__m256 x) {
 // disparities does. Branch-free: which lane wins is data, and the scalar loop's compares were
 // mispredicted about once a point. sum_r and inv_r point at offset 0's column.
 __attribute__((target("avx2")))
-int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::int32_t n, std::int32_t sl,
+inline int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::int32_t n, std::int32_t sl,
                     const std::int32_t* sum_r, float il, const float* inv_r, int j_lo, int j_hi, float* eight,
                     float* best_score, float* second) {
   const __m256i cross = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(upper)),
@@ -467,6 +467,77 @@ int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::i
   const float rest = _mm256_cvtss_f32(MaxAllLanes(_mm256_blendv_ps(low, scores, _mm256_castsi256_ps(far))));
   *second = rest < -2.5f ? -2.0f : rest;
   return j;
+}
+
+// MatchRowRun's points for a table of depth 8, in one AVX2 function so that nothing crosses a call
+// per point (every XMM register is caller-saved). The same arithmetic, best, runner-up and
+// parabola as the scalar path; the points it cannot finish (a window within eight columns of the
+// image edge, or a parabola neighbour outside the table) are listed in `leftover` for the scalar
+// path, and their `out` entries are left untouched. Returns how many.
+__attribute__((target("avx2")))
+int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each, const int* d_hi_each,
+                      bool subpixel, bool runner_up, int half, int width, int x0, const std::int32_t* table,
+                      const std::int32_t* sum_l, const float* inv_l, const std::int32_t* sum_r, const float* inv_r,
+                      NccMatch* out, int* leftover) {
+  const std::int32_t n = (2 * half + 1) * (2 * half + 1);
+  int left_over = 0;
+  alignas(32) float eight[8];
+  for (int i = 0; i < count; ++i) {
+    const int u = us[i];
+    const float il = inv_l[u];
+    if (il == 0.0f) continue;
+    const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width - 1 - half)));
+    const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half));
+    if (lo > hi) continue;
+    if (u - d_hi < 0 || u - d_hi + 8 > width) {
+      leftover[left_over++] = i;
+      continue;
+    }
+    const std::int32_t* upper = table + static_cast<std::size_t>(u + half + 1 - x0) * 8;
+    const std::int32_t* lower = table + static_cast<std::size_t>(u - half - x0) * 8;
+    float best_score, second;
+    const int j = BestOfEightAvx2(upper, lower, n, sum_l[u], sum_r + (u - d_hi), il, inv_r + (u - d_hi), d_hi - hi,
+                                  d_hi - lo, eight, &best_score, &second);
+    const int d_best = d_hi - j;
+    float minus = 0.0f, plus = 0.0f;
+    if (subpixel) {
+      // The parabola's neighbours: disparity d_best + 1 is lane j - 1, d_best - 1 lane j + 1.
+      // Outside the point's own range the scalar path scores them as Score() does: -1 off the
+      // image or without variance, from the table when it holds them.
+      auto neighbour = [&](int lane, int d, bool own, float* s) {
+        if (own) {
+          *s = eight[lane];
+          return true;
+        }
+        const int u2 = u - d;
+        if (u2 < half || u2 > width - 1 - half) {
+          *s = -1.0f;
+          return true;
+        }
+        if (lane < 0 || lane >= 8) return false;
+        *s = inv_r[u2] == 0.0f ? -1.0f : eight[lane];
+        return true;
+      };
+      if (!neighbour(j - 1, d_best + 1, d_best + 1 <= hi, &minus) || !neighbour(j + 1, d_best - 1, d_best - 1 >= lo, &plus)) {
+        leftover[left_over++] = i;
+        continue;
+      }
+    }
+    NccMatch& m = out[i];
+    m.found = true;
+    m.u = u - d_best;
+    m.v = v;
+    m.score = best_score;
+    if (runner_up) m.runner_up = second;
+    m.candidates = hi - lo + 1;
+    m.u_sub = static_cast<float>(m.u);
+    m.v_sub = static_cast<float>(v);
+    if (subpixel && minus > -1.0f && plus > -1.0f) {
+      m.u_sub += ParabolaOffset(minus, best_score, plus);
+      m.sharpness = 2.0f * best_score - minus - plus;
+    }
+  }
+  return left_over;
 }
 
 // Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
@@ -571,56 +642,34 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       m->sharpness = 2.0f * m->score - minus - plus;
     }
   };
-  static const bool have_avx2 = __builtin_cpu_supports("avx2");
-  const bool eight_lanes = have_avx2 && table_depth == 8;
-  for (int i = 0; i < count; ++i) {
+  // The scalar path, for any depth.
+  auto match_point = [&](int i) {
     const int u = us[i];
     const float il = inv_l[u];
-    if (il == 0.0f) continue;
+    if (il == 0.0f) return;
     // This pixel's own range, clipped so its right window stays inside the image.
     const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width_ - 1 - half_)));
     const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half_));
-    if (lo > hi) continue;
+    if (lo > hi) return;
     const std::int32_t* upper = column_products_.data() + static_cast<std::size_t>(u + half_ + 1 - x0) * table_depth;
     const std::int32_t* lower = column_products_.data() + static_cast<std::size_t>(u - half_ - x0) * table_depth;
     const std::int32_t sl = sum_l[u];
     int best = -1;
     float best_score = -1.5f;
-    if (eight_lanes && u - d_hi >= 0 && u - d_hi + 8 <= width_) {
-      // Scores, best and runner-up in vector registers; scores[] is filled for the parabola.
-      alignas(32) float eight[8];
-      float second;
-      const int j = BestOfEightAvx2(upper, lower, n, sl, sum_r + (u - d_hi), il, inv_r + (u - d_hi), d_hi - hi,
-                                    d_hi - lo, eight, &best_score, &second);
-      best = d_hi - j - d_lo;
-      for (int d = lo; d <= hi; ++d) scores[d - d_lo] = eight[d_hi - d];
-      NccMatch& m = out[i];
-      m.found = true;
-      m.u = u - (d_lo + best);
-      m.v = v;
-      m.score = best_score;
-      m.runner_up = runner_up ? second : -1.0f;
-      m.candidates = hi - lo + 1;
-      m.u_sub = static_cast<float>(m.u);
-      m.v_sub = static_cast<float>(v);
-      if (subpixel) Subpixel(u, best, lo, hi, &m);
-      continue;
-    } else {
-      for (int d = lo; d <= hi; ++d) {
-        const int di = d - d_lo;
-        const int j = d_hi - d;
-        const int u2 = u - d;
-        // n * sum(LR) - sum(L) sum(R) = n^2 * covariance, exact in int32 for windows up to 11:
-        // the same quantity Match() computes. A flat right window has inverse 0 and scores 0.
-        const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
-        scores[di] = static_cast<float>(covariance) * il * inv_r[u2];
-        if (scores[di] > best_score) {
-          best_score = scores[di];
-          best = di;
-        }
+    for (int d = lo; d <= hi; ++d) {
+      const int di = d - d_lo;
+      const int j = d_hi - d;
+      const int u2 = u - d;
+      // n * sum(LR) - sum(L) sum(R) = n^2 * covariance, exact in int32 for windows up to 11:
+      // the same quantity Match() computes. A flat right window has inverse 0 and scores 0.
+      const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+      scores[di] = static_cast<float>(covariance) * il * inv_r[u2];
+      if (scores[di] > best_score) {
+        best_score = scores[di];
+        best = di;
       }
     }
-    if (best < 0) continue;
+    if (best < 0) return;
     NccMatch& m = out[i];
     m.found = true;
     m.u = u - (d_lo + best);
@@ -637,6 +686,16 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       m.runner_up = second;
     }
     if (subpixel) Subpixel(u, best, lo, hi, &m);
+  };
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  if (have_avx2 && table_depth == 8) {
+    run_leftover_.resize(static_cast<std::size_t>(count));
+    const int left_over = MatchRunEightAvx2(v, us, count, d_lo, d_hi, d_lo_each, d_hi_each, subpixel, runner_up, half_,
+                                            width_, x0, column_products_.data(), sum_l, inv_l, sum_r, inv_r, out,
+                                            run_leftover_.data());
+    for (int k = 0; k < left_over; ++k) match_point(run_leftover_[k]);
+  } else {
+    for (int i = 0; i < count; ++i) match_point(i);
   }
 }
 

@@ -96,6 +96,7 @@ class NccMatcher {
   // Scratch for MatchRowRun, reused between calls (a matcher serves one thread).
   mutable std::vector<std::int32_t> column_products_;
   mutable std::vector<float> run_scores_;
+  mutable std::vector<int> run_leftover_;
 };
 
 }  // namespace rover

@@ -238,12 +238,14 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   map.times = TerrainStageTimes();
 
   // 3.1.1-3.1.2: wavelet of the left image (the only one the interest operator reads), signatures.
-  const HaarPyramid pyramid =
-      ComputeHaarPyramid(left, static_cast<int>(options_.wavelet_levels()), options_.wavelet_threshold());
+  ComputeHaarPyramid(left, static_cast<int>(options_.wavelet_levels()), options_.wavelet_threshold(), &pyramid_,
+                     &haar_scratch_);
+  const HaarPyramid& pyramid = pyramid_;
   const auto t1 = Clock::now();
   std::vector<int> windows{static_cast<int>(options_.level1_window()), static_cast<int>(options_.level2_window())};
   for (std::uint32_t l = 2; l < options_.wavelet_levels(); ++l) windows.push_back(std::max(1, windows.back() / 2));
-  const TextureField field(pyramid, windows);
+  field_.Reset(pyramid, windows);
+  const TextureField& field = field_;
   std::vector<PixelBox> ground_boxes;
   for (int i = 0; i + 3 < options_.ground_patch_fractions_size(); i += 4) {
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));

@@ -12,6 +12,7 @@
 #include "proto/perception.pb.h"
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/texture_signature.h"
 #include "rover_server/perception/stereo_geometry.h"
 #include "rover_server/perception/terrain_map.h"
 
@@ -80,6 +81,9 @@ class TerrainMapper {
   std::vector<std::uint32_t> signature_stamp_;
   std::uint32_t frame_ = 0;
   // Scratch reused between frames.
+  HaarPyramid pyramid_;
+  HaarScratch haar_scratch_;
+  TextureField field_;
   std::optional<NccMatcher> matcher_;
   std::vector<Candidate> interesting_, unmatched_;
   std::vector<NccMatch> run_matches_;

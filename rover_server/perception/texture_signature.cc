@@ -10,7 +10,9 @@ namespace {
 constexpr int kLanes = 4;  // channels per integral entry: H, V, D and a zero
 }  // namespace
 
-TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows) {
+TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows) { Reset(pyramid, windows); }
+
+void TextureField::Reset(const HaarPyramid& pyramid, const std::vector<int>& windows) {
   const int n = std::min<int>(static_cast<int>(pyramid.levels.size()), static_cast<int>(windows.size()));
   levels_.resize(static_cast<std::size_t>(n));
   for (int l = 0; l < n; ++l) {

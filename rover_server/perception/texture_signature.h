@@ -19,6 +19,9 @@ class TextureField {
   // `windows[l]` is the window side (in coefficients) at level l + 1; the thesis uses 8 and 4,
   // which both span 16x16 pixels.
   TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows);
+  TextureField() = default;
+  // Rebuilds the field for another pyramid, reusing the integral images' buffers.
+  void Reset(const HaarPyramid& pyramid, const std::vector<int>& windows);
 
   // Eq. 3.1 at image pixel (x, y): for each channel, sum over levels of
   //   (sum of |W| over the n x n window centred on (x >> l, y >> l)) / (n * n),
