@@ -406,31 +406,34 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       const int max_union = radius > 0.0 ? (own <= 8 ? 8 : std::max(16, own)) : 1 << 20;
       constexpr int kMaxGap = 4;
       constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
-      for (std::size_t i = 0; i < interesting.size();) {
+      // Each point's column and integer disparity range, once, side by side: a run is then a
+      // slice of these arrays.
+      const std::size_t count = interesting.size();
+      run_u.resize(count);
+      run_lo.resize(count);
+      run_hi.resize(count);
+      for (std::size_t k = 0; k < count; ++k) {
         double lo, hi;
-        disparity_range(interesting[i], &lo, &hi);
-        int run_d_lo = CeilToInt(lo), run_d_hi = FloorToInt(hi);
-        run_u.assign(1, interesting[i].u);
-        run_lo.assign(1, run_d_lo);
-        run_hi.assign(1, run_d_hi);
+        disparity_range(interesting[k], &lo, &hi);
+        run_u[k] = interesting[k].u;
+        run_lo[k] = CeilToInt(lo);
+        run_hi[k] = FloorToInt(hi);
+      }
+      for (std::size_t i = 0; i < count;) {
+        int run_d_lo = run_lo[i], run_d_hi = run_hi[i];
         std::size_t j = i;
-        while (j + 1 < interesting.size() && interesting[j + 1].v == interesting[i].v &&
-               interesting[j + 1].u - interesting[j].u <= kMaxGap &&
-               interesting[j + 1].u - interesting[i].u < kMaxRunColumns) {
-          double nlo, nhi;
-          disparity_range(interesting[j + 1], &nlo, &nhi);
-          const int a = CeilToInt(nlo), b = FloorToInt(nhi);
+        while (j + 1 < count && interesting[j + 1].v == interesting[i].v && run_u[j + 1] - run_u[j] <= kMaxGap &&
+               run_u[j + 1] - run_u[i] < kMaxRunColumns) {
+          const int a = run_lo[j + 1], b = run_hi[j + 1];
           if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
           run_d_lo = std::min(run_d_lo, a);
           run_d_hi = std::max(run_d_hi, b);
-          run_u.push_back(interesting[j + 1].u);
-          run_lo.push_back(a);
-          run_hi.push_back(b);
           ++j;
         }
         run_matches.resize(j - i + 1);
-        matcher.MatchRowRun(interesting[i].v, run_u.data(), static_cast<int>(run_u.size()), run_d_lo, run_d_hi,
-                            run_lo.data(), run_hi.data(), options_.subpixel(), want_runner_up, run_matches.data());
+        matcher.MatchRowRun(interesting[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
+                            run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
+                            run_matches.data());
         for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i]);
         i = j + 1;
       }
