@@ -119,6 +119,7 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_uniqueness_margin(0.0);
   o.set_ground_model(proto::GROUND_BOTTOM_PATCHES);
   o.set_half_window_min_score(0.0);
+  o.set_inherit_interest_below_step_px(0);
   o.set_min_peak_sharpness(0.0);
   o.set_consistency_radius_px(0.0);
   o.set_consistency_max_range_deviation(0.0);
@@ -299,8 +300,14 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // for correlation.
   std::vector<Candidate>& interesting = interesting_;
   int examined = 0;
+  bool test_interest = true;  // false at levels the option inherit_interest_below_step_px covers
   auto consider = [&](int u, int v, float parent) {
     ++examined;
+    if (!test_interest) {
+      interesting.push_back({u, v, parent});
+      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+      return;
+    }
     const std::size_t cell = static_cast<std::size_t>(v >> 1) * cache_width + (u >> 1);
     float* signature = signature_cache_[cell].data();
     if (signature_stamp_[cell] != frame_) {
@@ -498,6 +505,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     // The next level's candidates, read back in raster order, through the interest operator.
     ti = Clock::now();
     step /= 2;
+    test_interest = step >= static_cast<int>(options_.inherit_interest_below_step_px());
     examined = 0;
     interesting.clear();
     const unsigned char mark = static_cast<unsigned char>(level_index);

@@ -287,6 +287,34 @@ TEST(TerrainMapperTest, RefiningUnmatchedInterestingPointsMapsARockWhoseCoarsePo
   EXPECT_GT(correct, 0.95 * PointsInside(*b, p.rock));
 }
 
+TEST(TerrainMapperTest, InheritedInterestSkipsTheTestOnlyAtTheFineLevels) {
+  const SyntheticPair p = MakePair();
+  proto::TerrainMapOptions thesis = RectifiedOptions(1);
+  proto::TerrainMapOptions inherit = thesis;
+  inherit.set_inherit_interest_below_step_px(4);
+  auto a = TerrainMapper::Create(thesis)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(inherit)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->levels.size(), 5u);
+  ASSERT_EQ(b->levels.size(), 5u);
+  for (int i = 0; i < 3; ++i) {  // steps 16, 8, 4: tested as the thesis tests them
+    EXPECT_EQ(b->levels[i].interesting, a->levels[i].interesting);
+    EXPECT_EQ(b->levels[i].matched, a->levels[i].matched);
+  }
+  for (int i = 3; i < 5; ++i) {  // steps 2, 1: every scheduled candidate goes on to correlation
+    EXPECT_EQ(b->levels[i].interesting, b->levels[i].examined);
+    EXPECT_GE(b->levels[i].matched, a->levels[i].matched);
+  }
+  const cv::Rect interior(p.rock.x + 4, p.rock.y + 4, p.rock.width - 8, p.rock.height - 8);
+  int inside = 0, correct = 0;
+  for (const TerrainPoint& pt : b->points) {
+    if (!interior.contains(cv::Point(static_cast<int>(pt.u), static_cast<int>(pt.v)))) continue;
+    ++inside;
+    correct += std::abs(pt.disparity() - 20.0f) < 0.5f;
+  }
+  EXPECT_GT(correct, 0.95 * inside);
+}
+
 TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbours) {
   TerrainMap map;
   map.width = 40;
