@@ -304,7 +304,12 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   auto consider = [&](int u, int v, float parent) {
     ++examined;
     if (!test_interest) {
-      interesting.push_back({u, v, parent});
+      // Member by member: a braced temporary went through the stack and its two 4-byte stores
+      // were reloaded as one 8-byte word, a store-forwarding stall per candidate.
+      Candidate& c = interesting.emplace_back();
+      c.u = u;
+      c.v = v;
+      c.parent_disparity = parent;
       map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
       return;
     }
@@ -315,7 +320,10 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       signature_stamp_[cell] = frame_;
     }
     if (IsInteresting(signature, ground_by_row[v].data())) {
-      interesting.push_back({u, v, parent});
+      Candidate& c = interesting.emplace_back();
+      c.u = u;
+      c.v = v;
+      c.parent_disparity = parent;
       map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
     }
   };
