@@ -170,13 +170,17 @@ int Run(const StereoArgs& args) {
   auto mapper = TerrainMapper::Create(options);
   if (!mapper.ok()) return std::cerr << "rover_lab stereo: " << mapper.status().message() << "\n", kExitUsage;
 
-  StatusOr<TerrainMap> map = Status::Error("not run");
+  // Repeats compute over the same map, as the benchmark and a running rover do: the first run
+  // pays for fresh buffers, the median is the steady state.
+  TerrainMap computed;
   std::vector<double> times;
   for (int i = 0; i < std::max(1, args.repeat); ++i) {
-    map = mapper->Compute(left, right, *geometry, danger);
-    if (!map.ok()) return std::cerr << "rover_lab stereo: " << map.status().message() << "\n", kExitUsage;
-    times.push_back(map->times.total_ms);
+    if (Status s = mapper->Compute(left, right, *geometry, danger, &computed); !s.ok()) {
+      return std::cerr << "rover_lab stereo: " << s.message() << "\n", kExitUsage;
+    }
+    times.push_back(computed.times.total_ms);
   }
+  StatusOr<TerrainMap> map = std::move(computed);
   std::sort(times.begin(), times.end());
   const double median_ms = times[times.size() / 2];
 
