@@ -2,6 +2,8 @@
 // pair, one core, same run. Counters report points returned and the fraction off by > 1 px
 // among those with ground truth, so speed and accuracy are read side by side.
 //   build/bin/stereo_bench --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
+//       --benchmark_enable_random_interleaving=true
+// (interleaving spreads a shared machine's load over every contestant alike; compare ratios).
 #include <benchmark/benchmark.h>
 
 #include <opencv2/calib3d.hpp>
