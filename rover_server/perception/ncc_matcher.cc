@@ -60,62 +60,116 @@ float ParabolaOffset(float minus, float centre, float plus) {
 
 }  // namespace
 
-NccMatcher::ImageStats NccMatcher::MakeStats(const cv::Mat& image, int window) {
-  ImageStats s;
-  // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
-  // last column stay inside the buffer.
-  cv::Mat padded(image.rows + 1, image.cols + kPatchStride, CV_8UC1, cv::Scalar(0));
-  image.copyTo(padded(cv::Rect(0, 0, image.cols, image.rows)));
-  s.image = padded;
-  const int w = image.cols, h = image.rows, half = window / 2;
-  s.sum.assign(static_cast<std::size_t>(w) * h, 0);
-  s.inv_sqrt_var.assign(static_cast<std::size_t>(w) * h, 0.0f);
-  // Vertical window sums per column, slid down the image; horizontal sums as differences of a
-  // running prefix. Squares fit int32: 11 * 11 * 255^2 < 2^31. The loops over x vectorize.
-  std::vector<std::int32_t> col_sum(w, 0), col_sq(w, 0), prefix_sum(w + 1, 0), prefix_sq(w + 1, 0);
-  std::vector<float> var(w);
+namespace {
+
+// Window sums and 1 / sqrt(n * sum(I^2) - sum(I)^2) of every pixel whose window fits the image;
+// the rest of each output row is left alone. Vertical window sums per column, slid down the
+// image, then horizontal sums of those added directly (independent per output, so they
+// vectorize, where a running prefix is one serial chain a row). Squares fit int32:
+// 11 * 11 * 255^2 < 2^31. Integer sums, so every clone computes the same values; the AVX2 clone
+// has the 32-bit multiplies SSE2 lacks.
+__attribute__((target_clones("avx2", "default")))
+void WindowStats(const unsigned char* image, std::size_t step, int w, int h, int window, std::int32_t* col_sum,
+                 std::int32_t* col_sq, std::int32_t* __restrict hsum, std::int32_t* __restrict hsq,
+                 float* __restrict var, std::int32_t* sum, float* inv_sqrt_var) {
+  const int half = window / 2;
   const float n = static_cast<float>(window * window);
+  for (int x = 0; x < w; ++x) col_sum[x] = col_sq[x] = 0;
   for (int y = 0; y < h; ++y) {
-    const unsigned char* add = image.ptr<unsigned char>(y);
+    const unsigned char* __restrict add = image + static_cast<std::size_t>(y) * step;
+    std::int32_t* __restrict cs = col_sum;
+    std::int32_t* __restrict cq = col_sq;
     for (int x = 0; x < w; ++x) {
-      col_sum[x] += add[x];
-      col_sq[x] += add[x] * add[x];
+      const std::int32_t a = add[x];
+      cs[x] += a;
+      cq[x] += a * a;
     }
     if (y >= window) {
-      const unsigned char* drop = image.ptr<unsigned char>(y - window);
+      const unsigned char* __restrict drop = image + static_cast<std::size_t>(y - window) * step;
       for (int x = 0; x < w; ++x) {
-        col_sum[x] -= drop[x];
-        col_sq[x] -= drop[x] * drop[x];
+        const std::int32_t d = drop[x];
+        cs[x] -= d;
+        cq[x] -= d * d;
       }
     }
     if (y < window - 1) continue;
-    for (int x = 0; x < w; ++x) {
-      prefix_sum[x + 1] = prefix_sum[x] + col_sum[x];
-      prefix_sq[x + 1] = prefix_sq[x] + col_sq[x];
-    }
     const int cy = y - half;
-    std::int32_t* sum_row = s.sum.data() + static_cast<std::size_t>(cy) * w;
-    float* inv_row = s.inv_sqrt_var.data() + static_cast<std::size_t>(cy) * w;
+    std::int32_t* __restrict sum_row = sum + static_cast<std::size_t>(cy) * w;
+    float* inv_row = inv_sqrt_var + static_cast<std::size_t>(cy) * w;
     const int count = w - window + 1;
     for (int i = 0; i < count; ++i) {
-      const std::int32_t sum = prefix_sum[i + window] - prefix_sum[i];
-      const std::int32_t sq = prefix_sq[i + window] - prefix_sq[i];
-      sum_row[i + half] = sum;
-      var[i] = n * static_cast<float>(sq) - static_cast<float>(sum) * static_cast<float>(sum);
+      hsum[i] = cs[i];
+      hsq[i] = cq[i];
     }
-    // Windows flatter than about one grey level of standard deviation carry no signal.
-    for (int i = 0; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
+    for (int k = 1; k < window; ++k) {
+      const std::int32_t* __restrict ck = cs + k;
+      const std::int32_t* __restrict qk = cq + k;
+      for (int i = 0; i < count; ++i) {
+        hsum[i] += ck[i];
+        hsq[i] += qk[i];
+      }
+    }
+    for (int i = 0; i < count; ++i) {
+      sum_row[i + half] = hsum[i];
+      var[i] = n * static_cast<float>(hsq[i]) - static_cast<float>(hsum[i]) * static_cast<float>(hsum[i]);
+    }
+    // Windows flatter than about one grey level of standard deviation carry no signal. Four at a
+    // time by hand: std::sqrt's errno path keeps the compiler from vectorizing, and sqrtps and
+    // divps round exactly as their scalar forms do.
+    int i = 0;
+    const __m128 floor_var = _mm_set1_ps(n * n), one = _mm_set1_ps(1.0f);
+    for (; i + 4 <= count; i += 4) {
+      const __m128 v = _mm_loadu_ps(var + i);
+      const __m128 inv = _mm_div_ps(one, _mm_sqrt_ps(v));
+      _mm_storeu_ps(inv_row + i + half, _mm_and_ps(inv, _mm_cmpgt_ps(v, floor_var)));
+    }
+    for (; i < count; ++i) inv_row[i + half] = var[i] > n * n ? 1.0f / std::sqrt(var[i]) : 0.0f;
   }
-  return s;
 }
 
-NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window)
-    : window_(window), half_(window / 2), width_(left.cols), height_(left.rows) {
-  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
+}  // namespace
+
+void NccMatcher::MakeStats(const cv::Mat& image, int window, ImageStats* out) {
+  ImageStats& s = *out;
+  // A copy with kPatchStride spare columns (and a spare row) so the vector loads past a window's
+  // last column stay inside the buffer. create() keeps the buffer when the size is unchanged.
+  s.image.create(image.rows + 1, image.cols + kPatchStride, CV_8UC1);
+  s.image.setTo(cv::Scalar(0));
+  image.copyTo(s.image(cv::Rect(0, 0, image.cols, image.rows)));
+  const int w = image.cols, h = image.rows, half = window / 2;
+  const std::size_t pixels = static_cast<std::size_t>(w) * h;
+  // Zeros where the window leaves the image (the border rows, and the border columns of the
+  // others); WindowStats writes everything else, so the buffers need no clearing beyond that.
+  s.sum.resize(pixels);
+  s.inv_sqrt_var.resize(pixels);
+  auto clear = [&](std::size_t from, std::size_t count) {
+    std::fill_n(s.sum.data() + from, count, 0);
+    std::fill_n(s.inv_sqrt_var.data() + from, count, 0.0f);
+  };
+  clear(0, static_cast<std::size_t>(half) * w);
+  clear(static_cast<std::size_t>(h - half) * w, static_cast<std::size_t>(half) * w);
+  for (int y = half; y < h - half; ++y) {
+    clear(static_cast<std::size_t>(y) * w, half);
+    clear(static_cast<std::size_t>(y) * w + w - half, half);
+  }
+  std::vector<std::int32_t> col_sum(w), col_sq(w), row_sum(w), row_sq(w);
+  std::vector<float> var(w);
+  WindowStats(image.data, image.step, w, h, window, col_sum.data(), col_sq.data(), row_sum.data(), row_sq.data(),
+              var.data(), s.sum.data(), s.inv_sqrt_var.data());
+}
+
+NccMatcher::NccMatcher(const cv::Mat& left, const cv::Mat& right, int window) : window_(window), half_(window / 2) {
   CV_Assert(window >= 3 && window % 2 == 1 && window <= kMaxWindow);
   for (int i = 0; i < 16; ++i) lane_mask_[i] = i < window ? -1 : 0;
-  stats_[kLeft] = MakeStats(left, window);
-  stats_[kRight] = MakeStats(right, window);
+  Reset(left, right);
+}
+
+void NccMatcher::Reset(const cv::Mat& left, const cv::Mat& right) {
+  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && left.size() == right.size());
+  width_ = left.cols;
+  height_ = left.rows;
+  MakeStats(left, window_, &stats_[kLeft]);
+  MakeStats(right, window_, &stats_[kRight]);
 }
 
 void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const {
@@ -160,6 +214,31 @@ float NccMatcher::Score(Side from, int u1, int v1, int u2, int v2) const {
   alignas(16) std::int16_t patch[kMaxWindow * kPatchStride];
   Patch(a, u1, v1, patch);
   return ScoreWithPatch(patch, inv_a, static_cast<Side>(1 - from), u2, v2);
+}
+
+float NccMatcher::SubWindowScore(Side from, int u1, int v1, int u2, int v2, int x0, int y0, int x1, int y1) const {
+  if (!Inside(u1, v1) || !Inside(u2, v2)) return -1.0f;
+  const cv::Mat& a = stats_[from].image;
+  const cv::Mat& b = stats_[1 - from].image;
+  std::int64_t sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  for (int dy = y0; dy <= y1; ++dy) {
+    const unsigned char* ra = a.ptr<unsigned char>(v1 + dy) + u1;
+    const unsigned char* rb = b.ptr<unsigned char>(v2 + dy) + u2;
+    for (int dx = x0; dx <= x1; ++dx) {
+      const std::int64_t pa = ra[dx], pb = rb[dx];
+      sa += pa;
+      sb += pb;
+      saa += pa * pa;
+      sbb += pb * pb;
+      sab += pa * pb;
+    }
+  }
+  const std::int64_t n = static_cast<std::int64_t>(x1 - x0 + 1) * (y1 - y0 + 1);
+  const double var_a = static_cast<double>(n * saa - sa * sa), var_b = static_cast<double>(n * sbb - sb * sb);
+  // The same floor as the full windows': about one grey level of standard deviation.
+  const double floor_var = static_cast<double>(n) * static_cast<double>(n);
+  if (!(var_a > floor_var) || !(var_b > floor_var)) return -2.0f;
+  return static_cast<float>(static_cast<double>(n * sab - sa * sb) / std::sqrt(var_a * var_b));
 }
 
 NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool subpixel, bool runner_up) const {
@@ -260,7 +339,10 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
       return k >= 0 && k < best_row_count ? best_row_scores[k] : ScoreWithPatch(patch, inv_a, other, uu, best_v);
     };
     const float left = row_score(best_u - 1), right = row_score(best_u + 1);
-    if (left > -1.0f && right > -1.0f) best.u_sub += ParabolaOffset(left, best_score, right);
+    if (left > -1.0f && right > -1.0f) {
+      best.u_sub += ParabolaOffset(left, best_score, right);
+      best.sharpness = 2.0f * best_score - left - right;
+    }
     if (band.band_rows > 0 || band.max_row_offset > 0) {
       const float up = ScoreWithPatch(patch, inv_a, other, best_u, best_v - 1);
       const float down = ScoreWithPatch(patch, inv_a, other, best_u, best_v + 1);
@@ -314,8 +396,10 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
   }
 }
 
-// Depth 8 in AVX2 by hand: one 8-lane multiply-add per window row and column, the column's sums
-// kept in a register.
+// Depth 8 in AVX2 by hand, two window rows per multiply-add: the right pixels of rows dy and
+// dy + 1 interleaved as 16-bit pairs, against the pair (left[dy], left[dy + 1]), give eight
+// l0 * r0 + l1 * r1 sums in one pmaddwd (exact: at most 2 * 255^2). An odd window's last row pairs
+// with a zero weight. The column's sums stay in a register.
 __attribute__((target("avx2")))
 void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
                               std::size_t stride_r, int window, int span, std::int32_t* table) {
@@ -325,13 +409,135 @@ void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, c
     __m256i column = _mm256_setzero_si256();
     const unsigned char* l = left + x;
     const unsigned char* r = right + x;
-    for (int dy = 0; dy < window; ++dy, l += stride_l, r += stride_r) {
-      const __m256i pixels = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)));
-      column = _mm256_add_epi32(column, _mm256_mullo_epi32(pixels, _mm256_set1_epi32(*l)));
+    int dy = 0;
+    for (; dy + 1 < window; dy += 2, l += 2 * stride_l, r += 2 * stride_r) {
+      const __m128i r0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r));
+      const __m128i r1 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r + stride_r));
+      const __m256i pairs = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(r0, r1));
+      const __m256i weights = _mm256_set1_epi32(static_cast<int>(l[0]) | (static_cast<int>(l[stride_l]) << 16));
+      column = _mm256_add_epi32(column, _mm256_madd_epi16(pairs, weights));
+    }
+    if (dy < window) {
+      const __m256i pixels = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(
+          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)), _mm_setzero_si128()));
+      column = _mm256_add_epi32(column, _mm256_madd_epi16(pixels, _mm256_set1_epi32(static_cast<int>(l[0]))));
     }
     running = _mm256_add_epi32(running, column);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(table + static_cast<std::size_t>(x + 1) * 8), running);
   }
+}
+
+// Horizontal maximum of eight floats, in every lane.
+__attribute__((target("avx2"))) inline __m256 MaxAllLanes(__m256 x) {
+  x = _mm256_max_ps(x, _mm256_permute2f128_ps(x, x, 1));
+  x = _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(1, 0, 3, 2)));
+  return _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(2, 3, 0, 1)));
+}
+
+// One window against the eight table offsets j = 0..7 (disparities d_hi - j), its cross terms
+// upper - lower: writes the eight scores (the scalar loop's arithmetic lane by lane: int32
+// covariance, then float(covariance) * il * inv_r, so the same values) and returns the best offset
+// in [j_lo, j_hi] with its score and the runner-up more than one offset away (-2 if none). Ties go
+// to the largest j (smallest disparity), as the scalar loop's first strict maximum over rising
+// disparities does. Branch-free: which lane wins is data, and the scalar loop's compares were
+// mispredicted about once a point. sum_r and inv_r point at offset 0's column.
+__attribute__((target("avx2")))
+inline int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::int32_t n, std::int32_t sl,
+                    const std::int32_t* sum_r, float il, const float* inv_r, int j_lo, int j_hi, float* eight,
+                    float* best_score, float* second) {
+  const __m256i cross = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(upper)),
+                                         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lower)));
+  const __m256i sums = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sum_r));
+  const __m256i covariance = _mm256_sub_epi32(_mm256_mullo_epi32(cross, _mm256_set1_epi32(n)),
+                                              _mm256_mullo_epi32(sums, _mm256_set1_epi32(sl)));
+  const __m256 scores =
+      _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(covariance), _mm256_set1_ps(il)), _mm256_loadu_ps(inv_r));
+  _mm256_storeu_ps(eight, scores);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i in_range = _mm256_andnot_si256(_mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_hi)),
+                                               _mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_lo - 1)));
+  const __m256 low = _mm256_set1_ps(-3.0f);
+  const __m256 own = _mm256_blendv_ps(low, scores, _mm256_castsi256_ps(in_range));
+  const __m256 top = MaxAllLanes(own);
+  const int ties = _mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(own, top, _CMP_EQ_OQ), _mm256_castsi256_ps(in_range)));
+  const int j = 31 - __builtin_clz(static_cast<unsigned>(ties));
+  *best_score = _mm256_cvtss_f32(top);
+  const __m256i far = _mm256_and_si256(
+      in_range, _mm256_cmpgt_epi32(_mm256_abs_epi32(_mm256_sub_epi32(lane, _mm256_set1_epi32(j))), _mm256_set1_epi32(1)));
+  const float rest = _mm256_cvtss_f32(MaxAllLanes(_mm256_blendv_ps(low, scores, _mm256_castsi256_ps(far))));
+  *second = rest < -2.5f ? -2.0f : rest;
+  return j;
+}
+
+// MatchRowRun's points for a table of depth 8, in one AVX2 function so that nothing crosses a call
+// per point (every XMM register is caller-saved). The same arithmetic, best, runner-up and
+// parabola as the scalar path; the points it cannot finish (a window within eight columns of the
+// image edge, or a parabola neighbour outside the table) are listed in `leftover` for the scalar
+// path, and their `out` entries are left untouched. Returns how many.
+__attribute__((target("avx2")))
+int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each, const int* d_hi_each,
+                      bool subpixel, bool runner_up, int half, int width, int x0, const std::int32_t* table,
+                      const std::int32_t* sum_l, const float* inv_l, const std::int32_t* sum_r, const float* inv_r,
+                      NccMatch* out, int* leftover) {
+  const std::int32_t n = (2 * half + 1) * (2 * half + 1);
+  int left_over = 0;
+  alignas(32) float eight[8];
+  for (int i = 0; i < count; ++i) {
+    const int u = us[i];
+    const float il = inv_l[u];
+    if (il == 0.0f) continue;
+    const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width - 1 - half)));
+    const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half));
+    if (lo > hi) continue;
+    if (u - d_hi < 0 || u - d_hi + 8 > width) {
+      leftover[left_over++] = i;
+      continue;
+    }
+    const std::int32_t* upper = table + static_cast<std::size_t>(u + half + 1 - x0) * 8;
+    const std::int32_t* lower = table + static_cast<std::size_t>(u - half - x0) * 8;
+    float best_score, second;
+    const int j = BestOfEightAvx2(upper, lower, n, sum_l[u], sum_r + (u - d_hi), il, inv_r + (u - d_hi), d_hi - hi,
+                                  d_hi - lo, eight, &best_score, &second);
+    const int d_best = d_hi - j;
+    float minus = 0.0f, plus = 0.0f;
+    if (subpixel) {
+      // The parabola's neighbours: disparity d_best + 1 is lane j - 1, d_best - 1 lane j + 1.
+      // Outside the point's own range the scalar path scores them as Score() does: -1 off the
+      // image or without variance, from the table when it holds them.
+      auto neighbour = [&](int lane, int d, bool own, float* s) {
+        if (own) {
+          *s = eight[lane];
+          return true;
+        }
+        const int u2 = u - d;
+        if (u2 < half || u2 > width - 1 - half) {
+          *s = -1.0f;
+          return true;
+        }
+        if (lane < 0 || lane >= 8) return false;
+        *s = inv_r[u2] == 0.0f ? -1.0f : eight[lane];
+        return true;
+      };
+      if (!neighbour(j - 1, d_best + 1, d_best + 1 <= hi, &minus) || !neighbour(j + 1, d_best - 1, d_best - 1 >= lo, &plus)) {
+        leftover[left_over++] = i;
+        continue;
+      }
+    }
+    NccMatch& m = out[i];
+    m.found = true;
+    m.u = u - d_best;
+    m.v = v;
+    m.score = best_score;
+    if (runner_up) m.runner_up = second;
+    m.candidates = hi - lo + 1;
+    m.u_sub = static_cast<float>(m.u);
+    m.v_sub = static_cast<float>(v);
+    if (subpixel && minus > -1.0f && plus > -1.0f) {
+      m.u_sub += ParabolaOffset(minus, best_score, plus);
+      m.sharpness = 2.0f * best_score - minus - plus;
+    }
+  }
+  return left_over;
 }
 
 // Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
@@ -408,14 +614,43 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   const float* inv_r = R.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
   run_scores_.resize(static_cast<std::size_t>(depth));
   float* scores = run_scores_.data();
-  for (int i = 0; i < count; ++i) {
+  // Eq. 3.5 along the row for pixel u whose best is scores[best] (disparity d_lo + best), own
+  // range [lo, hi]. Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1. Outside this
+  // pixel's range they were not scored; the run's table usually still holds their cross terms
+  // (near-parent ranges often peak at their edge), else they are scored directly. Either way the
+  // same value Score() gives, -1 for a window off the image or without variance.
+  const float* inv_l_row = inv_l;
+  auto Subpixel = [&](int u, int best, int lo, int hi, NccMatch* m) {
+    const float il = inv_l_row[u];
+    const std::int32_t* upper = column_products_.data() + static_cast<std::size_t>(u + half_ + 1 - x0) * table_depth;
+    const std::int32_t* lower = column_products_.data() + static_cast<std::size_t>(u - half_ - x0) * table_depth;
+    const std::int32_t sl = sum_l[u];
+    auto neighbour = [&](int d) {
+      const int u2 = u - d;
+      if (u2 < half_ || u2 > width_ - 1 - half_) return -1.0f;
+      const int j = d_hi - d;
+      if (j < 0 || j >= table_depth) return ScoreWithPatchAt(u, v, u2);
+      if (inv_r[u2] == 0.0f) return -1.0f;
+      const std::int32_t covariance = n * (upper[j] - lower[j]) - sl * sum_r[u2];
+      return static_cast<float>(covariance) * il * inv_r[u2];
+    };
+    const int d_best = d_lo + best;
+    const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : neighbour(d_best + 1);
+    const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : neighbour(d_best - 1);
+    if (minus > -1.0f && plus > -1.0f) {
+      m->u_sub += ParabolaOffset(minus, m->score, plus);
+      m->sharpness = 2.0f * m->score - minus - plus;
+    }
+  };
+  // The scalar path, for any depth.
+  auto match_point = [&](int i) {
     const int u = us[i];
     const float il = inv_l[u];
-    if (il == 0.0f) continue;
+    if (il == 0.0f) return;
     // This pixel's own range, clipped so its right window stays inside the image.
     const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width_ - 1 - half_)));
     const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half_));
-    if (lo > hi) continue;
+    if (lo > hi) return;
     const std::int32_t* upper = column_products_.data() + static_cast<std::size_t>(u + half_ + 1 - x0) * table_depth;
     const std::int32_t* lower = column_products_.data() + static_cast<std::size_t>(u - half_ - x0) * table_depth;
     const std::int32_t sl = sum_l[u];
@@ -434,7 +669,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
         best = di;
       }
     }
-    if (best < 0) continue;
+    if (best < 0) return;
     NccMatch& m = out[i];
     m.found = true;
     m.u = u - (d_lo + best);
@@ -450,13 +685,17 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       }
       m.runner_up = second;
     }
-    if (subpixel) {
-      // Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1; outside this pixel's range
-      // they were not scored here, so score them directly.
-      const float minus = best + 1 <= hi - d_lo ? scores[best + 1] : ScoreWithPatchAt(u, v, m.u - 1);
-      const float plus = best - 1 >= lo - d_lo ? scores[best - 1] : ScoreWithPatchAt(u, v, m.u + 1);
-      if (minus > -1.0f && plus > -1.0f) m.u_sub += ParabolaOffset(minus, best_score, plus);
-    }
+    if (subpixel) Subpixel(u, best, lo, hi, &m);
+  };
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  if (have_avx2 && table_depth == 8) {
+    run_leftover_.resize(static_cast<std::size_t>(count));
+    const int left_over = MatchRunEightAvx2(v, us, count, d_lo, d_hi, d_lo_each, d_hi_each, subpixel, runner_up, half_,
+                                            width_, x0, column_products_.data(), sum_l, inv_l, sum_r, inv_r, out,
+                                            run_leftover_.data());
+    for (int k = 0; k < left_over; ++k) match_point(run_leftover_[k]);
+  } else {
+    for (int i = 0; i < count; ++i) match_point(i);
   }
 }
 

@@ -26,6 +26,7 @@ struct NccMatch {
   float u_sub = 0.f, v_sub = 0.f;  // after the eq. 3.5 parabola fits (== u, v without subpixel)
   float score = -1.f;          // best zero-mean normalized correlation, in [-1, 1]
   float runner_up = -1.f;      // best score more than one pixel away from the best
+  float sharpness = 0.f;       // 2 S - S_col- - S_col+ of the row fit (subpixel only; 0 without it)
   int candidates = 0;          // positions scored
 };
 
@@ -42,6 +43,10 @@ class NccMatcher {
 
   // Both images CV_8UC1 of one size; `window` odd and >= 3.
   NccMatcher(const cv::Mat& left, const cv::Mat& right, int window);
+  // Recomputes the window statistics for a new pair (the same contract as the constructor),
+  // reusing the buffers of the last pair: a matcher kept from frame to frame allocates nothing
+  // once the image size settles, where a fresh one touches a few megabytes of new pages.
+  void Reset(const cv::Mat& left, const cv::Mat& right);
 
   // The best match in the other image for pixel (u, v) of `from`. Pixels whose window leaves the
   // image, and windows without variance, are not matched. The runner-up score is tracked only
@@ -61,6 +66,12 @@ class NccMatcher {
   // window leaves its image or has no variance).
   float Score(Side from, int u1, int v1, int u2, int v2) const;
 
+  // The score over a sub-rectangle of the window: offsets [x0, x1] x [y0, y1] from the centres
+  // (inclusive, within +-half). -1 when either rectangle leaves its image, -2 when either has
+  // less than about one grey level of standard deviation (no evidence either way).
+  // For checks on accepted matches, not for searching: it reads the pixels directly.
+  float SubWindowScore(Side from, int u1, int v1, int u2, int v2, int x0, int y0, int x1, int y1) const;
+
   int window() const { return window_; }
   int half() const { return half_; }
   bool Inside(int u, int v) const {
@@ -73,7 +84,7 @@ class NccMatcher {
     std::vector<std::int32_t> sum;     // window sum per pixel (valid where Inside)
     std::vector<float> inv_sqrt_var;   // 1 / sqrt(w^2 * sum(I^2) - sum(I)^2), 0 without variance
   };
-  static ImageStats MakeStats(const cv::Mat& image, int window);
+  static void MakeStats(const cv::Mat& image, int window, ImageStats* s);
   // Zero-mean patch (w^2 * I - sum), so its dot product with raw pixels is w^2 * covariance.
   void Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const;
   float ScoreWithPatch(const std::int16_t* patch, float inv_a, Side other, int u2, int v2) const;
@@ -85,6 +96,7 @@ class NccMatcher {
   // Scratch for MatchRowRun, reused between calls (a matcher serves one thread).
   mutable std::vector<std::int32_t> column_products_;
   mutable std::vector<float> run_scores_;
+  mutable std::vector<int> run_leftover_;
 };
 
 }  // namespace rover

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 
+#include <immintrin.h>
+
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/texture_signature.h"
@@ -51,10 +53,36 @@ void RowMedianGround(const TextureField& field, int width, std::vector<std::arra
   }
 }
 
-struct Candidate {
-  int u, v;
-  float parent_disparity;  // NaN at the first level
-};
+// Calls f(u) for each u in [x0, x1) with row[u] == mark, in increasing order. Sixteen bytes at a
+// time: at the coarse levels nearly every block holds no mark, and a byte-by-byte scan of the
+// whole image five times a frame cost more than Level 16's correlation.
+template <typename F>
+void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark, F&& f) {
+  const __m128i m = _mm_set1_epi8(static_cast<char>(mark));
+  int u = x0;
+  for (; u + 16 <= x1; u += 16) {
+    unsigned bits = static_cast<unsigned>(
+        _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + u)), m)));
+    while (bits) {
+      f(u + __builtin_ctz(bits));
+      bits &= bits - 1;
+    }
+  }
+  for (; u < x1; ++u) {
+    if (row[u] == mark) f(u);
+  }
+}
+
+// std::floor and std::ceil of a double in int range, as integers: the same values, without the
+// libm sequence that x86-64's baseline (no SSE4.1 roundsd) needs, twice per dense-level point.
+inline int FloorToInt(double x) {
+  const int i = static_cast<int>(x);
+  return i - (static_cast<double>(i) > x);
+}
+inline int CeilToInt(double x) {
+  const int i = static_cast<int>(x);
+  return i + (static_cast<double>(i) < x);
+}
 
 }  // namespace
 
@@ -90,6 +118,11 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_danger_distance_m(1.5);
   o.set_uniqueness_margin(0.0);
   o.set_ground_model(proto::GROUND_BOTTOM_PATCHES);
+  o.set_half_window_min_score(0.0);
+  o.set_inherit_interest_below_step_px(0);
+  o.set_min_peak_sharpness(0.0);
+  o.set_consistency_radius_px(0.0);
+  o.set_consistency_max_range_deviation(0.0);
   return o;
 }
 
@@ -125,6 +158,9 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
     return Status::Error("initial_step_px and final_step_px must be powers of two, final <= initial <= 64 "
                          "(thesis: 16 down to 4)");
   }
+  if (o.min_peak_sharpness() > 0.0 && !o.subpixel()) {
+    return Status::Error("min_peak_sharpness needs subpixel: the sharpness is the row fit's");
+  }
   if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
   if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");
   if (o.correlation_window() < 3 || o.correlation_window() > 11 || o.correlation_window() % 2 == 0) {
@@ -140,8 +176,11 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
     return Status::Error("need min_disparity_px <= max_disparity_px <= 1024");
   }
   if (!(o.left_right_tolerance_px() >= 0.0) || !(o.refine_disparity_radius_px() >= 0.0) ||
-      !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0)) {
-    return Status::Error("tolerances, radii, margins and distances must be >= 0");
+      !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0) || !(o.half_window_min_score() >= 0.0) ||
+      !(o.half_window_min_score() <= 1.0) || !(o.min_peak_sharpness() >= 0.0) || !(o.consistency_radius_px() >= 0.0) ||
+      !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0)) {
+    return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
+                         "consistency_radius_px <= 64)");
   }
   return Status::Ok();
 }
@@ -151,7 +190,8 @@ StatusOr<TerrainMapper> TerrainMapper::Create(const proto::TerrainMapOptions& op
   return TerrainMapper(options);
 }
 
-bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kHaarChannels]) const {
+inline __attribute__((always_inline)) bool TerrainMapper::IsInteresting(const float s[kHaarChannels],
+                                                                        const float g[kHaarChannels]) const {
   auto difference = [&](int c) {
     return options_.interest_excess_only() ? std::max(0.0f, s[c] - g[c]) : std::abs(s[c] - g[c]);
   };
@@ -166,6 +206,13 @@ bool TerrainMapper::IsInteresting(const float s[kHaarChannels], const float g[kH
 
 StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right,
                                             const StereoGeometry& geometry, const DangerRule& danger) {
+  TerrainMap map;
+  if (Status s = Compute(left, right, geometry, danger, &map); !s.ok()) return s;
+  return map;
+}
+
+Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry,
+                              const DangerRule& danger, TerrainMap* out) {
   if (left.empty() || right.empty()) return Status::Error("empty image");
   if (left.type() != CV_8UC1 || right.type() != CV_8UC1) {
     return Status::Error("images must be 8-bit single-channel (grey), got types " + std::to_string(left.type()) +
@@ -183,17 +230,23 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   }
 
   const auto t0 = Clock::now();
-  TerrainMap map;
+  TerrainMap& map = *out;
   map.width = left.cols;
   map.height = left.rows;
+  map.points.clear();
+  map.levels.clear();
+  map.interesting_uv.clear();
+  map.times = TerrainStageTimes();
 
   // 3.1.1-3.1.2: wavelet of the left image (the only one the interest operator reads), signatures.
-  const HaarPyramid pyramid =
-      ComputeHaarPyramid(left, static_cast<int>(options_.wavelet_levels()), options_.wavelet_threshold());
+  ComputeHaarPyramid(left, static_cast<int>(options_.wavelet_levels()), options_.wavelet_threshold(), &pyramid_,
+                     &haar_scratch_);
+  const HaarPyramid& pyramid = pyramid_;
   const auto t1 = Clock::now();
   std::vector<int> windows{static_cast<int>(options_.level1_window()), static_cast<int>(options_.level2_window())};
   for (std::uint32_t l = 2; l < options_.wavelet_levels(); ++l) windows.push_back(std::max(1, windows.back() / 2));
-  const TextureField field(pyramid, windows);
+  field_.Reset(pyramid, windows);
+  const TextureField& field = field_;
   std::vector<PixelBox> ground_boxes;
   for (int i = 0; i + 3 < options_.ground_patch_fractions_size(); i += 4) {
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
@@ -208,7 +261,12 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   if (options_.ground_model() == proto::GROUND_ROW_MEDIAN) RowMedianGround(field, left.cols, &ground_by_row);
   const auto t2 = Clock::now();
 
-  NccMatcher matcher(left, right, static_cast<int>(options_.correlation_window()));
+  if (matcher_) {
+    matcher_->Reset(left, right);
+  } else {
+    matcher_.emplace(left, right, static_cast<int>(options_.correlation_window()));
+  }
+  NccMatcher& matcher = *matcher_;
   const auto t3 = Clock::now();
   map.times.wavelet_ms = Ms(t0, t1);
   map.times.signature_ms = Ms(t1, t2);
@@ -230,25 +288,61 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     parent_disparity_[i] = parent;
   };
 
-  std::vector<Candidate> candidates;
+  const int cache_width = (left.cols + 1) / 2;
+  const std::size_t cache_cells = static_cast<std::size_t>(cache_width) * ((left.rows + 1) / 2);
+  if (signature_stamp_.size() != cache_cells || ++frame_ == 0) {
+    signature_cache_.assign(cache_cells, {});
+    signature_stamp_.assign(cache_cells, 0);
+    frame_ = 1;
+  }
   int step = static_cast<int>(options_.initial_step_px());
+  // The interest operator, applied as each candidate is found: on interesting ones, a candidate
+  // for correlation.
+  std::vector<Candidate>& interesting = interesting_;
+  int examined = 0;
+  bool test_interest = true;  // false at levels the option inherit_interest_below_step_px covers
+  auto consider = [&](int u, int v, float parent) {
+    ++examined;
+    if (!test_interest) {
+      // Member by member: a braced temporary went through the stack and its two 4-byte stores
+      // were reloaded as one 8-byte word, a store-forwarding stall per candidate.
+      Candidate& c = interesting.emplace_back();
+      c.u = u;
+      c.v = v;
+      c.parent_disparity = parent;
+      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+      return;
+    }
+    const std::size_t cell = static_cast<std::size_t>(v >> 1) * cache_width + (u >> 1);
+    float* signature = signature_cache_[cell].data();
+    if (signature_stamp_[cell] != frame_) {
+      field.AtFloat(u, v, signature);
+      signature_stamp_[cell] = frame_;
+    }
+    if (IsInteresting(signature, ground_by_row[v].data())) {
+      Candidate& c = interesting.emplace_back();
+      c.u = u;
+      c.v = v;
+      c.parent_disparity = parent;
+      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+    }
+  };
+  interesting.clear();
+  auto ti = Clock::now();
   for (int v = area.y0 + step / 2; v < area.y1; v += step) {
     for (int u = area.x0 + step / 2; u < area.x1; u += step) {
-      const std::size_t i = static_cast<std::size_t>(v) * left.cols + u;
-      level_of_[i] = 1;
-      candidates.push_back({u, v, std::nanf("")});
+      level_of_[static_cast<std::size_t>(v) * left.cols + u] = 1;
+      consider(u, v, std::nanf(""));
     }
   }
-  map.points.reserve(candidates.size() * 4);
+  map.points.reserve(static_cast<std::size_t>(examined) * 4);
 
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
   const bool want_runner_up = options_.uniqueness_margin() > 0.0;
-  std::vector<Candidate> interesting;
-  std::vector<std::pair<Candidate, NccMatch>> matched;
-  std::vector<NccMatch> run_matches;
-  std::vector<int> run_u, run_lo, run_hi;
+  std::vector<NccMatch>& run_matches = run_matches_;
+  std::vector<int>&run_u = run_u_, &run_lo = run_lo_, &run_hi = run_hi_;
   auto disparity_range = [&](const Candidate& c, double* lo, double* hi) {
     *lo = options_.min_disparity_px();
     *hi = options_.max_disparity_px();
@@ -257,7 +351,10 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
       *hi = std::min(*hi, c.parent_disparity + options_.refine_disparity_radius_px());
     }
   };
-  auto accept = [&](const Candidate& c, const NccMatch& match, double d_lo, double d_hi) {
+  // Accepted matches become the map's points straight away (triangulated in the next pass).
+  const bool refine_unmatched = options_.refine_unmatched_interesting();
+  std::vector<Candidate>& unmatched = unmatched_;
+  auto accept = [&](const Candidate& c, const NccMatch& match) {
     bool ok = match.found && match.score >= options_.correlation_threshold();
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
     if (ok && options_.left_right_check()) {
@@ -274,9 +371,28 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
       ok = reverse.found && std::abs(reverse.u - c.u) <= options_.left_right_tolerance_px() &&
            std::abs(reverse.v - c.v) <= options_.left_right_tolerance_px();
     }
-    (void)d_lo;
-    (void)d_hi;
-    if (ok) matched.emplace_back(c, match);
+    if (ok && options_.min_peak_sharpness() > 0.0) ok = match.sharpness >= options_.min_peak_sharpness();
+    if (ok && options_.half_window_min_score() > 0.0) {
+      const int h = matcher.half();
+      const float need = static_cast<float>(options_.half_window_min_score());
+      // A flat half (score -2) says nothing about the match and does not veto it; a half with
+      // texture that does not match at this offset does.
+      auto half_agrees = [&](int x0, int y0, int x1, int y1) {
+        const float score = matcher.SubWindowScore(NccMatcher::kLeft, c.u, c.v, match.u, match.v, x0, y0, x1, y1);
+        return score == -2.0f || score >= need;
+      };
+      ok = half_agrees(-h, -h, 0, h) && half_agrees(0, -h, h, h) && half_agrees(-h, -h, h, 0) && half_agrees(-h, 0, h, h);
+    }
+    if (!ok) {
+      if (refine_unmatched) unmatched.push_back(c);
+      return;
+    }
+    TerrainPoint& p = map.points.emplace_back();
+    p.u = static_cast<float>(c.u);
+    p.v = static_cast<float>(c.v);
+    p.u_right = match.u_sub;
+    p.v_right = match.v_sub;
+    p.score = match.score;
   };
 
   // Each level runs in passes (interest, correlation, triangulation and refinement) so the stage
@@ -284,24 +400,18 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
   for (;;) {
     TerrainLevelStats stats;
     stats.step_px = step;
-    stats.examined = static_cast<int>(candidates.size());
-    const bool last = step <= static_cast<int>(options_.final_step_px());
-
-    const auto ti = Clock::now();
-    interesting.clear();
-    float signature[kHaarChannels];
-    for (const Candidate& c : candidates) {
-      field.AtFloat(c.u, c.v, signature);
-      if (IsInteresting(signature, ground_by_row[c.v].data())) {
-        interesting.push_back(c);
-        map.interesting_uv.push_back(static_cast<std::uint32_t>(c.u) | (static_cast<std::uint32_t>(c.v) << 16));
-      }
-    }
+    stats.examined = examined;
     stats.interesting = static_cast<int>(interesting.size());
+    const bool last = step <= static_cast<int>(options_.final_step_px());
     const auto tc = Clock::now();
 
-    matched.clear();
-    if (rows_only && step <= 2) {
+    const std::size_t level_begin = map.points.size();
+    unmatched.clear();
+    // Near-parent searches of a rectified pair go through the run path at every refined level:
+    // for a handful of disparities its fixed cost is a fraction of Match()'s (the same scores and
+    // runner-up on a single row; only exact ties may resolve to the other disparity).
+    const bool near_parent = options_.refine_disparity_radius_px() > 0.0 && level_index > 1;
+    if (rows_only && (step <= 2 || near_parent)) {
       // Dense levels of a rectified pair: nearby points of a row share column products. A run
       // tolerates small gaps (pixels examined at earlier levels) and a bounded disparity union.
       const double radius = options_.refine_disparity_radius_px();
@@ -311,32 +421,35 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
       const int max_union = radius > 0.0 ? (own <= 8 ? 8 : std::max(16, own)) : 1 << 20;
       constexpr int kMaxGap = 4;
       constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
-      for (std::size_t i = 0; i < interesting.size();) {
+      // Each point's column and integer disparity range, once, side by side: a run is then a
+      // slice of these arrays.
+      const std::size_t count = interesting.size();
+      run_u.resize(count);
+      run_lo.resize(count);
+      run_hi.resize(count);
+      for (std::size_t k = 0; k < count; ++k) {
         double lo, hi;
-        disparity_range(interesting[i], &lo, &hi);
-        int run_d_lo = static_cast<int>(std::ceil(lo)), run_d_hi = static_cast<int>(std::floor(hi));
-        run_u.assign(1, interesting[i].u);
-        run_lo.assign(1, run_d_lo);
-        run_hi.assign(1, run_d_hi);
+        disparity_range(interesting[k], &lo, &hi);
+        run_u[k] = interesting[k].u;
+        run_lo[k] = CeilToInt(lo);
+        run_hi[k] = FloorToInt(hi);
+      }
+      for (std::size_t i = 0; i < count;) {
+        int run_d_lo = run_lo[i], run_d_hi = run_hi[i];
         std::size_t j = i;
-        while (j + 1 < interesting.size() && interesting[j + 1].v == interesting[i].v &&
-               interesting[j + 1].u - interesting[j].u <= kMaxGap &&
-               interesting[j + 1].u - interesting[i].u < kMaxRunColumns) {
-          double nlo, nhi;
-          disparity_range(interesting[j + 1], &nlo, &nhi);
-          const int a = static_cast<int>(std::ceil(nlo)), b = static_cast<int>(std::floor(nhi));
+        while (j + 1 < count && interesting[j + 1].v == interesting[i].v && run_u[j + 1] - run_u[j] <= kMaxGap &&
+               run_u[j + 1] - run_u[i] < kMaxRunColumns) {
+          const int a = run_lo[j + 1], b = run_hi[j + 1];
           if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
           run_d_lo = std::min(run_d_lo, a);
           run_d_hi = std::max(run_d_hi, b);
-          run_u.push_back(interesting[j + 1].u);
-          run_lo.push_back(a);
-          run_hi.push_back(b);
           ++j;
         }
         run_matches.resize(j - i + 1);
-        matcher.MatchRowRun(interesting[i].v, run_u.data(), static_cast<int>(run_u.size()), run_d_lo, run_d_hi,
-                            run_lo.data(), run_hi.data(), options_.subpixel(), want_runner_up, run_matches.data());
-        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i], run_lo[k - i], run_hi[k - i]);
+        matcher.MatchRowRun(interesting[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
+                            run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
+                            run_matches.data());
+        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i]);
         i = j + 1;
       }
     } else {
@@ -355,35 +468,40 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
         band.band_rows = static_cast<int>(options_.epipolar_band_rows());
         band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
         band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
-        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up), d_lo, d_hi);
+        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up));
       }
     }
-    stats.matched = static_cast<int>(matched.size());
+    stats.matched = static_cast<int>(map.points.size() - level_begin);
     const auto tt = Clock::now();
 
     ++level_index;
-    for (const auto& [c, match] : matched) {
-      TerrainPoint p;
-      p.u = static_cast<float>(c.u);
-      p.v = static_cast<float>(c.v);
-      p.u_right = match.u_sub;
-      p.v_right = match.v_sub;
-      p.score = match.score;
+    const int half = step / 2;
+    // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
+    // +- step (the pseudo-code).
+    const int reach = options_.refine_full_step_reach() ? step : half;
+    for (std::size_t k = level_begin; k < map.points.size(); ++k) {
+      TerrainPoint& p = map.points[k];
       p.step_px = static_cast<std::uint8_t>(step);
       p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
-      map.points.push_back(p);
       const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
                              : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
                                                             : true;
       if (!dangerous) continue;
       ++stats.dangerous;
       if (last) continue;
-      // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
-      // +- step (the pseudo-code).
-      const int half = step / 2;
-      const int reach = options_.refine_full_step_reach() ? step : half;
+      const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
       for (int dy = -reach; dy <= reach; dy += half) {
-        for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, p.disparity());
+        for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, p.disparity());
+      }
+    }
+    // Interesting points without a match have no depth to call them safe: with the option they
+    // are refined as if dangerous, their children searching the whole range.
+    const bool refine_blind = !last && !unmatched.empty();
+    if (refine_blind) {
+      for (const Candidate& c : unmatched) {
+        for (int dy = -reach; dy <= reach; dy += half) {
+          for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, std::nanf(""));
+        }
       }
     }
     const auto te = Clock::now();
@@ -391,21 +509,65 @@ StatusOr<TerrainMap> TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& 
     map.times.correlation_ms += Ms(tc, tt);
     map.times.triangulation_ms += Ms(tt, te);
     map.levels.push_back(stats);
-    if (last || stats.dangerous == 0) break;
-    // The next level's candidates, in raster order.
-    candidates.clear();
+    if (last || (stats.dangerous == 0 && !refine_blind)) break;
+    // The next level's candidates, read back in raster order, through the interest operator.
+    ti = Clock::now();
+    step /= 2;
+    test_interest = step >= static_cast<int>(options_.inherit_interest_below_step_px());
+    examined = 0;
+    interesting.clear();
     const unsigned char mark = static_cast<unsigned char>(level_index);
     for (int v = area.y0; v < area.y1; ++v) {
-      const unsigned char* row = level_of_.data() + static_cast<std::size_t>(v) * left.cols;
-      for (int u = area.x0; u < area.x1; ++u) {
-        if (row[u] == mark) candidates.push_back({u, v, parent_disparity_[static_cast<std::size_t>(v) * left.cols + u]});
-      }
+      const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
+      const float* parents = parent_disparity_.data() + row_start;
+      ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
+                    [&](int u) { consider(u, v, parents[u]); });
     }
-    if (candidates.empty()) break;
-    step /= 2;
+    if (examined == 0) break;
+  }
+  if (options_.consistency_radius_px() > 0.0) {
+    DropInconsistentPoints(options_.consistency_radius_px(), options_.consistency_max_range_deviation(), &map);
   }
   map.times.total_ms = Ms(t0, Clock::now());
-  return map;
+  return Status::Ok();
+}
+
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map) {
+  // Range where the geometry is metric, else disparity (its reciprocal up to scale): a relative
+  // deviation means about the same in either.
+  auto depth = [](const TerrainPoint& p) { return p.has_xyz ? p.p_left_m.norm() : p.disparity(); };
+  const int width = map->width, height = map->height;
+  std::vector<int> point_at(static_cast<std::size_t>(width) * height, -1);
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    const TerrainPoint& p = map->points[i];
+    point_at[static_cast<std::size_t>(p.v) * width + static_cast<std::size_t>(p.u)] = static_cast<int>(i);
+  }
+  const int radius = static_cast<int>(radius_px);
+  const double r2 = radius_px * radius_px;
+  std::vector<unsigned char> keep(map->points.size(), 1);
+  std::vector<float> around;
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    const TerrainPoint& p = map->points[i];
+    const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+    around.clear();
+    for (int y = std::max(0, v - radius); y <= std::min(height - 1, v + radius); ++y) {
+      for (int x = std::max(0, u - radius); x <= std::min(width - 1, u + radius); ++x) {
+        const int j = point_at[static_cast<std::size_t>(y) * width + x];
+        if (j < 0 || j == static_cast<int>(i) || (x - u) * (x - u) + (y - v) * (y - v) > r2) continue;
+        around.push_back(depth(map->points[j]));
+      }
+    }
+    if (around.size() < 2) continue;
+    std::nth_element(around.begin(), around.begin() + static_cast<std::ptrdiff_t>(around.size() / 2), around.end());
+    const double median = around[around.size() / 2];
+    if (std::abs(depth(p) - median) > max_deviation * std::abs(median)) keep[i] = 0;
+  }
+  // Judged against the unfiltered map (so the order of points does not matter), then dropped.
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    if (keep[i]) map->points[out++] = map->points[i];
+  }
+  map->points.resize(out);
 }
 
 }  // namespace rover

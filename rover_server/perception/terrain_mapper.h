@@ -1,12 +1,18 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
 
 #include "common/status/status.h"
 #include "proto/perception.pb.h"
+#include "rover_server/perception/haar_wavelet.h"
+#include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/texture_signature.h"
 #include "rover_server/perception/stereo_geometry.h"
 #include "rover_server/perception/terrain_map.h"
 
@@ -29,6 +35,13 @@ struct DangerRule {
   double min_disparity_px = 0.0;
 };
 
+// Drops the points of `map` whose depth (range with metric geometry, else disparity) departs
+// from the median depth of the other points within radius_px image pixels by more than
+// max_deviation times that median. Points with fewer than two neighbours are kept; every point is
+// judged against the unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the
+// last level.
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map);
+
 // Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
 // signature against the ground's, interest points from a coarse grid, epipolar correlation with
 // subpixel fits, triangulation, and refinement around dangerous points down to the final level.
@@ -41,6 +54,11 @@ class TerrainMapper {
   // single-channel, or too small for the windows. A textureless pair gives an empty map.
   StatusOr<TerrainMap> Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry,
                                const DangerRule& danger);
+  // The same map, written over `map` (whose old contents are dropped) so that its buffers, and
+  // the mapper's scratch, are reused from frame to frame: the way OpenCV's matchers reuse their
+  // output arrays. At Level 1 a fresh map and matcher cost megabytes of new pages a frame.
+  Status Compute(const cv::Mat& left, const cv::Mat& right, const StereoGeometry& geometry, const DangerRule& danger,
+                 TerrainMap* map);
 
   const proto::TerrainMapOptions& options() const { return options_; }
 
@@ -48,9 +66,28 @@ class TerrainMapper {
   explicit TerrainMapper(const proto::TerrainMapOptions& options) : options_(options) {}
   bool IsInteresting(const float signature[kHaarChannels], const float ground[kHaarChannels]) const;
 
+  struct Candidate {
+    int u, v;
+    float parent_disparity;  // NaN at the first level
+  };
+
   proto::TerrainMapOptions options_;
   std::vector<unsigned char> level_of_;   // per pixel: the level that examined it (0 = none yet)
   std::vector<float> parent_disparity_;  // per pixel: disparity of the point that scheduled it
+  // The texture signature depends only on a pixel's level-1 coefficient (u >> 1, v >> 1), so the
+  // dense levels' 2x2 blocks of candidates share one: computed once per frame, stamped with the
+  // frame it was computed in.
+  std::vector<std::array<float, kHaarChannels>> signature_cache_;
+  std::vector<std::uint32_t> signature_stamp_;
+  std::uint32_t frame_ = 0;
+  // Scratch reused between frames.
+  HaarPyramid pyramid_;
+  HaarScratch haar_scratch_;
+  TextureField field_;
+  std::optional<NccMatcher> matcher_;
+  std::vector<Candidate> interesting_, unmatched_;
+  std::vector<NccMatch> run_matches_;
+  std::vector<int> run_u_, run_lo_, run_hi_;
 };
 
 }  // namespace rover

@@ -19,6 +19,9 @@ class TextureField {
   // `windows[l]` is the window side (in coefficients) at level l + 1; the thesis uses 8 and 4,
   // which both span 16x16 pixels.
   TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows);
+  TextureField() = default;
+  // Rebuilds the field for another pyramid, reusing the integral images' buffers.
+  void Reset(const HaarPyramid& pyramid, const std::vector<int>& windows);
 
   // Eq. 3.1 at image pixel (x, y): for each channel, sum over levels of
   //   (sum of |W| over the n x n window centred on (x >> l, y >> l)) / (n * n),
@@ -34,8 +37,9 @@ class TextureField {
   struct Level {
     int width = 0, height = 0, window = 0;
     float inverse_area = 0.f;  // of an unclipped window
-    // (width + 1) x (height + 1) inclusive prefix sums per channel.
-    std::array<std::vector<int>, kHaarChannels> integral;
+    // (width + 1) x (height + 1) inclusive prefix sums, the channels of an entry side by side
+    // (H, V, D, 0) so one vector load fetches a corner of all three.
+    std::vector<int> integral;
   };
   std::vector<Level> levels_;
 };
