@@ -15,8 +15,8 @@ Outcome LookBehavior::Run(BehaviorContext& context) {
   if (!result.ok()) return Outcome::Failed(proto::REASON_HARDWARE_FAULT, result.status().message());
   char text[160];
   std::snprintf(text, sizeof(text), "frame %llu: %zu points in %.1f ms",
-                static_cast<unsigned long long>(result->frame_id), result->map.points.size(),
-                result->map.times.total_ms);
+                static_cast<unsigned long long>(result->frame_id), result->map->points.size(),
+                result->map->times.total_ms);
   return Outcome::Completed(text);
 }
 

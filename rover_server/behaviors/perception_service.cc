@@ -91,10 +91,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   }
   DangerRule danger;
   danger.max_range_m = mapper_.options().danger_distance_m();
-  StatusOr<TerrainMap> map = mapper_.Compute(frame->left, frame->right, geometry_, danger);
-  if (!map.ok()) return map.status();
+  // Into the service's own map: its buffers and the mapper's scratch are reused every look.
+  if (Status s = mapper_.Compute(frame->left, frame->right, geometry_, danger, &map_); !s.ok()) return s;
 
   LookResult result;
+  result.map = &map_;
   result.frame_id = next_frame_id_++;
   {
     std::lock_guard<std::mutex> lock(latest_mutex_);
@@ -103,21 +104,20 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     latest_.right = frame->right.clone();
     latest_.pose = state.T_world_rover;
   }
-  result.map = std::move(map).value();
   proto::TerrainMapData& data = result.data;
   data.set_frame_id(result.frame_id);
   data.set_rover_time_s(frame->stamp_s);
   data.mutable_estimate()->set_x_m(state.T_world_rover.x_m);
   data.mutable_estimate()->set_y_m(state.T_world_rover.y_m);
   data.mutable_estimate()->set_yaw_rad(state.T_world_rover.yaw_rad);
-  data.set_time_ms(result.map.times.total_ms);
+  data.set_time_ms(result.map->times.total_ms);
   data.set_final_step_px(mapper_.options().final_step_px());
   // Only metric points travel and mesh; index them as they are published.
   std::vector<Eigen::Vector3f> rover_points;
-  std::vector<int> published_index(result.map.points.size(), -1);
+  std::vector<int> published_index(result.map->points.size(), -1);
   const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
-  for (std::size_t i = 0; i < result.map.points.size(); ++i) {
-    const TerrainPoint& p = result.map.points[i];
+  for (std::size_t i = 0; i < result.map->points.size(); ++i) {
+    const TerrainPoint& p = result.map->points[i];
     if (!p.has_xyz) continue;
     const Eigen::Vector3f q = T_rover_left * p.p_left_m;
     published_index[i] = static_cast<int>(rover_points.size());
@@ -129,11 +129,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     data.add_matches_uv(p.v_right);
     data.add_step_px(p.step_px);
   }
-  for (std::uint32_t packed : result.map.interesting_uv) {
+  for (std::uint32_t packed : result.map->interesting_uv) {
     data.add_interest_uv(packed & 0xffff);
     data.add_interest_uv(packed >> 16);
   }
-  const TerrainMesh mesh = BuildTerrainMesh(result.map);
+  const TerrainMesh mesh = BuildTerrainMesh(*result.map);
   for (const auto& t : mesh.triangles) {
     const int a = published_index[mesh.vertices[t[0]]], b = published_index[mesh.vertices[t[1]]],
               c = published_index[mesh.vertices[t[2]]];

@@ -32,7 +32,8 @@ Status ValidatePerceptionOptions(const proto::PerceptionOptions& options);
 class PerceptionService {
  public:
   struct LookResult {
-    TerrainMap map;               // in the left camera frame, as computed
+    const TerrainMap* map = nullptr;  // in the left camera frame, as computed; the service's own,
+                                      // valid until its next Look
     proto::TerrainMapData data;   // the published form, rover frame
     std::uint64_t frame_id = 0;
   };
@@ -72,6 +73,7 @@ class PerceptionService {
   StereoRig rig_;
   CalibratedGeometry geometry_;
   TerrainMapper mapper_;
+  TerrainMap map_;  // the latest map, rebuilt in place by each look
   mutable std::mutex world_mutex_;
   WorldMap world_;
   std::uint64_t next_frame_id_ = 1;
