@@ -12,6 +12,7 @@
 
 #include "rover_server/perception/calibrated_geometry.h"
 #include "rover_server/perception/terrain_mapper.h"
+#include "rover_server/perception/terrain_mesh.h"
 #include "rover_server/sim/rover_body.h"
 
 namespace rover {
@@ -68,7 +69,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   std::mt19937_64 rng(eval.seed);
   StereoEvalResult result;
   std::vector<double> errors, errors_half, times, counts;
-  std::size_t rock_pixels = 0, rock_covered = 0, soil_points = 0;
+  std::size_t rock_pixels = 0, rock_covered = 0, rock_mesh_covered = 0, soil_points = 0;
   StereoRender render;
   for (int i = 0; i < eval.poses; ++i) {
     Pose2 pose;
@@ -111,6 +112,19 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         result.bad_in_lookahead += error > eval.bad_error_m;
       }
     }
+    // The surface the planners and the console use: the mesh over the points, where a triangle
+    // spanning a depth jump has been cut (so a rock's hole-free interior counts, its outline's
+    // leap to the ground does not).
+    cv::Mat mesh_covered = covered.clone();
+    const TerrainMesh mesh = BuildTerrainMesh(*map);
+    for (const auto& t : mesh.triangles) {
+      cv::Point corners[3];
+      for (int k = 0; k < 3; ++k) {
+        const TerrainPoint& q = map->points[mesh.vertices[t[k]]];
+        corners[k] = cv::Point(static_cast<int>(std::lround(q.u)), static_cast<int>(std::lround(q.v)));
+      }
+      cv::fillConvexPoly(mesh_covered, corners, 3, cv::Scalar(1));
+    }
     if (!eval.dump_dir.empty()) {
       // Rocks tinted blue, points green within 1 cm, yellow within bad_error_m, red beyond, and
       // magenta when the pixel sees soil.
@@ -149,12 +163,14 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         if (!(range <= eval.lookahead_m)) continue;
         ++rock_pixels;
         rock_covered += covered.at<unsigned char>(v, u);
+        rock_mesh_covered += mesh_covered.at<unsigned char>(v, u);
       }
     }
   }
   result.median_error_m = Median(errors);
   result.median_error_at_half_m = Median(errors_half);
   result.rock_coverage = rock_pixels ? static_cast<double>(rock_covered) / rock_pixels : 0.0;
+  result.rock_mesh_coverage = rock_pixels ? static_cast<double>(rock_mesh_covered) / rock_pixels : 0.0;
   std::size_t all_points = 0;
   for (double c : counts) all_points += static_cast<std::size_t>(c);
   result.soil_fraction = all_points ? static_cast<double>(soil_points) / all_points : 0.0;

@@ -33,6 +33,7 @@ struct StereoEvalResult {
   std::size_t bad_in_lookahead = 0;     // points inside the look-ahead with error > bad_error_m
   std::size_t points_in_lookahead = 0;
   double rock_coverage = 0.0;           // rock pixels inside the look-ahead near a map point
+  double rock_mesh_coverage = 0.0;      // ... near a point or inside the map's mesh (long edges cut)
   double soil_fraction = 0.0;           // points on plain soil: more than 6 px from any rock
   double median_time_ms = 0.0;
   double median_points_per_map = 0.0;

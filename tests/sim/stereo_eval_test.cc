@@ -1,0 +1,78 @@
+// rover_lab eval stereo's grading (issue 5's simulated figures) on 20 rendered pairs (as `rover_lab eval stereo --poses 20 --measured-band`): the
+// numbers the thesis's pipeline must hold, and the sim preset's measured gain over it.
+#include "rover_server/lab/stereo_eval.h"
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "common/camera/stereo_rig.h"
+#include "common/options/options_loader.h"
+#include "rover_server/behaviors/perception_service.h"
+
+namespace rover {
+namespace {
+
+struct Bench {
+  SimWorld world;
+  std::unique_ptr<StereoRenderer> renderer;
+  StereoRig rig;
+};
+
+const Bench& TheBench() {
+  static const Bench bench = [] {
+    auto world = SimWorld::LoadFile(DefaultDeployDir() + "/worlds/roaming_yard.textproto");
+    EXPECT_TRUE(world.ok()) << world.status().message();
+    auto renderer = StereoRenderer::Create(*world, DefaultSimStereoOptions());
+    EXPECT_TRUE(renderer.ok());
+    auto rig = ReadStereoRigYaml(DefaultDeployDir() + "/calibration/sim_stereo_256x243.yml");
+    EXPECT_TRUE(rig.ok());
+    return Bench{std::move(world).value(), std::move(renderer).value(), *rig};
+  }();
+  return bench;
+}
+
+StereoEvalResult Evaluate(const std::string& preset) {
+  proto::PerceptionOptions options = DefaultPerceptionOptions();
+  options.set_measured_epipolar_band(true);
+  if (!preset.empty()) {
+    const Status s = MergeTextProtoFile(DefaultDeployDir() + "/presets/" + preset, options.mutable_terrain_map());
+    EXPECT_TRUE(s.ok()) << s.message();
+  }
+  StereoEvalOptions eval;
+  eval.poses = 20;
+  const Bench& b = TheBench();
+  auto result = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
+  EXPECT_TRUE(result.ok()) << result.status().message();
+  const StereoEvalResult r = result.ok() ? *result : StereoEvalResult{};
+  std::printf("%s: %zu points, median %.1f mm at 0.5 m, %zu of %zu over 10 cm inside 1.5 m, rock coverage %.1f%% "
+              "(mesh %.1f%%), plain soil %.1f%%\n",
+              preset.empty() ? "thesis defaults" : preset.c_str(), r.points, 1000 * r.median_error_at_half_m,
+              r.bad_in_lookahead, r.points_in_lookahead, 100 * r.rock_coverage, 100 * r.rock_mesh_coverage,
+              100 * r.soil_fraction);
+  return r;
+}
+
+TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesThePlain) {
+  const StereoEvalResult r = Evaluate("");
+  EXPECT_EQ(r.maps, 20);
+  ASSERT_GT(r.points, 100u);
+  EXPECT_GT(r.median_error_at_half_m, 0.0);
+  EXPECT_LE(r.median_error_at_half_m, 0.01);
+  EXPECT_LT(r.soil_fraction, 0.05);
+  // The mesh covers at least what its points do.
+  EXPECT_GE(r.rock_mesh_coverage, r.rock_coverage);
+  EXPECT_GT(r.rock_coverage, 0.3);
+}
+
+TEST(StereoEvalTest, SimPresetHasFewerBadPointsAndLessSoilThanTheThesis) {
+  const StereoEvalResult thesis = Evaluate("");
+  const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
+  EXPECT_LT(sim.bad_in_lookahead, thesis.bad_in_lookahead);
+  EXPECT_LE(sim.median_error_at_half_m, thesis.median_error_at_half_m);
+  EXPECT_LT(sim.soil_fraction, thesis.soil_fraction);
+  EXPECT_GE(sim.rock_coverage, thesis.rock_coverage - 0.02);
+}
+
+}  // namespace
+}  // namespace rover
