@@ -154,7 +154,7 @@ void TerrainView::SetArm(const proto::ArmTelemetry& arm) {
     data->SetLines(line);
     vtkNew<vtkTubeFilter> tube;
     tube->SetInputData(data);
-    tube->SetRadius(0.008);
+    tube->SetRadius(0.012);  // thick enough to see from the default viewpoint
     tube->SetNumberOfSides(8);
     vtkNew<vtkPolyDataMapper> mapper;
     mapper->SetInputConnection(tube->GetOutputPort());
