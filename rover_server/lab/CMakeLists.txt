@@ -3,7 +3,7 @@ add_library(rover_lab_eval stereo_eval.cc)
 target_link_libraries(rover_lab_eval PUBLIC rover_perception rover_sim_cameras opencv_imgproc opencv_imgcodecs)
 # MicroArm-I's evaluation in the simulated yard (rover_lab eval arm), a library so tests run it small.
 add_library(rover_arm_eval arm_eval.cc operator_stereo_locator.cc)
-target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception rover_sim rover_sim_cameras common_camera
+target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception rover_calibration rover_sim rover_sim_cameras common_camera
                       opencv_calib3d opencv_imgproc)
 
 add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
