@@ -570,8 +570,8 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   const int x0 = us[0] - half_;
   const int span = us[count - 1] + half_ - x0 + 1;
   const int depth = d_hi - d_lo + 1;
-  if (x0 < 0 || us[count - 1] + half_ >= width_ || depth > 1024) {
-    // Runs touching the image edge, or absurd ranges, go through the per-pixel path.
+  // The same searches one window at a time, for the corners the shared table cannot serve.
+  auto per_pixel = [&] {
     for (int i = 0; i < count; ++i) {
       SearchBand band;
       band.line = {0.0, 1.0, -static_cast<double>(v)};
@@ -580,6 +580,10 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       band.max_row_offset = 0;
       out[i] = Match(kLeft, us[i], v, band, subpixel, runner_up);
     }
+  };
+  if (x0 < 0 || us[count - 1] + half_ >= width_ || depth > 1024) {
+    // Runs touching the image edge, or absurd ranges, go through the per-pixel path.
+    per_pixel();
     return;
   }
   // The table holds right offsets j = 0 .. table_depth - 1 from x - d_hi, i.e. disparities
@@ -594,14 +598,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
       static_cast<std::ptrdiff_t>(v - half_) * static_cast<std::ptrdiff_t>(stride_r) + x0 - d_hi;
   if (right_offset < 0 || x0 + span - d_hi + table_depth > static_cast<int>(stride_r) * (height_ + 1)) {
     // Reading before the first row of the buffer: the per-pixel path handles this corner.
-    for (int i = 0; i < count; ++i) {
-      SearchBand band;
-      band.line = {0.0, 1.0, -static_cast<double>(v)};
-      band.u_min = us[i] - (d_hi_each ? d_hi_each[i] : d_hi);
-      band.u_max = us[i] - (d_lo_each ? d_lo_each[i] : d_lo);
-      band.max_row_offset = 0;
-      out[i] = Match(kLeft, us[i], v, band, subpixel, runner_up);
-    }
+    per_pixel();
     return;
   }
   ColumnProductPrefix(left_top, stride_l, R.image.data + right_offset, stride_r, window_, span, table_depth,
