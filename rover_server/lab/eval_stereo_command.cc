@@ -51,11 +51,14 @@ int Run(const EvalStereoArgs& args) {
   if (args.json) {
     std::printf("{\"maps\": %d, \"points\": %zu, \"median_points_per_map\": %.0f, \"median_time_ms\": %.3f, "
                 "\"median_error_m\": %.4f, \"median_error_at_0_5m_m\": %.4f, \"max_error_in_lookahead_m\": %.4f, "
-                "\"bad_in_lookahead\": %zu, \"points_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, \"soil_fraction\": %.4f, "
+                "\"bad_in_lookahead\": %zu, \"points_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
+                "\"rock_mesh_coverage_seen\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
+                "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
                 "\"calibration\": \"%s\"}\n",
                 r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
                 r.max_error_in_lookahead_m, r.bad_in_lookahead, r.points_in_lookahead, r.rock_coverage, r.rock_mesh_coverage,
-                r.soil_fraction, calib.c_str());
+                r.rock_mesh_coverage_seen, r.uncovered_unseen, r.uncovered_outside_area, r.uncovered_unmatched,
+                r.uncovered_not_interesting, r.soil_fraction, calib.c_str());
   } else {
     std::printf("%d rendered pairs of %s, calibration %s\n", r.maps, args.world.c_str(), calib.c_str());
     std::printf("  %zu points (median %.0f a map), median pipeline time %.2f ms\n", r.points, r.median_points_per_map,
@@ -66,6 +69,10 @@ int Run(const EvalStereoArgs& args) {
                 r.points_in_lookahead, 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m);
     std::printf("  rock pixels inside %.1f m covered: %.1f%% by points, %.1f%% by points and mesh; points on plain "
                 "soil: %.1f%%\n", eval.lookahead_m, 100 * r.rock_coverage, 100 * r.rock_mesh_coverage, 100 * r.soil_fraction);
+    std::printf("  of the rock pixels both cameras see whole: %.1f%% covered; uncovered: %.1f%% not seen by both, "
+                "%.1f%% outside the search area, %.1f%% near an unmatched interesting point, %.1f%% never interesting\n",
+                100 * r.rock_mesh_coverage_seen, 100 * r.uncovered_unseen, 100 * r.uncovered_outside_area,
+                100 * r.uncovered_unmatched, 100 * r.uncovered_not_interesting);
   }
   return 0;
 }

@@ -48,13 +48,19 @@ cv::Mat ReadGray(const std::string& path, std::string* error) {
   return image;
 }
 
+// The pixel a map point is drawn and graded at: its nearest, since points placed at their
+// texture's centroid sit between pixel centres.
+cv::Point PixelOf(const TerrainPoint& p) {
+  return {static_cast<int>(std::lround(p.u)), static_cast<int>(std::lround(p.v))};
+}
+
 // KITTI-style disparity PNG: uint16, disparity * 256, 0 where there is no point.
 cv::Mat DisparityImage(const TerrainMap& map) {
   cv::Mat out(map.height, map.width, CV_16UC1, cv::Scalar(0));
   for (const TerrainPoint& p : map.points) {
     const double d = p.disparity();
     if (!(d > 0.0)) continue;
-    out.at<std::uint16_t>(static_cast<int>(p.v), static_cast<int>(p.u)) =
+    out.at<std::uint16_t>(PixelOf(p)) =
         static_cast<std::uint16_t>(std::min(65535.0, std::round(d * 256.0)));
   }
   return out;
@@ -104,7 +110,7 @@ struct TruthReport {
 TruthReport CompareWithTruth(const TerrainMap& map, const cv::Mat& truth, double scale, const cv::Mat& mask) {
   TruthReport r;
   for (const TerrainPoint& p : map.points) {
-    const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+    const int u = PixelOf(p).x, v = PixelOf(p).y;
     const double gt = truth.at<std::uint16_t>(v, u) / scale;
     if (gt <= 0.0) continue;
     if (!mask.empty() && mask.at<unsigned char>(v, u) == 0) continue;
@@ -198,7 +204,7 @@ int Run(const StereoArgs& args) {
       const cv::Scalar colour = p.step_px >= 16 ? cv::Scalar(60, 60, 255) : p.step_px == 8 ? cv::Scalar(0, 170, 255)
                                 : p.step_px == 4 ? cv::Scalar(60, 220, 60) : p.step_px == 2 ? cv::Scalar(255, 200, 0)
                                                                                  : cv::Scalar(255, 120, 200);
-      cv::circle(picture, cv::Point(static_cast<int>(p.u), static_cast<int>(p.v)), p.step_px >= 8 ? 2 : 1, colour, -1);
+      cv::circle(picture, PixelOf(p), p.step_px >= 8 ? 2 : 1, colour, -1);
     }
     if (!cv::imwrite(args.overlay_out, picture)) {
       return std::cerr << "rover_lab stereo: cannot write " << args.overlay_out << "\n", kExitUsage;
@@ -230,10 +236,10 @@ int Run(const StereoArgs& args) {
       cv::Mat picture;
       cv::cvtColor(left / 2, picture, cv::COLOR_GRAY2BGR);
       for (const TerrainPoint& p : map->points) {
-        const double expected = gt.at<std::uint16_t>(static_cast<int>(p.v), static_cast<int>(p.u)) / args.truth_scale;
+        const double expected = gt.at<std::uint16_t>(PixelOf(p)) / args.truth_scale;
         if (expected <= 0.0) continue;
         const bool good = std::abs(p.disparity() - expected) <= 1.0;
-        picture.at<cv::Vec3b>(static_cast<int>(p.v), static_cast<int>(p.u)) = good ? cv::Vec3b(0, 160, 0) : cv::Vec3b(0, 0, 255);
+        picture.at<cv::Vec3b>(PixelOf(p)) = good ? cv::Vec3b(0, 160, 0) : cv::Vec3b(0, 0, 255);
       }
       if (!cv::imwrite(args.error_map_out, picture)) {
         return std::cerr << "rover_lab stereo: cannot write " << args.error_map_out << "\n", kExitUsage;
@@ -248,7 +254,8 @@ int Run(const StereoArgs& args) {
     for (std::size_t i = 0; i < map->levels.size(); ++i) {
       const auto& l = map->levels[i];
       out << (i ? ", " : "") << "{\"step_px\": " << l.step_px << ", \"examined\": " << l.examined
-          << ", \"interesting\": " << l.interesting << ", \"matched\": " << l.matched << ", \"dangerous\": " << l.dangerous << "}";
+          << ", \"interesting\": " << l.interesting << ", \"matched\": " << l.matched << ", \"dangerous\": " << l.dangerous
+          << ", \"grown\": " << l.grown << "}";
     }
     out << "], \"stages_ms\": {\"wavelet\": " << t.wavelet_ms << ", \"signature\": " << t.signature_ms
         << ", \"interest\": " << t.interest_ms << ", \"correlation\": " << t.correlation_ms
@@ -262,8 +269,10 @@ int Run(const StereoArgs& args) {
   } else {
     std::printf("%zu points in %.2f ms (median of %d)\n", map->points.size(), median_ms, std::max(1, args.repeat));
     for (const auto& l : map->levels) {
-      std::printf("  level %2d: %6d examined, %6d interesting, %6d matched, %6d dangerous\n", l.step_px,
-                  l.examined, l.interesting, l.matched, l.dangerous);
+      std::printf("  level %2d: %6d examined, %6d interesting, %6d matched, %6d dangerous", l.step_px, l.examined,
+                  l.interesting, l.matched, l.dangerous);
+      if (l.grown > 0) std::printf(", %6d grown", l.grown);
+      std::printf("\n");
     }
     std::printf("  stages ms: wavelet %.2f, signature %.2f, interest %.2f, correlation %.2f, triangulation %.2f\n",
                 t.wavelet_ms, t.signature_ms, t.interest_ms, t.correlation_ms, t.triangulation_ms);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
@@ -42,6 +43,32 @@ bool DrawPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
   return false;
 }
 
+// The renderer's truth for a map point: the surface point seen at its pixel. A point placed
+// between pixel centres (place_at_texture_centroid) is graded against the pixel centres around
+// it (up to four) and the nearest of their surface points wins: at a rock's outline the truth
+// is sampled by one ray per pixel while the image mixes rock and soil there, so the nearest
+// centre alone may be the soil behind a point that sits on the outline. Points on the grid have
+// one pixel, so the thesis's maps are graded exactly as before. False where all of them see sky.
+bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f* truth) {
+  const int u0 = static_cast<int>(std::floor(p.u)), v0 = static_cast<int>(std::floor(p.v));
+  const int u1 = static_cast<int>(std::ceil(p.u)), v1 = static_cast<int>(std::ceil(p.v));
+  double best = std::numeric_limits<double>::infinity();
+  for (int v = v0; v <= v1; ++v) {
+    for (int u = u0; u <= u1; ++u) {
+      if (u < 0 || v < 0 || u >= view.points_cam_m.cols || v >= view.points_cam_m.rows) continue;
+      const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
+      if (!std::isfinite(t[0])) continue;
+      const Eigen::Vector3f candidate(t[0], t[1], t[2]);
+      const double error = (p.p_left_m - candidate).norm();
+      if (error < best) {
+        best = error;
+        *truth = candidate;
+      }
+    }
+  }
+  return std::isfinite(best);
+}
+
 }  // namespace
 
 StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const StereoRenderer& renderer,
@@ -70,6 +97,9 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   StereoEvalResult result;
   std::vector<double> errors, errors_half, times, counts;
   std::size_t rock_pixels = 0, rock_covered = 0, rock_mesh_covered = 0, soil_points = 0;
+  std::size_t unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
+  const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
+  const Eigen::Isometry3d T_right_left = true_rig.T_rightcam_leftcam();
   StereoRender render;
   for (int i = 0; i < eval.poses; ++i) {
     Pose2 pose;
@@ -85,23 +115,27 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     cv::Mat rock_mask = render.left.id > 0, near_rock;
     cv::dilate(rock_mask, near_rock, cv::Mat(), cv::Point(-1, -1), 6);
     const cv::Mat plain_soil = (render.left.id == 0) & (near_rock == 0);
+    const bool debug = std::getenv("ROVER_EVAL_DEBUG") != nullptr;
+    cv::Mat rock_distance;  // debug output only: pixels to the nearest rock pixel
+    if (debug) cv::distanceTransform(render.left.id <= 0, rock_distance, cv::DIST_L2, 3);
     // Coverage: a rock pixel counts when a point lies within half the final step of it.
     const int reach = std::max(1, static_cast<int>(map_options.final_step_px()) / 2);
     cv::Mat covered(render.left.image.size(), CV_8UC1, cv::Scalar(0));
+    // Points placed off the grid (place_at_texture_centroid) cover and count at their nearest
+    // pixel.
     for (const TerrainPoint& p : map->points) {
-      const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+      const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
       cv::rectangle(covered, cv::Point(u - reach, v - reach), cv::Point(u + reach, v + reach), cv::Scalar(1), cv::FILLED);
       if (plain_soil.at<unsigned char>(v, u)) ++soil_points;
-      if (std::getenv("ROVER_EVAL_DEBUG")) {
-        const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
-        std::fprintf(stderr, "map %d u %d v %d id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f\n", i, u, v,
-                     render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(), p.p_left_m.z(),
-                     truth[0], truth[1], truth[2], p.score);
+      if (debug) {
+        Eigen::Vector3f truth = Eigen::Vector3f::Constant(std::nanf(""));
+        TruthFor(render.left, p, &truth);
+        std::fprintf(stderr, "map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "
+                     "rock_px %.1f\n", i, p.u, p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(),
+                     p.p_left_m.y(), p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u));
       }
-      if (!p.has_xyz) continue;
-      const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
-      if (!std::isfinite(truth[0])) continue;
-      const Eigen::Vector3f t(truth[0], truth[1], truth[2]);
+      Eigen::Vector3f t;
+      if (!p.has_xyz || !TruthFor(render.left, p, &t)) continue;
       const double error = (p.p_left_m - t).norm(), range = t.norm();
       ++result.points;
       errors.push_back(error);
@@ -126,7 +160,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       cv::fillConvexPoly(mesh_covered, corners, 3, cv::Scalar(1));
     }
     if (!eval.dump_dir.empty()) {
-      // Rocks tinted blue, points green within 1 cm, yellow within bad_error_m, red beyond, and
+      // Rocks tinted blue near a point, light blue under the mesh, magenta uncovered (dark blue
+      // beyond the look-ahead); points green within 1 cm, yellow within bad_error_m, red beyond, and
       // magenta when the pixel sees soil.
       cv::Mat picture;
       cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
@@ -134,14 +169,15 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         for (int u = 0; u < picture.cols; ++u) {
           if (render.left.id.at<int>(v, u) <= 0) continue;
           const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
-          picture.at<cv::Vec3b>(v, u) = !near ? cv::Vec3b(120, 60, 60)
-                                        : covered.at<unsigned char>(v, u) ? cv::Vec3b(200, 120, 0) : cv::Vec3b(255, 0, 255);
+          picture.at<cv::Vec3b>(v, u) = !near                                 ? cv::Vec3b(120, 60, 60)
+                                        : covered.at<unsigned char>(v, u)      ? cv::Vec3b(200, 120, 0)
+                                        : mesh_covered.at<unsigned char>(v, u) ? cv::Vec3b(230, 200, 120)
+                                                                               : cv::Vec3b(255, 0, 255);
         }
       for (const TerrainPoint& p : map->points) {
-        const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
-        const cv::Vec3f truth = render.left.points_cam_m.at<cv::Vec3f>(v, u);
-        const double error = p.has_xyz && std::isfinite(truth[0])
-                                 ? (p.p_left_m - Eigen::Vector3f(truth[0], truth[1], truth[2])).norm() : 1e9;
+        const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
+        Eigen::Vector3f truth;
+        const double error = p.has_xyz && TruthFor(render.left, p, &truth) ? (p.p_left_m - truth).norm() : 1e9;
         const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
                                                                                                : cv::Vec3b(0, 0, 255);
         picture.at<cv::Vec3b>(v, u) = colour;
@@ -156,14 +192,48 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       std::snprintf(name, sizeof(name), "/eval_%02d_right.png", i);
       cv::imwrite(eval.dump_dir + name, render.right.image);
     }
-    for (int v = 0; v < render.left.id.rows; ++v) {
-      for (int u = 0; u < render.left.id.cols; ++u) {
+    // Interesting candidates, each marking the final step's neighbourhood around it.
+    cv::Mat near_interesting(render.left.image.size(), CV_8UC1, cv::Scalar(0));
+    for (std::uint32_t uv : map->interesting_uv) {
+      const int u = static_cast<int>(uv & 0xffff), v = static_cast<int>(uv >> 16);
+      cv::rectangle(near_interesting, cv::Point(u - reach, v - reach), cv::Point(u + reach, v + reach), cv::Scalar(1),
+                    cv::FILLED);
+    }
+    const int width = render.left.image.cols, height = render.left.image.rows;
+    const auto& area = map_options.search_area_fractions();
+    const int ax0 = static_cast<int>(std::lround(area[0] * width)), ay0 = static_cast<int>(std::lround(area[1] * height));
+    const int ax1 = static_cast<int>(std::lround(area[2] * width)), ay1 = static_cast<int>(std::lround(area[3] * height));
+    // Seen whole by both cameras: the window fits in the left image, the point projects inside the
+    // right image with room for the window, and the right camera's own truth there is this point.
+    auto seen_by_both = [&](int u, int v) {
+      if (u < half_window || v < half_window || u >= width - half_window || v >= height - half_window) return false;
+      const cv::Vec3f t = render.left.points_cam_m.at<cv::Vec3f>(v, u);
+      const Eigen::Vector3d p_right = T_right_left * Eigen::Vector3d(t[0], t[1], t[2]);
+      if (p_right.z() <= 0.0) return false;
+      const Eigen::Vector2d m = true_rig.right.Project(p_right);
+      const int ur = static_cast<int>(std::lround(m.x())), vr = static_cast<int>(std::lround(m.y()));
+      if (ur < half_window || vr < half_window || ur >= width - half_window || vr >= height - half_window) return false;
+      const float right_range = render.right.range_m.at<float>(vr, ur);
+      return std::isfinite(right_range) && std::abs(right_range - p_right.norm()) <= 0.01 + 0.03 * p_right.norm();
+    };
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
         if (render.left.id.at<int>(v, u) <= 0) continue;
         const float range = render.left.range_m.at<float>(v, u);
         if (!(range <= eval.lookahead_m)) continue;
         ++rock_pixels;
         rock_covered += covered.at<unsigned char>(v, u);
-        rock_mesh_covered += mesh_covered.at<unsigned char>(v, u);
+        if (mesh_covered.at<unsigned char>(v, u)) {
+          ++rock_mesh_covered;
+        } else if (!seen_by_both(u, v)) {
+          ++unseen;
+        } else if (u < ax0 || v < ay0 || u >= ax1 || v >= ay1) {
+          ++outside_area;
+        } else if (near_interesting.at<unsigned char>(v, u)) {
+          ++unmatched;
+        } else {
+          ++not_interesting;
+        }
       }
     }
   }
@@ -171,6 +241,14 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   result.median_error_at_half_m = Median(errors_half);
   result.rock_coverage = rock_pixels ? static_cast<double>(rock_covered) / rock_pixels : 0.0;
   result.rock_mesh_coverage = rock_pixels ? static_cast<double>(rock_mesh_covered) / rock_pixels : 0.0;
+  if (rock_pixels) {
+    const double n = static_cast<double>(rock_pixels);
+    result.uncovered_unseen = unseen / n;
+    result.uncovered_outside_area = outside_area / n;
+    result.uncovered_unmatched = unmatched / n;
+    result.uncovered_not_interesting = not_interesting / n;
+  }
+  if (rock_pixels > unseen) result.rock_mesh_coverage_seen = static_cast<double>(rock_mesh_covered) / (rock_pixels - unseen);
   std::size_t all_points = 0;
   for (double c : counts) all_points += static_cast<std::size_t>(c);
   result.soil_fraction = all_points ? static_cast<double>(soil_points) / all_points : 0.0;

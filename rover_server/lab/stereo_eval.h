@@ -34,6 +34,17 @@ struct StereoEvalResult {
   std::size_t points_in_lookahead = 0;
   double rock_coverage = 0.0;           // rock pixels inside the look-ahead near a map point
   double rock_mesh_coverage = 0.0;      // ... near a point or inside the map's mesh (long edges cut)
+  // Where the rock pixels inside the look-ahead that no point or mesh covers are, as fractions of
+  // all those rock pixels (they sum to 1 - rock_mesh_coverage): not seen whole by both cameras
+  // (outside the right image, occluded from it, or within half a window of an edge: no stereo
+  // can match them), outside the map's search area, near an interesting candidate that did not
+  // match, or never found interesting.
+  double uncovered_unseen = 0.0;
+  double uncovered_outside_area = 0.0;
+  double uncovered_unmatched = 0.0;
+  double uncovered_not_interesting = 0.0;
+  // rock_mesh_coverage counted over the rock pixels both cameras see (the first class left out).
+  double rock_mesh_coverage_seen = 0.0;
   double soil_fraction = 0.0;           // points on plain soil: more than 6 px from any rock
   double median_time_ms = 0.0;
   double median_points_per_map = 0.0;

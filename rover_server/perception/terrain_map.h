@@ -29,6 +29,7 @@ struct TerrainLevelStats {
   int interesting = 0;  // whose texture departs from the ground's
   int matched = 0;      // correlated above threshold (and passing the enabled checks)
   int dangerous = 0;    // close enough to be refined at the next level
+  int grown = 0;        // last level only: matched afterwards near their neighbours' disparity
 };
 
 struct TerrainStageTimes {

@@ -9,6 +9,7 @@
 
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/texture_centroid.h"
 #include "rover_server/perception/texture_signature.h"
 
 namespace rover {
@@ -20,6 +21,11 @@ using Clock = std::chrono::steady_clock;
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
+
+// At most this many rounds of growth (grow_disparity_radius_px), each of which lets matches
+// spread one step further from the points the levels found: 32 steps of 4 px cross the widest
+// rock a 256 px image holds.
+constexpr int kMaxGrowRounds = 32;
 
 bool IsPowerOfTwo(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
 
@@ -123,6 +129,9 @@ proto::TerrainMapOptions DefaultTerrainMapOptions() {
   o.set_min_peak_sharpness(0.0);
   o.set_consistency_radius_px(0.0);
   o.set_consistency_max_range_deviation(0.0);
+  o.set_place_at_texture_centroid(false);
+  o.set_grow_disparity_radius_px(0.0);
+  o.set_grow_correlation_threshold(0.6);
   return o;
 }
 
@@ -163,6 +172,10 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
   }
   if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
   if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");
+  if (o.grow_disparity_radius_px() > 0.0 &&
+      !(o.grow_correlation_threshold() >= -1.0 && o.grow_correlation_threshold() <= 1.0)) {
+    return Status::Error("grow_correlation_threshold must be in [-1, 1]");
+  }
   if (o.correlation_window() < 3 || o.correlation_window() > 11 || o.correlation_window() % 2 == 0) {
     return Status::Error("correlation_window must be odd, in [3, 11] (thesis: 7)");
   }
@@ -178,7 +191,8 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
   if (!(o.left_right_tolerance_px() >= 0.0) || !(o.refine_disparity_radius_px() >= 0.0) ||
       !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0) || !(o.half_window_min_score() >= 0.0) ||
       !(o.half_window_min_score() <= 1.0) || !(o.min_peak_sharpness() >= 0.0) || !(o.consistency_radius_px() >= 0.0) ||
-      !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0)) {
+      !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0) ||
+      !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
     return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
                          "consistency_radius_px <= 64)");
   }
@@ -354,8 +368,9 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // Accepted matches become the map's points straight away (triangulated in the next pass).
   const bool refine_unmatched = options_.refine_unmatched_interesting();
   std::vector<Candidate>& unmatched = unmatched_;
-  auto accept = [&](const Candidate& c, const NccMatch& match) {
-    bool ok = match.found && match.score >= options_.correlation_threshold();
+  const bool grow = options_.grow_disparity_radius_px() > 0.0;
+  auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) {
+    bool ok = match.found && match.score >= threshold;
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
     if (ok && options_.left_right_check()) {
       // The reverse search covers the whole disparity range: an occluded point's best match
@@ -384,8 +399,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       ok = half_agrees(-h, -h, 0, h) && half_agrees(0, -h, h, h) && half_agrees(-h, -h, h, 0) && half_agrees(-h, 0, h, h);
     }
     if (!ok) {
-      if (refine_unmatched) unmatched.push_back(c);
-      return;
+      if (refine_unmatched || grow) unmatched.push_back(c);
+      return false;
     }
     TerrainPoint& p = map.points.emplace_back();
     p.u = static_cast<float>(c.u);
@@ -393,11 +408,32 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     p.u_right = match.u_sub;
     p.v_right = match.v_sub;
     p.score = match.score;
+    return true;
+  };
+  const double threshold = options_.correlation_threshold();
+  // The search of one candidate through Match(): the epipolar band over the geometry's column
+  // range for the whole disparity range or, when `near` is set, only column offsets u1 - u2 in
+  // [d_lo, d_hi].
+  auto search = [&](const Candidate& c, bool near, double d_lo, double d_hi) {
+    SearchBand band;
+    band.line = geometry.RightLineFor(c.u, c.v);
+    geometry.RightColumnRange(c.u, c.v, options_.min_disparity_px(), options_.max_disparity_px(), &band.u_min,
+                              &band.u_max);
+    if (near) {
+      band.u_min = std::max(band.u_min, c.u - d_hi);
+      band.u_max = std::min(band.u_max, c.u - d_lo);
+    }
+    band.band_rows = static_cast<int>(options_.epipolar_band_rows());
+    band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
+    band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
+    return matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up);
   };
 
   // Each level runs in passes (interest, correlation, triangulation and refinement) so the stage
   // times cost a few clock reads per level, not per point.
+  int last_step = step;  // the step of the last level correlated, whose failures `unmatched` holds
   for (;;) {
+    last_step = step;
     TerrainLevelStats stats;
     stats.step_px = step;
     stats.examined = examined;
@@ -449,26 +485,17 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         matcher.MatchRowRun(interesting[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
                             run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
                             run_matches.data());
-        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i]);
+        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i], threshold);
         i = j + 1;
       }
     } else {
       for (const Candidate& c : interesting) {
-        SearchBand band;
-        band.line = geometry.RightLineFor(c.u, c.v);
+        // Near the parent's match when refine_disparity_radius_px asks: its column offset, +- the
+        // radius; otherwise the whole range.
         double d_lo, d_hi;
         disparity_range(c, &d_lo, &d_hi);
-        geometry.RightColumnRange(c.u, c.v, options_.min_disparity_px(), options_.max_disparity_px(), &band.u_min,
-                                  &band.u_max);
-        if (options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity)) {
-          // Near the parent's match: its column offset, +- the radius.
-          band.u_min = std::max(band.u_min, c.u - d_hi);
-          band.u_max = std::min(band.u_max, c.u - d_lo);
-        }
-        band.band_rows = static_cast<int>(options_.epipolar_band_rows());
-        band.slack_cols = static_cast<int>(options_.epipolar_slack_cols());
-        band.max_row_offset = static_cast<int>(options_.max_row_offset_px());
-        accept(c, matcher.Match(NccMatcher::kLeft, c.u, c.v, band, options_.subpixel(), want_runner_up));
+        const bool near = options_.refine_disparity_radius_px() > 0.0 && !std::isnan(c.parent_disparity);
+        accept(c, search(c, near, d_lo, d_hi), threshold);
       }
     }
     stats.matched = static_cast<int>(map.points.size() - level_begin);
@@ -496,7 +523,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     }
     // Interesting points without a match have no depth to call them safe: with the option they
     // are refined as if dangerous, their children searching the whole range.
-    const bool refine_blind = !last && !unmatched.empty();
+    const bool refine_blind = refine_unmatched && !last && !unmatched.empty();
     if (refine_blind) {
       for (const Candidate& c : unmatched) {
         for (int dy = -reach; dy <= reach; dy += half) {
@@ -525,14 +552,89 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     }
     if (examined == 0) break;
   }
+  if (grow && !unmatched.empty()) {
+    const int step = last_step;
+    const auto tg = Clock::now();
+    const std::size_t grow_begin = map.points.size();
+    const double radius = options_.grow_disparity_radius_px();
+    const double grow_threshold = options_.grow_correlation_threshold();
+    // Every point so far sits on the last level's lattice (refinement moves by multiples of the
+    // step), so a candidate's matched neighbours are at +- step.
+    point_index_.assign(pixels, -1);
+    for (std::size_t k = 0; k < map.points.size(); ++k) {
+      const TerrainPoint& p = map.points[k];
+      point_index_[static_cast<std::size_t>(p.v) * left.cols + static_cast<std::size_t>(p.u)] = static_cast<int>(k);
+    }
+    // A failed candidate is tried again only once it has more matched neighbours than when it
+    // last failed, so each round costs a search per candidate on the frontier, not per failure.
+    std::vector<Candidate>& pending = grow_pending_;
+    std::vector<int>& tried_with = grow_tried_with_;
+    pending.assign(unmatched.begin(), unmatched.end());
+    tried_with.assign(pending.size(), 0);
+    float around[8];
+    for (int round = 0; round < kMaxGrowRounds && !pending.empty(); ++round) {
+      const std::size_t before = map.points.size();
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < pending.size(); ++i) {
+        const Candidate& c = pending[i];
+        int n = 0;
+        for (int dy = -step; dy <= step; dy += step) {
+          for (int dx = -step; dx <= step; dx += step) {
+            const int x = c.u + dx, y = c.v + dy;
+            if ((dx == 0 && dy == 0) || x < 0 || y < 0 || x >= left.cols || y >= left.rows) continue;
+            const int k = point_index_[static_cast<std::size_t>(y) * left.cols + x];
+            if (k >= 0) around[n++] = map.points[static_cast<std::size_t>(k)].disparity();
+          }
+        }
+        bool matched = false;
+        if (n > tried_with[i]) {
+          tried_with[i] = n;
+          std::nth_element(around, around + n / 2, around + n);
+          const double d = around[n / 2];
+          matched = accept(c, search(c, true, d - radius, d + radius), grow_threshold);
+        }
+        if (matched) {
+          TerrainPoint& p = map.points.back();
+          p.step_px = static_cast<std::uint8_t>(step);
+          p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+          point_index_[static_cast<std::size_t>(c.v) * left.cols + c.u] = static_cast<int>(map.points.size() - 1);
+        } else {
+          pending[kept] = c;
+          tried_with[kept] = tried_with[i];
+          ++kept;
+        }
+      }
+      pending.resize(kept);
+      tried_with.resize(kept);
+      if (map.points.size() == before) break;
+    }
+    unmatched.clear();  // accept() listed every failed attempt there
+    map.levels.back().grown = static_cast<int>(map.points.size() - grow_begin);
+    map.times.correlation_ms += Ms(tg, Clock::now());
+  }
+  if (options_.place_at_texture_centroid()) {
+    // After the refinement and the growth, which both work on the grid.
+    const auto tp = Clock::now();
+    for (TerrainPoint& p : map.points) {
+      float du, dv;
+      if (!TextureCentroidOffset(left, static_cast<int>(p.u), static_cast<int>(p.v), matcher.half(), &du, &dv)) continue;
+      p.u += du;
+      p.v += dv;
+      p.u_right += du;
+      p.v_right += dv;
+      p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+    }
+    map.times.triangulation_ms += Ms(tp, Clock::now());
+  }
   if (options_.consistency_radius_px() > 0.0) {
-    DropInconsistentPoints(options_.consistency_radius_px(), options_.consistency_max_range_deviation(), &map);
+    DropInconsistentPoints(options_.consistency_radius_px(), options_.consistency_max_range_deviation(), &map,
+                           static_cast<int>(options_.consistency_min_support()));
   }
   map.times.total_ms = Ms(t0, Clock::now());
   return Status::Ok();
 }
 
-void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map) {
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map, int min_support) {
   // Range where the geometry is metric, else disparity (its reciprocal up to scale): a relative
   // deviation means about the same in either.
   auto depth = [](const TerrainPoint& p) { return p.has_xyz ? p.p_left_m.norm() : p.disparity(); };
@@ -558,6 +660,15 @@ void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* 
       }
     }
     if (around.size() < 2) continue;
+    if (min_support > 0) {
+      // Kept, whatever the median says, when enough neighbours lie at about its depth: a point
+      // on a rock's outline, whose neighbours are half soil, keeps the company of the rock's
+      // points; an isolated mismatch has none.
+      const double own = depth(p);
+      int support = 0;
+      for (float d : around) support += std::abs(d - own) <= max_deviation * std::abs(own);
+      if (support >= min_support) continue;
+    }
     std::nth_element(around.begin(), around.begin() + static_cast<std::ptrdiff_t>(around.size() / 2), around.end());
     const double median = around[around.size() / 2];
     if (std::abs(depth(p) - median) > max_deviation * std::abs(median)) keep[i] = 0;

@@ -40,7 +40,9 @@ struct DangerRule {
 // max_deviation times that median. Points with fewer than two neighbours are kept; every point is
 // judged against the unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the
 // last level.
-void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map);
+// With min_support > 0 a point that fails that test is still kept when at least min_support of
+// those neighbours lie within max_deviation of its own depth.
+void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map, int min_support = 0);
 
 // Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
 // signature against the ground's, interest points from a coarse grid, epipolar correlation with
@@ -73,6 +75,7 @@ class TerrainMapper {
 
   proto::TerrainMapOptions options_;
   std::vector<unsigned char> level_of_;   // per pixel: the level that examined it (0 = none yet)
+  std::vector<int> point_index_;          // per pixel: the map point found there (growth only)
   std::vector<float> parent_disparity_;  // per pixel: disparity of the point that scheduled it
   // The texture signature depends only on a pixel's level-1 coefficient (u >> 1, v >> 1), so the
   // dense levels' 2x2 blocks of candidates share one: computed once per frame, stamped with the
@@ -88,6 +91,8 @@ class TerrainMapper {
   std::vector<Candidate> interesting_, unmatched_;
   std::vector<NccMatch> run_matches_;
   std::vector<int> run_u_, run_lo_, run_hi_;
+  std::vector<Candidate> grow_pending_;
+  std::vector<int> grow_tried_with_;
 };
 
 }  // namespace rover

@@ -200,7 +200,7 @@ int FattenedPoints(const TerrainMap& map, const cv::Rect& rock) {
   const cv::Rect band(rock.x - 4, rock.y - 4, rock.width + 8, rock.height + 8);
   int fattened = 0;
   for (const TerrainPoint& pt : map.points) {
-    const cv::Point at(static_cast<int>(pt.u), static_cast<int>(pt.v));
+    const cv::Point at(static_cast<int>(std::lround(pt.u)), static_cast<int>(std::lround(pt.v)));
     if (band.contains(at) && !rock.contains(at) && std::abs(pt.disparity() - 20.0f) < 1.0f) ++fattened;
   }
   return fattened;
@@ -208,7 +208,9 @@ int FattenedPoints(const TerrainMap& map, const cv::Rect& rock) {
 
 int PointsInside(const TerrainMap& map, const cv::Rect& r) {
   int n = 0;
-  for (const TerrainPoint& pt : map.points) n += r.contains(cv::Point(static_cast<int>(pt.u), static_cast<int>(pt.v)));
+  for (const TerrainPoint& pt : map.points) {
+    n += r.contains(cv::Point(static_cast<int>(std::lround(pt.u)), static_cast<int>(std::lround(pt.v))));
+  }
   return n;
 }
 
@@ -235,6 +237,39 @@ TEST(TerrainMapperTest, HalfWindowCheckRemovesFattenedSoilPointsAndKeepsTheRock)
   ASSERT_GT(FattenedPoints(*a, p.rock), 10);  // the thesis's window does fatten the rock
   EXPECT_LT(FattenedPoints(*b, p.rock), FattenedPoints(*a, p.rock) / 5);
   EXPECT_GT(PointsInside(*b, interior), 0.9 * PointsInside(*a, interior));
+}
+
+TEST(TerrainMapperTest, TextureCentroidPlacementPutsFattenedPointsBackOnTheRock) {
+  // Faint soil (sigma 2): the half-window check cannot veto a straddling window there, since the
+  // soil half carries no evidence; the soil pixel's depth is unknowable and the rock's texture is
+  // what the window measured.
+  const SyntheticPair p = MakePair();
+  proto::TerrainMapOptions thesis = RectifiedOptions(2);
+  proto::TerrainMapOptions placed = thesis;
+  placed.set_place_at_texture_centroid(true);
+  auto a = TerrainMapper::Create(thesis)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(placed)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_GT(FattenedPoints(*a, p.rock), 20);  // the thesis's window fattens the rock
+  // A window whose only texture is the outline (and the faint soil beyond it) puts its point on
+  // the outline or a fraction of a pixel past it, which rounds to either side: judge the placed
+  // points by their subpixel position against the rock's area (pixel centres, so it spans
+  // x - 0.5 to x + width - 0.5) widened by half a pixel. The thesis's fattened points are all a
+  // pixel or more beyond it.
+  int outside = 0;
+  const cv::Rect2f area(p.rock.x - 1.0f, p.rock.y - 1.0f, p.rock.width + 1.0f, p.rock.height + 1.0f);
+  for (const TerrainPoint& pt : b->points) {
+    const bool on_rock_depth = std::abs(pt.disparity() - 20.0f) < 1.0f;
+    outside += on_rock_depth && !area.contains(cv::Point2f(pt.u, pt.v));
+  }
+  EXPECT_LT(outside, FattenedPoints(*a, p.rock) / 10);
+  // Moving a point does not drop it: the same matches, the same disparities.
+  ASSERT_EQ(b->points.size(), a->points.size());
+  for (std::size_t i = 0; i < a->points.size(); ++i) {
+    EXPECT_NEAR(b->points[i].disparity(), a->points[i].disparity(), 1e-4);
+    EXPECT_LE(std::abs(b->points[i].u - a->points[i].u), 3.5f);  // half the 7x7 window, to a difference's midpoint
+    EXPECT_LE(std::abs(b->points[i].v - a->points[i].v), 3.5f);
+  }
 }
 
 TEST(TerrainMapperTest, PeakSharpnessRejectsMatchesOnHorizontallySmoothTexture) {
@@ -335,6 +370,90 @@ TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbou
   ASSERT_EQ(map.points.size(), before - 1);
   for (const TerrainPoint& pt : map.points) EXPECT_FALSE(pt.u == 14.0f && pt.v == 14.0f);
   EXPECT_EQ(map.points.back().u, 35.0f);
+}
+
+TEST(TerrainMapperTest, ConsistencySupportKeepsASmallRockTheMedianWouldDrop) {
+  // A small rock (four points at disparity 20) in a field of soil points (disparity 8): every one
+  // of its points has more soil than rock within the radius, so the median calls it soil.
+  TerrainMap map;
+  map.width = 60;
+  map.height = 60;
+  auto add = [&](int u, int v, float disparity) {
+    TerrainPoint pt;
+    pt.u = static_cast<float>(u);
+    pt.v = static_cast<float>(v);
+    pt.u_right = pt.u - disparity;
+    pt.v_right = pt.v;
+    map.points.push_back(pt);
+  };
+  for (int v = 10; v <= 30; v += 2)
+    for (int u = 10; u <= 30; u += 2) add(u, v, (u == 20 || u == 22) && (v == 20 || v == 22) ? 20.0f : 8.0f);
+  add(40, 40, 8.0f);
+  add(42, 40, 8.0f);
+  add(41, 41, 30.0f);  // an isolated mismatch among soil
+  auto survivors = [&](TerrainMap m, int min_support) {
+    DropInconsistentPoints(6.0, 0.1, &m, min_support);
+    int rock = 0, mismatch = 0;
+    for (const TerrainPoint& pt : m.points) {
+      rock += pt.disparity() == 20.0f;
+      mismatch += pt.disparity() == 30.0f;
+    }
+    return std::make_pair(rock, mismatch);
+  };
+  const auto [median_rock, median_mismatch] = survivors(map, 0);
+  const auto [support_rock, support_mismatch] = survivors(map, 2);
+  EXPECT_EQ(median_rock, 0);   // the median drops the whole rock
+  EXPECT_EQ(support_rock, 4);  // three companions each keep it
+  EXPECT_EQ(median_mismatch, 0);
+  EXPECT_EQ(support_mismatch, 0);  // the mismatch has no company either way
+}
+
+TEST(TerrainMapperTest, GrowthMapsWeakMatchesNextToGoodOnesWithTheirDisparity) {
+  // The right image is noisier on the right half of the rock, so scores there fall below the
+  // thesis's 0.80 but mostly stay above 0.5. Growth finds that half from the clean one, with the
+  // rock's disparity, and adds nothing off the rock.
+  SyntheticPair p = MakePair();
+  cv::RNG rng(21);
+  // Noise as strong as the texture: a score of about 1 / sqrt(2) = 0.71.
+  cv::Scalar mean, texture_sd;
+  cv::meanStdDev(p.left(p.rock), mean, texture_sd);
+  cv::Mat noise(p.left.size(), CV_16SC1);
+  rng.fill(noise, cv::RNG::NORMAL, 0, texture_sd[0]);
+  const cv::Rect noisy_in_right(p.rock.x + p.rock.width / 2 - 20, p.rock.y, p.rock.width / 2, p.rock.height);
+  for (int y = noisy_in_right.y; y < noisy_in_right.br().y; ++y)
+    for (int x = noisy_in_right.x; x < noisy_in_right.br().x; ++x) {
+      auto& px = p.right.at<unsigned char>(y, x);
+      px = cv::saturate_cast<unsigned char>(px + noise.at<short>(y, x));
+    }
+  // Both refine around failed coarse points, so the noisy half is examined at the last level.
+  proto::TerrainMapOptions thesis = RectifiedOptions(4);
+  thesis.set_refine_unmatched_interesting(true);
+  proto::TerrainMapOptions grown = thesis;
+  grown.set_grow_disparity_radius_px(1.0);
+  grown.set_grow_correlation_threshold(0.5);
+  auto a = TerrainMapper::Create(thesis)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto b = TerrainMapper::Create(grown)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  const cv::Rect noisy(noisy_in_right.x + 20 + 4, noisy_in_right.y + 4, noisy_in_right.width - 8,
+                       noisy_in_right.height - 8);
+  EXPECT_GT(PointsInside(*b, noisy), 3 * PointsInside(*a, noisy) + 10) << PointsInside(*a, noisy);
+  EXPECT_EQ(b->levels.back().grown, static_cast<int>(b->points.size() - a->points.size()));
+  // The grown points are the ones after a's: near the rock (growth starts from its points) and
+  // each at the depth of what it sees, the rock's inside the rock and the rock's or the soil's
+  // (8) at its outline.
+  const cv::Rect reach(p.rock.x - 8, p.rock.y - 8, p.rock.width + 16, p.rock.height + 16);
+  const cv::Rect inside(p.rock.x + 3, p.rock.y + 3, p.rock.width - 6, p.rock.height - 6);
+  for (std::size_t i = a->points.size(); i < b->points.size(); ++i) {
+    const TerrainPoint& pt = b->points[i];
+    const cv::Point at(static_cast<int>(pt.u), static_cast<int>(pt.v));
+    EXPECT_TRUE(reach.contains(at)) << pt.u << "," << pt.v;
+    const float d = pt.disparity();
+    if (inside.contains(at)) {
+      EXPECT_NEAR(d, 20.0f, 1.0f) << pt.u << "," << pt.v;
+    } else {
+      EXPECT_TRUE(std::abs(d - 20.0f) < 1.0f || std::abs(d - 8.0f) < 1.0f) << d << " at " << pt.u << "," << pt.v;
+    }
+  }
 }
 
 TEST(TerrainMapperTest, ShippedPresetsMergeOverTheDefaultsAndValidate) {

@@ -60,18 +60,26 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
   EXPECT_GT(r.median_error_at_half_m, 0.0);
   EXPECT_LE(r.median_error_at_half_m, 0.01);
   EXPECT_LT(r.soil_fraction, 0.05);
-  // The mesh covers at least what its points do.
+  // The mesh covers at least what its points do, and the reasons for what it leaves account for
+  // the rest.
   EXPECT_GE(r.rock_mesh_coverage, r.rock_coverage);
   EXPECT_GT(r.rock_coverage, 0.3);
+  EXPECT_NEAR(r.rock_mesh_coverage + r.uncovered_unseen + r.uncovered_outside_area + r.uncovered_unmatched +
+                  r.uncovered_not_interesting, 1.0, 1e-9);
+  EXPECT_GT(r.uncovered_outside_area, 0.0);  // the thesis searches only the ground ahead
+  EXPECT_GE(r.rock_mesh_coverage_seen, r.rock_mesh_coverage);
 }
 
-TEST(StereoEvalTest, SimPresetHasFewerBadPointsAndLessSoilThanTheThesis) {
+TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
-  EXPECT_LT(sim.bad_in_lookahead, thesis.bad_in_lookahead);
+  // Measured 18 vs 115 of 1238 and 1013, 89.5% vs 74.9% (93.6% of what both cameras see).
+  EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
+  EXPECT_GT(sim.points_in_lookahead, thesis.points_in_lookahead);
   EXPECT_LE(sim.median_error_at_half_m, thesis.median_error_at_half_m);
   EXPECT_LT(sim.soil_fraction, thesis.soil_fraction);
-  EXPECT_GE(sim.rock_coverage, thesis.rock_coverage - 0.02);
+  EXPECT_GT(sim.rock_mesh_coverage, thesis.rock_mesh_coverage + 0.1);
+  EXPECT_GT(sim.rock_mesh_coverage_seen, 0.9);
 }
 
 }  // namespace

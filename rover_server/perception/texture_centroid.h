@@ -1,0 +1,16 @@
+#pragma once
+
+#include <opencv2/core/mat.hpp>
+
+namespace rover {
+
+// Where in the (2 * half + 1)^2 window centred on (u, v) of an 8-bit grey image its texture is:
+// the centroid of the gradient energy (the squared differences to the four neighbours, each
+// placed half-way between its two pixels), as an offset from the centre in pixels, each
+// coordinate within [-half - 0.5, half + 0.5]. A correlation window measures the
+// depth of what is textured in it, which at a rock's outline over smooth soil is the rock, not
+// the centre pixel. Pixels whose differences would leave the image are skipped; a window with
+// no gradient at all gives (0, 0) and false.
+bool TextureCentroidOffset(const cv::Mat& image, int u, int v, int half, float* du, float* dv);
+
+}  // namespace rover
