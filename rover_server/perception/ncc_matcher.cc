@@ -170,6 +170,7 @@ void NccMatcher::Reset(const cv::Mat& left, const cv::Mat& right) {
   height_ = left.rows;
   MakeStats(left, window_, &stats_[kLeft]);
   MakeStats(right, window_, &stats_[kRight]);
+  row_pairs_ready_ = false;
 }
 
 void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const {
@@ -396,34 +397,93 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
   }
 }
 
-// Depth 8 in AVX2 by hand, two window rows per multiply-add: the right pixels of rows dy and
-// dy + 1 interleaved as 16-bit pairs, against the pair (left[dy], left[dy + 1]), give eight
-// l0 * r0 + l1 * r1 sums in one pmaddwd (exact: at most 2 * 255^2). An odd window's last row pairs
-// with a zero weight. The column's sums stay in a register.
+// Interleaves an image's rows in pairs for ColumnProductPrefix8Avx2: out[r * stride + x] =
+// image[r][x] | image[r + 1][x] << 16 (16-bit lanes of an int32), for every row r of the padded
+// copy but its last, which pairs with zeros.
+__attribute__((target("avx2"))) inline void InterleaveBlock(const unsigned char* a, const unsigned char* b,
+                                                            std::int32_t* out) {
+  const __m128i ra = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a));
+  const __m128i rb = b ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(b)) : _mm_setzero_si128();
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(ra, rb)));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + 8), _mm256_cvtepu8_epi16(_mm_unpackhi_epi8(ra, rb)));
+}
+
 __attribute__((target("avx2")))
-void ColumnProductPrefix8Avx2(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
-                              std::size_t stride_r, int window, int span, std::int32_t* table) {
+void InterleaveRowPairs(const cv::Mat& padded, std::vector<std::int32_t>* out) {
+  const int rows = padded.rows, stride = static_cast<int>(padded.step);
+  // Blocks of 16 up to the stride, plus slack for the last row's final block and for
+  // ColumnProductPrefix8Avx2's reads a little past a run's last column.
+  out->resize(static_cast<std::size_t>(rows) * stride + 64);
+  for (int r = 0; r < rows; ++r) {
+    const unsigned char* a = padded.ptr<unsigned char>(r);
+    const unsigned char* b = r + 1 < rows ? padded.ptr<unsigned char>(r + 1) : nullptr;
+    std::int32_t* dst = out->data() + static_cast<std::size_t>(r) * stride;
+    for (int x = 0; x + 16 <= stride; x += 16) InterleaveBlock(a + x, b ? b + x : nullptr, dst + x);
+  }
+}
+
+// Transposes eight rows of eight int32 (r[j] lane c) into columns (r[c] lane j).
+__attribute__((target("avx2"))) inline void Transpose8x8(__m256i r[8]) {
+  __m256 t[8], u[8];
+  for (int k = 0; k < 4; ++k) {
+    t[2 * k] = _mm256_castsi256_ps(_mm256_unpacklo_epi32(r[2 * k], r[2 * k + 1]));
+    t[2 * k + 1] = _mm256_castsi256_ps(_mm256_unpackhi_epi32(r[2 * k], r[2 * k + 1]));
+  }
+  for (int k = 0; k < 2; ++k) {
+    u[4 * k] = _mm256_shuffle_ps(t[4 * k], t[4 * k + 2], _MM_SHUFFLE(1, 0, 1, 0));
+    u[4 * k + 1] = _mm256_shuffle_ps(t[4 * k], t[4 * k + 2], _MM_SHUFFLE(3, 2, 3, 2));
+    u[4 * k + 2] = _mm256_shuffle_ps(t[4 * k + 1], t[4 * k + 3], _MM_SHUFFLE(1, 0, 1, 0));
+    u[4 * k + 3] = _mm256_shuffle_ps(t[4 * k + 1], t[4 * k + 3], _MM_SHUFFLE(3, 2, 3, 2));
+  }
+  for (int k = 0; k < 4; ++k) {
+    r[k] = _mm256_castps_si256(_mm256_permute2f128_ps(u[k], u[k + 4], 0x20));
+    r[k + 4] = _mm256_castps_si256(_mm256_permute2f128_ps(u[k], u[k + 4], 0x31));
+  }
+}
+
+// acc[j] += the eight columns' pair products at right offset j, for j = 0..7.
+__attribute__((target("avx2"))) inline void AddPairProducts(__m256i l, const std::int32_t* right, __m256i acc[8]) {
+  for (int j = 0; j < 8; ++j) {
+    const __m256i r = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(right + j));
+    acc[j] = _mm256_add_epi32(acc[j], _mm256_madd_epi16(l, r));
+  }
+}
+
+// Depth 8 in AVX2 by hand, eight columns at a time, from both images' row-pair interleavings
+// (InterleaveRowPairs): one pmaddwd of a left pair (l0, l1) against a right pair (r0, r1) gives
+// l0 * r0 + l1 * r1 (exact: at most 2 * 255^2) for eight columns, and right offset j is the right
+// pairs read j columns on, so eight columns' products at all eight offsets cost one load and one
+// pmaddwd per row pair and offset. An odd window's last row takes its left pair's low half only.
+// An 8x8 transpose turns the offset-major sums into the table's column-major rows. Broadcasting
+// each left pixel across the offsets instead (one column at a time) cost about 90 instructions a
+// column. `left` and `right` point at the window's top row and first column (right: minus d_hi),
+// `stride` the pair images' row stride.
+__attribute__((target("avx2")))
+void ColumnProductPrefix8Avx2(const std::int32_t* left, const std::int32_t* right, std::size_t stride, int window,
+                              int span, std::int32_t* table) {
+  const int full_pairs = window / 2;
+  const bool odd = window % 2 == 1;
+  const __m256i low_half = _mm256_set1_epi32(0xffff);
   __m256i running = _mm256_setzero_si256();
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(table), running);
-  for (int x = 0; x < span; ++x) {
-    __m256i column = _mm256_setzero_si256();
-    const unsigned char* l = left + x;
-    const unsigned char* r = right + x;
-    int dy = 0;
-    for (; dy + 1 < window; dy += 2, l += 2 * stride_l, r += 2 * stride_r) {
-      const __m128i r0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r));
-      const __m128i r1 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r + stride_r));
-      const __m256i pairs = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(r0, r1));
-      const __m256i weights = _mm256_set1_epi32(static_cast<int>(l[0]) | (static_cast<int>(l[stride_l]) << 16));
-      column = _mm256_add_epi32(column, _mm256_madd_epi16(pairs, weights));
+  for (int xb = 0; xb < span; xb += 8) {
+    __m256i acc[8];
+    for (int j = 0; j < 8; ++j) acc[j] = _mm256_setzero_si256();
+    for (int p = 0; p < full_pairs; ++p) {
+      const __m256i l = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(left + 2 * p * stride + xb));
+      AddPairProducts(l, right + 2 * p * stride + xb, acc);
     }
-    if (dy < window) {
-      const __m256i pixels = _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(
-          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(r)), _mm_setzero_si128()));
-      column = _mm256_add_epi32(column, _mm256_madd_epi16(pixels, _mm256_set1_epi32(static_cast<int>(l[0]))));
+    if (odd) {
+      const __m256i l = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(left + (window - 1) * stride + xb));
+      AddPairProducts(_mm256_and_si256(l, low_half), right + (window - 1) * stride + xb, acc);
     }
-    running = _mm256_add_epi32(running, column);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(table + static_cast<std::size_t>(x + 1) * 8), running);
+    Transpose8x8(acc);  // acc[c]: column xb + c's products at offsets 0..7
+    // Columns past the span (the last block's) hold products of the next pixels, never stored.
+    const int columns = std::min(8, span - xb);
+    for (int c = 0; c < columns; ++c) {
+      running = _mm256_add_epi32(running, acc[c]);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(table + static_cast<std::size_t>(xb + c + 1) * 8), running);
+    }
   }
 }
 
@@ -543,16 +603,11 @@ int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const
 // Depths are rounded up to 8 or 16 where that helps; the extra offsets cost a lane each.
 int TableDepth(int depth) { return depth <= 8 ? 8 : depth <= 16 ? 16 : depth; }
 
+// Depth 8 with AVX2 goes to ColumnProductPrefix8Avx2 directly.
 void ColumnProductPrefix(const unsigned char* left, std::size_t stride_l, const unsigned char* right,
                          std::size_t stride_r, int window, int span, int table_depth, std::int32_t* table) {
   switch (table_depth) {
-    case 8:
-      if (__builtin_cpu_supports("avx2")) {
-        ColumnProductPrefix8Avx2(left, stride_l, right, stride_r, window, span, table);
-      } else {
-        ColumnProductPrefixFixed<8>(left, stride_l, right, stride_r, window, span, table);
-      }
-      break;
+    case 8: ColumnProductPrefixFixed<8>(left, stride_l, right, stride_r, window, span, table); break;
     case 16: ColumnProductPrefixFixed<16>(left, stride_l, right, stride_r, window, span, table); break;
     default: ColumnProductPrefixAny(left, stride_l, right, stride_r, window, span, table_depth, table); break;
   }
@@ -601,8 +656,21 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
     per_pixel();
     return;
   }
-  ColumnProductPrefix(left_top, stride_l, R.image.data + right_offset, stride_r, window_, span, table_depth,
-                      column_products_.data());
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  if (have_avx2 && table_depth == 8) {
+    if (!row_pairs_ready_) {
+      // Once a frame, on the first run: both images' rows interleaved in pairs.
+      InterleaveRowPairs(L.image, &row_pairs_[kLeft]);
+      InterleaveRowPairs(R.image, &row_pairs_[kRight]);
+      row_pairs_ready_ = true;
+    }
+    const std::size_t left_at = static_cast<std::size_t>(v - half_) * stride_l + x0;
+    ColumnProductPrefix8Avx2(row_pairs_[kLeft].data() + left_at, row_pairs_[kRight].data() + right_offset, stride_l,
+                             window_, span, column_products_.data());
+  } else {
+    ColumnProductPrefix(left_top, stride_l, R.image.data + right_offset, stride_r, window_, span, table_depth,
+                        column_products_.data());
+  }
 
   const std::int32_t n = window_ * window_;
   const std::int32_t* sum_l = L.sum.data() + static_cast<std::size_t>(v) * width_;
@@ -684,7 +752,6 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
     }
     if (subpixel) Subpixel(u, best, lo, hi, &m);
   };
-  static const bool have_avx2 = __builtin_cpu_supports("avx2");
   if (have_avx2 && table_depth == 8) {
     run_leftover_.resize(static_cast<std::size_t>(count));
     const int left_over = MatchRunEightAvx2(v, us, count, d_lo, d_hi, d_lo_each, d_hi_each, subpixel, runner_up, half_,

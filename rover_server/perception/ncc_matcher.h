@@ -95,6 +95,10 @@ class NccMatcher {
   alignas(16) std::int16_t lane_mask_[16];  // -1 for lanes inside the window, 0 past it
   // Scratch for MatchRowRun, reused between calls (a matcher serves one thread).
   mutable std::vector<std::int32_t> column_products_;
+  // Both padded images' rows interleaved in pairs for the AVX2 column products, built on a
+  // frame's first run (rectified pairs only use runs).
+  mutable std::vector<std::int32_t> row_pairs_[2];
+  mutable bool row_pairs_ready_ = false;
   mutable std::vector<float> run_scores_;
   mutable std::vector<int> run_leftover_;
 };

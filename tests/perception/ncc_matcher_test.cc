@@ -146,3 +146,70 @@ TEST(NccMatcherTest, BandFollowsASlopedEpipolarLine) {
 
 }  // namespace
 }  // namespace rover
+
+namespace rover {
+namespace {
+
+// MatchRowRun shares column products along a row (and, for eight disparities with AVX2, reads
+// both images' rows interleaved in pairs): it must give every point what Match() gives it over
+// the same row and range, for every window size, run shape and depth (8 takes the AVX2 path,
+// 9-16 and wider the portable ones), near the image's edges and rows included.
+TEST(NccMatcherTest, RowRunsGiveTheSameMatchesAsPointByPointSearch) {
+  const int width = 120, height = 60;
+  const cv::Mat left = Noise(width, height, 31);
+  cv::Mat right(height, width, CV_8UC1);
+  // Disparity 6 to 13 across the image, plus noise, so that best scores fall inside and at the
+  // edges of the searched ranges.
+  cv::RNG rng(32);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const int d = 6 + (x * 8) / width;
+      right.at<unsigned char>(y, x) = cv::saturate_cast<unsigned char>(
+          left.at<unsigned char>(y, std::min(width - 1, x + d)) + rng.gaussian(6.0));
+    }
+  std::mt19937 gen(33);
+  int compared = 0;
+  for (int window : {3, 5, 7, 9}) {
+    const NccMatcher matcher(left, right, window);
+    const int half = window / 2;
+    for (int trial = 0; trial < 300; ++trial) {
+      const int v = std::uniform_int_distribution<int>(half, height - 1 - half)(gen);
+      const int count = std::uniform_int_distribution<int>(1, 40)(gen);
+      const int depth = std::vector<int>{3, 5, 8, 8, 8, 12, 16, 30}[trial % 8];
+      const int d_lo = std::uniform_int_distribution<int>(0, 10)(gen), d_hi = d_lo + depth - 1;
+      std::vector<int> us, lo_each, hi_each;
+      int u = std::uniform_int_distribution<int>(half, width / 2)(gen);
+      for (int k = 0; k < count && u < width - half; ++k) {
+        us.push_back(u);
+        const int a = std::uniform_int_distribution<int>(d_lo, d_hi)(gen);
+        const int b = std::uniform_int_distribution<int>(d_lo, d_hi)(gen);
+        lo_each.push_back(std::min(a, b));
+        hi_each.push_back(std::max(a, b));
+        u += std::uniform_int_distribution<int>(1, 3)(gen);
+      }
+      const bool per_point = trial % 2 == 1;
+      std::vector<NccMatch> run(us.size());
+      matcher.MatchRowRun(v, us.data(), static_cast<int>(us.size()), d_lo, d_hi, per_point ? lo_each.data() : nullptr,
+                          per_point ? hi_each.data() : nullptr, true, true, run.data());
+      for (std::size_t k = 0; k < us.size(); ++k) {
+        SearchBand band;
+        band.line = {0.0, 1.0, -static_cast<double>(v)};
+        band.u_min = us[k] - (per_point ? hi_each[k] : d_hi);
+        band.u_max = us[k] - (per_point ? lo_each[k] : d_lo);
+        band.max_row_offset = 0;
+        const NccMatch one = matcher.Match(NccMatcher::kLeft, us[k], v, band, true, true);
+        ASSERT_EQ(run[k].found, one.found) << "window " << window << " u " << us[k] << " v " << v;
+        if (!one.found) continue;
+        ++compared;
+        EXPECT_EQ(run[k].u, one.u) << "window " << window << " u " << us[k] << " v " << v << " depth " << depth;
+        EXPECT_NEAR(run[k].score, one.score, 1e-5f);
+        EXPECT_NEAR(run[k].u_sub, one.u_sub, 1e-3f);
+        EXPECT_NEAR(run[k].runner_up, one.runner_up, 1e-5f);
+      }
+    }
+  }
+  EXPECT_GT(compared, 10000);
+}
+
+}  // namespace
+}  // namespace rover
