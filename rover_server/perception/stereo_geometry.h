@@ -26,6 +26,9 @@ class StereoGeometry {
                            float* range_sigma_m) const = 0;
   // True when every epipolar line is the image row of its point (rectified pairs).
   virtual bool RowsAreEpipolar() const { return false; }
+  // False when Triangulate always returns false (a rectified pair without focal length or
+  // baseline): callers may then skip it.
+  virtual bool HasMetricScale() const { return true; }
   // The other image's columns a match of (u1, v1) can take. Rectified pairs: disparities
   // [d_lo, d_hi]; calibrated pairs override this with their working depth range.
   virtual void RightColumnRange(double u1, double /*v1*/, double d_lo, double d_hi, double* u_min,
@@ -50,6 +53,7 @@ class RectifiedGeometry : public StereoGeometry {
   bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                    float* range_sigma_m) const override;
   bool RowsAreEpipolar() const override { return true; }
+  bool HasMetricScale() const override { return focal_px_ > 0.0 && baseline_m_ > 0.0; }
 
  private:
   double focal_px_, baseline_m_, cx_px_, cy_px_, disparity_sigma_px_;

@@ -351,6 +351,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   }
   map.points.reserve(static_cast<std::size_t>(examined) * 4);
 
+  // A geometry without metric scale triangulates nothing: no call per point to learn that.
+  const bool metric = geometry.HasMetricScale();
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
@@ -502,6 +504,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tt = Clock::now();
 
     ++level_index;
+    const unsigned char next_level = static_cast<unsigned char>(level_index);
     const int half = step / 2;
     // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
     // +- step (the pseudo-code).
@@ -509,7 +512,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     for (std::size_t k = level_begin; k < map.points.size(); ++k) {
       TerrainPoint& p = map.points[k];
       p.step_px = static_cast<std::uint8_t>(step);
-      p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+      p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
       const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
                              : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
                                                             : true;
@@ -517,8 +520,23 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       ++stats.dangerous;
       if (last) continue;
       const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
-      for (int dy = -reach; dy <= reach; dy += half) {
-        for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, p.disparity());
+      const float parent = p.disparity();
+      if (u - reach >= area.x0 && v - reach >= area.y0 && u + reach < area.x1 && v + reach < area.y1) {
+        // The whole neighbourhood inside the area (nearly every point): schedule() without its
+        // bounds tests, a few percent of a dense map.
+        for (int dy = -reach; dy <= reach; dy += half) {
+          const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
+          for (int dx = -reach; dx <= reach; dx += half) {
+            const std::size_t i = row + static_cast<std::size_t>(u + dx);
+            const bool fresh = level_of_[i] == 0;
+            level_of_[i] = fresh ? next_level : level_of_[i];
+            parent_disparity_[i] = fresh ? parent : parent_disparity_[i];
+          }
+        }
+      } else {
+        for (int dy = -reach; dy <= reach; dy += half) {
+          for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, parent);
+        }
       }
     }
     // Interesting points without a match have no depth to call them safe: with the option they
@@ -596,7 +614,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         if (matched) {
           TerrainPoint& p = map.points.back();
           p.step_px = static_cast<std::uint8_t>(step);
-          p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+          p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
           point_index_[static_cast<std::size_t>(c.v) * left.cols + c.u] = static_cast<int>(map.points.size() - 1);
         } else {
           pending[kept] = c;
@@ -622,7 +640,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       p.v += dv;
       p.u_right += du;
       p.v_right += dv;
-      p.has_xyz = geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+      p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
     }
     map.times.triangulation_ms += Ms(tp, Clock::now());
   }
