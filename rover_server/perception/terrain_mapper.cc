@@ -292,7 +292,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // which keeps memory access local and lets dense rows be matched as runs.
   const std::size_t pixels = static_cast<std::size_t>(left.cols) * left.rows;
   level_of_.assign(pixels, 0);
-  parent_disparity_.assign(pixels, std::nanf(""));
+  // Read only where level_of_ marks a pixel scheduled, which writes it too: no clearing needed.
+  parent_disparity_.resize(pixels);
   int level_index = 1;  // the level being scheduled: candidates of level k carry level_of_ == k
   auto schedule = [&](int u, int v, float parent) {
     if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
