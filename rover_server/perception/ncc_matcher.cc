@@ -646,7 +646,10 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   // left of the image read the padding at the end of the previous row; windows that would use
   // them are excluded below, so those products never reach a score.
   const int table_depth = TableDepth(depth);
-  column_products_.resize(static_cast<std::size_t>(span + 1) * table_depth);
+  // Scratch only grows (a run reads just its own part): a resize that shrank or grew by turns
+  // was a mispredicted branch a run.
+  const std::size_t table_size = static_cast<std::size_t>(span + 1) * table_depth;
+  if (column_products_.size() < table_size) column_products_.resize(table_size);
   const std::size_t stride_l = L.image.step, stride_r = R.image.step;
   const unsigned char* left_top = L.image.data + static_cast<std::size_t>(v - half_) * stride_l + x0;
   const std::ptrdiff_t right_offset =
@@ -677,7 +680,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   const std::int32_t* sum_r = R.sum.data() + static_cast<std::size_t>(v) * width_;
   const float* inv_l = L.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
   const float* inv_r = R.inv_sqrt_var.data() + static_cast<std::size_t>(v) * width_;
-  run_scores_.resize(static_cast<std::size_t>(depth));
+  if (run_scores_.size() < static_cast<std::size_t>(depth)) run_scores_.resize(static_cast<std::size_t>(depth));
   float* scores = run_scores_.data();
   // Eq. 3.5 along the row for pixel u whose best is scores[best] (disparity d_lo + best), own
   // range [lo, hi]. Right column u2 - 1 is disparity d + 1 and u2 + 1 is d - 1. Outside this
@@ -753,7 +756,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
     if (subpixel) Subpixel(u, best, lo, hi, &m);
   };
   if (have_avx2 && table_depth == 8) {
-    run_leftover_.resize(static_cast<std::size_t>(count));
+    if (run_leftover_.size() < static_cast<std::size_t>(count)) run_leftover_.resize(static_cast<std::size_t>(count));
     const int left_over = MatchRunEightAvx2(v, us, count, d_lo, d_hi, d_lo_each, d_hi_each, subpixel, runner_up, half_,
                                             width_, x0, column_products_.data(), sum_l, inv_l, sum_r, inv_r, out,
                                             run_leftover_.data());

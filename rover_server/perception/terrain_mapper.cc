@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include <immintrin.h>
 
@@ -484,7 +485,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
           run_d_hi = std::max(run_d_hi, b);
           ++j;
         }
-        run_matches.resize(j - i + 1);
+        if (run_matches.size() < j - i + 1) run_matches.resize(j - i + 1);  // grows only: see MatchRowRun
         matcher.MatchRowRun(interesting[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
                             run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
                             run_matches.data());
@@ -529,9 +530,16 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
           const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
           for (int dx = -reach; dx <= reach; dx += half) {
             const std::size_t i = row + static_cast<std::size_t>(u + dx);
-            const bool fresh = level_of_[i] == 0;
-            level_of_[i] = fresh ? next_level : level_of_[i];
-            parent_disparity_[i] = fresh ? parent : parent_disparity_[i];
+            // Without a branch (the compiler kept one for the ternary form): neighbourhoods
+            // overlap irregularly, so "already scheduled" was mispredicted once a point.
+            const unsigned char old = level_of_[i];
+            const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
+            level_of_[i] = static_cast<unsigned char>(old | (next_level & ~keep));
+            std::uint32_t was, now;
+            std::memcpy(&was, &parent_disparity_[i], 4);
+            std::memcpy(&now, &parent, 4);
+            now = (was & keep) | (now & ~keep);
+            std::memcpy(&parent_disparity_[i], &now, 4);
           }
         }
       } else {
