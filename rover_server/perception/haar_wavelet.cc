@@ -11,21 +11,25 @@ namespace {
 
 // Integer block sums: at level 1 the "approximation" of a pixel is the pixel; at deeper levels it
 // is the sum of the 4^(l-1) pixels it covers, so coefficient = (signed block sum) / 2^l exactly.
-// Thresholds scale the same way, which keeps everything in integers.
-void DecomposeLevel(const std::vector<int>& approx, int width, int height, double threshold,
-                    int level, HaarLevel* out, std::vector<int>* next) {
+// Thresholds scale the same way, which keeps everything in integers. `approx` is read with its
+// own row stride (the image itself at level 1, no int copy of it), over the even part of
+// width x height: odd trailing rows and columns are skipped rather than cropped away.
+template <typename T>
+void DecomposeLevel(const T* approx, std::size_t stride, int width, int height, double threshold, int level,
+                    HaarLevel* out, std::vector<int>* next) {
   const int w = width / 2, h = height / 2;
   out->width = w;
   out->height = h;
-  for (auto& b : out->bits) b.assign(static_cast<std::size_t>(w) * h, 0);
-  next->assign(static_cast<std::size_t>(w) * h, 0);
+  // Every element is written below: no clearing.
+  for (auto& b : out->bits) b.resize(static_cast<std::size_t>(w) * h);
+  next->resize(static_cast<std::size_t>(w) * h);
   // coefficient = signed_sum / 2^level; |coefficient| > threshold  <=>  |signed_sum| > threshold * 2^level
   const double limit = threshold * std::ldexp(1.0, level);
   const int ilimit = static_cast<int>(std::floor(limit));
   const bool exact = limit == static_cast<double>(ilimit);
   for (int y = 0; y < h; ++y) {
-    const int* top = approx.data() + static_cast<std::size_t>(2 * y) * width;
-    const int* bottom = top + width;
+    const T* top = approx + static_cast<std::size_t>(2 * y) * stride;
+    const T* bottom = top + stride;
     unsigned char* hb = out->bits[kHaarH].data() + static_cast<std::size_t>(y) * w;
     unsigned char* vb = out->bits[kHaarV].data() + static_cast<std::size_t>(y) * w;
     unsigned char* db = out->bits[kHaarD].data() + static_cast<std::size_t>(y) * w;
@@ -55,31 +59,14 @@ void ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold, HaarP
   CV_Assert(gray.type() == CV_8UC1 && levels >= 1 && gray.cols >= (1 << levels) && gray.rows >= (1 << levels));
   HaarPyramid& pyramid = *out;
   pyramid.levels.resize(static_cast<std::size_t>(levels));
-  int width = gray.cols & ~1, height = gray.rows & ~1;
-  std::vector<int>& approx = scratch->approx;
-  approx.resize(static_cast<std::size_t>(width) * height);
-  for (int y = 0; y < height; ++y) {
-    const unsigned char* row = gray.ptr<unsigned char>(y);
-    for (int x = 0; x < width; ++x) approx[static_cast<std::size_t>(y) * width + x] = row[x];
-  }
-  std::vector<int>& next = scratch->next;
-  for (int l = 0; l < levels; ++l) {
-    DecomposeLevel(approx, width, height, threshold, l + 1, &pyramid.levels[l], &next);
-    width = pyramid.levels[l].width;
-    height = pyramid.levels[l].height;
-    approx.swap(next);
-    // The next level needs even dimensions too.
-    if ((width & 1) || (height & 1)) {
-      const int ew = width & ~1, eh = height & ~1;
-      std::vector<int>& cropped = scratch->cropped;
-      cropped.resize(static_cast<std::size_t>(ew) * eh);
-      for (int y = 0; y < eh; ++y) {
-        for (int x = 0; x < ew; ++x) cropped[static_cast<std::size_t>(y) * ew + x] = approx[static_cast<std::size_t>(y) * width + x];
-      }
-      approx.swap(cropped);
-      width = ew;
-      height = eh;
-    }
+  DecomposeLevel(gray.ptr<unsigned char>(0), gray.step, gray.cols, gray.rows, threshold, 1, &pyramid.levels[0],
+                 &scratch->approx);
+  for (int l = 1; l < levels; ++l) {
+    // Level l + 1 decomposes level l's block sums, a (width x height) array.
+    const HaarLevel& above = pyramid.levels[l - 1];
+    DecomposeLevel(scratch->approx.data(), static_cast<std::size_t>(above.width), above.width, above.height, threshold,
+                   l + 1, &pyramid.levels[l], &scratch->next);
+    scratch->approx.swap(scratch->next);
   }
 }
 

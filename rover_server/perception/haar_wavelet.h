@@ -39,7 +39,7 @@ HaarPyramid ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold
 // The same into `out`, reusing its buffers and `scratch`'s (the approximations between levels)
 // from the last call: a pipeline that keeps both allocates nothing once the size settles.
 struct HaarScratch {
-  std::vector<int> approx, next, cropped;
+  std::vector<int> approx, next;
 };
 void ComputeHaarPyramid(const cv::Mat& gray, int levels, double threshold, HaarPyramid* out, HaarScratch* scratch);
 
