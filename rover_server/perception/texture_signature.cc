@@ -23,18 +23,24 @@ void TextureField::Reset(const HaarPyramid& pyramid, const std::vector<int>& win
     out.window = std::max(1, windows[l]);
     out.inverse_area = 1.0f / static_cast<float>(out.window * out.window);
     const int stride = in.width + 1;
-    out.integral.assign(static_cast<std::size_t>(stride) * (in.height + 1) * kLanes, 0);
-    for (int c = 0; c < kHaarChannels; ++c) {
-      const unsigned char* bits = in.bits[c].data();
-      for (int y = 0; y < in.height; ++y) {
-        int row_sum = 0;
-        int* dst = out.integral.data() + (static_cast<std::size_t>(y + 1) * stride + 1) * kLanes + c;
-        const int* above = dst - static_cast<std::size_t>(stride) * kLanes;
-        const unsigned char* src = bits + static_cast<std::size_t>(y) * in.width;
-        for (int x = 0; x < in.width; ++x) {
-          row_sum += src[x];
-          dst[x * kLanes] = above[x * kLanes] + row_sum;
-        }
+    // The first row and column are zero; every other entry is written below.
+    out.integral.resize(static_cast<std::size_t>(stride) * (in.height + 1) * kLanes);
+    std::fill_n(out.integral.data(), static_cast<std::size_t>(stride) * kLanes, 0);
+    // The three channels side by side in one pass, one lane each (the fourth stays zero).
+    const unsigned char* h_bits = in.bits[kHaarH].data();
+    const unsigned char* v_bits = in.bits[kHaarV].data();
+    const unsigned char* d_bits = in.bits[kHaarD].data();
+    for (int y = 0; y < in.height; ++y) {
+      int* row = out.integral.data() + static_cast<std::size_t>(y + 1) * stride * kLanes;
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(row), _mm_setzero_si128());
+      int* dst = row + kLanes;
+      const int* above = dst - static_cast<std::size_t>(stride) * kLanes;
+      const std::size_t at = static_cast<std::size_t>(y) * in.width;
+      __m128i row_sum = _mm_setzero_si128();
+      for (int x = 0; x < in.width; ++x) {
+        row_sum = _mm_add_epi32(row_sum, _mm_setr_epi32(h_bits[at + x], v_bits[at + x], d_bits[at + x], 0));
+        const __m128i up = _mm_loadu_si128(reinterpret_cast<const __m128i*>(above + x * kLanes));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + x * kLanes), _mm_add_epi32(up, row_sum));
       }
     }
   }
