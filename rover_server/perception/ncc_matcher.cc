@@ -62,6 +62,23 @@ float ParabolaOffset(float minus, float centre, float plus) {
 
 namespace {
 
+// hsum[i] = cs[i] + ... + cs[i + kWindow - 1], the same for hsq over cq. Always inlined into
+// WindowStats's clones, so each is vectorized for its target.
+template <int kWindow>
+inline __attribute__((always_inline)) void HorizontalSums(const std::int32_t* __restrict cs,
+                                                          const std::int32_t* __restrict cq, int count,
+                                                          std::int32_t* __restrict hsum, std::int32_t* __restrict hsq) {
+  for (int i = 0; i < count; ++i) {
+    std::int32_t s = 0, q = 0;
+    for (int k = 0; k < kWindow; ++k) {
+      s += cs[i + k];
+      q += cq[i + k];
+    }
+    hsum[i] = s;
+    hsq[i] = q;
+  }
+}
+
 // Window sums and 1 / sqrt(n * sum(I^2) - sum(I)^2) of every pixel whose window fits the image;
 // the rest of each output row is left alone. Vertical window sums per column, slid down the
 // image, then horizontal sums of those added directly (independent per output, so they
@@ -97,17 +114,12 @@ void WindowStats(const unsigned char* image, std::size_t step, int w, int h, int
     std::int32_t* __restrict sum_row = sum + static_cast<std::size_t>(cy) * w;
     float* inv_row = inv_sqrt_var + static_cast<std::size_t>(cy) * w;
     const int count = w - window + 1;
-    for (int i = 0; i < count; ++i) {
-      hsum[i] = cs[i];
-      hsq[i] = cq[i];
-    }
-    for (int k = 1; k < window; ++k) {
-      const std::int32_t* __restrict ck = cs + k;
-      const std::int32_t* __restrict qk = cq + k;
-      for (int i = 0; i < count; ++i) {
-        hsum[i] += ck[i];
-        hsq[i] += qk[i];
-      }
+    switch (window) {  // the window's taps unrolled: one store per output, not one per tap
+      case 3: HorizontalSums<3>(cs, cq, count, hsum, hsq); break;
+      case 5: HorizontalSums<5>(cs, cq, count, hsum, hsq); break;
+      case 7: HorizontalSums<7>(cs, cq, count, hsum, hsq); break;
+      case 9: HorizontalSums<9>(cs, cq, count, hsum, hsq); break;
+      default: HorizontalSums<11>(cs, cq, count, hsum, hsq); break;
     }
     for (int i = 0; i < count; ++i) {
       sum_row[i + half] = hsum[i];
