@@ -130,9 +130,52 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       if (debug) {
         Eigen::Vector3f truth = Eigen::Vector3f::Constant(std::nanf(""));
         TruthFor(render.left, p, &truth);
+        // Where the truth lands in the right image (the true rig), and the error left when the
+        // match is put there exactly (the calibration's share of the error).
+        double ur_true = std::nan(""), vr_true = std::nan(""), ul_true = std::nan(""), vl_true = std::nan("");
+        double calib_error = std::nan("");
+        if (std::isfinite(truth.x())) {
+          const Eigen::Vector3d p_right = T_right_left * truth.cast<double>();
+          if (p_right.z() > 0.0) {
+            const Eigen::Vector2d m = true_rig.right.Project(p_right);
+            ur_true = m.x();
+            vr_true = m.y();
+            const Eigen::Vector2d l = true_rig.left.Project(truth.cast<double>());
+            ul_true = l.x();
+            vl_true = l.y();
+            Eigen::Vector3f at_truth;
+            float sigma;
+            if (geometry.Triangulate(ul_true, vl_true, ur_true, vr_true, &at_truth, &sigma)) {
+              calib_error = (at_truth - truth).norm();
+            }
+          }
+        }
+        // How far the match lies from the left pixel's epipolar curve (the believed calibration).
+        double epipolar_px = std::numeric_limits<double>::infinity();
+        {
+          const Eigen::Vector3d ray = calibration.left.Unproject({p.u, p.v});
+          const Eigen::Isometry3d T_rl = calibration.T_rightcam_leftcam();
+          Eigen::Vector2d previous(std::nan(""), std::nan(""));
+          const Eigen::Vector2d m(p.u_right, p.v_right);
+          for (int k = 0; k <= 400; ++k) {
+            const double z = 1.0 / (1.0 / 6.0 + (1.0 / 0.2 - 1.0 / 6.0) * k / 400.0);
+            const Eigen::Vector3d q = T_rl * (ray * z);
+            const Eigen::Vector2d c = calibration.right.Project(q);
+            if (previous.allFinite()) {
+              const Eigen::Vector2d d = c - previous;
+              const double t = std::clamp((m - previous).dot(d) / std::max(1e-12, d.squaredNorm()), 0.0, 1.0);
+              epipolar_px = std::min(epipolar_px, (previous + t * d - m).norm());
+            }
+            previous = c;
+          }
+        }
+        std::fprintf(stderr, "epi %.3f ", epipolar_px);
         std::fprintf(stderr, "map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "
-                     "rock_px %.1f\n", i, p.u, p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(),
-                     p.p_left_m.y(), p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u));
+                     "rock_px %.1f ur %.3f vr %.3f ul_true %.3f vl_true %.3f ur_true %.3f vr_true %.3f err %.4f calib_err %.4f "
+                     "range %.3f\n", i, p.u,
+                     p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(),
+                     p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u), p.u_right,
+                     p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm());
       }
       Eigen::Vector3f t;
       if (!p.has_xyz || !TruthFor(render.left, p, &t)) continue;
