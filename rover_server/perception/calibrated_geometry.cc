@@ -65,6 +65,41 @@ void CalibratedGeometry::RightColumnRange(double u1, double v1, double, double, 
   *u_max = std::max(far.x(), near.x());
 }
 
+bool CalibratedGeometry::RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
+                                        Eigen::Vector2d* tangent) const {
+  const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});
+  if (!ray.allFinite()) return false;
+  auto at = [&](double inverse_depth) -> Eigen::Vector2d {
+    const Eigen::Vector3d p_right = rig_.R_right_left * (ray / inverse_depth) + rig_.T_right_left_m;
+    if (p_right.z() <= 1e-6) return {std::nan(""), std::nan("")};
+    return rig_.right.Project(p_right);
+  };
+  const double w_near = 1.0 / near_m_, w_far = 1.0 / far_m_;
+  // Start from the chord's parameter: the curve is monotonic in inverse depth and nearly straight.
+  const Eigen::Vector2d far = at(w_far), near = at(w_near);
+  if (!far.allFinite() || !near.allFinite()) return false;
+  const Eigen::Vector2d chord = near - far;
+  const Eigen::Vector2d target(u2, v2);
+  double w = w_far + std::clamp((target - far).dot(chord) / std::max(1e-12, chord.squaredNorm()), 0.0, 1.0) *
+                         (w_near - w_far);
+  const double h = 1e-4 * (w_near - w_far);
+  Eigen::Vector2d c, dc;
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    c = at(w);
+    dc = (at(w + h) - at(w - h)) / (2.0 * h);
+    if (!c.allFinite() || !dc.allFinite() || !(dc.squaredNorm() > 0.0)) return false;
+    const double step = (target - c).dot(dc) / dc.squaredNorm();
+    w = std::clamp(w + step, w_far, w_near);
+    if (std::abs(step) * dc.norm() < 1e-3) break;
+  }
+  c = at(w);
+  dc = (at(w + h) - at(w - h)) / (2.0 * h);
+  if (!c.allFinite() || !dc.allFinite() || !(dc.squaredNorm() > 0.0)) return false;
+  *point = c;
+  *tangent = dc.normalized();  // larger inverse depth: nearer, larger disparity
+  return true;
+}
+
 bool CalibratedGeometry::TriangulateRays(const Eigen::Vector3d& d1, const Eigen::Vector3d& d2,
                                          Eigen::Vector3d* p_left) const {
   // Closest approach of c1 + s d1 (c1 = 0) and c2 + t d2, c2 the right centre in the left frame.

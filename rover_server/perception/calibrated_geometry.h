@@ -45,6 +45,9 @@ class CalibratedGeometry : public StereoGeometry {
   std::optional<TriangulatedPoint> TriangulateWithCovariance(double u1, double v1, double u2, double v2,
                                                              double left_sigma_px, double right_sigma_px) const;
 
+  // The lens's epipolar curve (not its chord): the nearest point by Gauss-Newton in inverse depth.
+  bool RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
+                      Eigen::Vector2d* tangent) const override;
   // The right-image columns a left pixel's match can take, between the far and near depths
   // (the disparity arguments do not apply to an unrectified pair and are ignored).
   void RightColumnRange(double u1, double v1, double d_lo, double d_hi, double* u_min, double* u_max) const override;

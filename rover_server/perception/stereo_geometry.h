@@ -24,6 +24,12 @@ class StereoGeometry {
   // the cameras, or the geometry has no metric scale).
   virtual bool Triangulate(double u1, double v1, double u2, double v2, Eigen::Vector3f* p_left_m,
                            float* range_sigma_m) const = 0;
+  // The point of left pixel (u1, v1)'s epipolar curve in the right image nearest (u2, v2), and the
+  // curve's unit tangent there, pointing towards larger disparity (nearer depths). False when the
+  // curve is not defined near there. The default is the straight line RightLineFor, its tangent
+  // pointing towards smaller right columns; calibrated pairs override it with the lens's curve.
+  virtual bool RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
+                              Eigen::Vector2d* tangent) const;
   // True when every epipolar line is the image row of its point (rectified pairs).
   virtual bool RowsAreEpipolar() const { return false; }
   // The other image's columns a match of (u1, v1) can take. Rectified pairs: disparities

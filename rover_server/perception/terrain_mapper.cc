@@ -7,6 +7,7 @@
 
 #include <immintrin.h>
 
+#include "rover_server/perception/epipolar_refinement.h"
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/texture_centroid.h"
@@ -169,6 +170,11 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
   }
   if (o.min_peak_sharpness() > 0.0 && !o.subpixel()) {
     return Status::Error("min_peak_sharpness needs subpixel: the sharpness is the row fit's");
+  }
+  if (o.epipolar_refine_iterations() > 0 &&
+      !(o.epipolar_refine_max_shift_px() > 0.0 && o.epipolar_refine_max_sigma_px() >= 0.0)) {
+    return Status::Error("epipolar_refine_iterations needs epipolar_refine_max_shift_px > 0 and "
+                         "epipolar_refine_max_sigma_px >= 0");
   }
   if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
   if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");
@@ -369,6 +375,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   const bool refine_unmatched = options_.refine_unmatched_interesting();
   std::vector<Candidate>& unmatched = unmatched_;
   const bool grow = options_.grow_disparity_radius_px() > 0.0;
+  const bool refine_epipolar = options_.epipolar_refine_iterations() > 0;
   auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) {
     bool ok = match.found && match.score >= threshold;
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
@@ -398,6 +405,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       };
       ok = half_agrees(-h, -h, 0, h) && half_agrees(0, -h, h, h) && half_agrees(-h, -h, h, 0) && half_agrees(-h, 0, h, h);
     }
+    float u_right = match.u_sub, v_right = match.v_sub;
+    if (ok && refine_epipolar) ok = RefineMatchForOptions(options_, left, right, c.u, c.v, geometry, &u_right, &v_right);
     if (!ok) {
       if (refine_unmatched || grow) unmatched.push_back(c);
       return false;
@@ -405,8 +414,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     TerrainPoint& p = map.points.emplace_back();
     p.u = static_cast<float>(c.u);
     p.v = static_cast<float>(c.v);
-    p.u_right = match.u_sub;
-    p.v_right = match.v_sub;
+    p.u_right = u_right;
+    p.v_right = v_right;
     p.score = match.score;
     return true;
   };
@@ -617,7 +626,16 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tp = Clock::now();
     for (TerrainPoint& p : map.points) {
       float du, dv;
-      if (!TextureCentroidOffset(left, static_cast<int>(p.u), static_cast<int>(p.v), matcher.half(), &du, &dv)) continue;
+      if (options_.texture_centroid_along_epipolar()) {
+        Eigen::Vector2d on_curve, t;
+        if (!geometry.RightCurveNear(p.u, p.v, p.u_right, p.v_right, &on_curve, &t) ||
+            !TextureCentroidOffsetAlong(left, static_cast<int>(p.u), static_cast<int>(p.v), matcher.half(), t.x(), t.y(),
+                                        &du, &dv)) {
+          continue;
+        }
+      } else if (!TextureCentroidOffset(left, static_cast<int>(p.u), static_cast<int>(p.v), matcher.half(), &du, &dv)) {
+        continue;
+      }
       p.u += du;
       p.v += dv;
       p.u_right += du;

@@ -51,5 +51,30 @@ TEST(TextureCentroidTest, SymmetricTextureStaysCentredAndOffsetsStayInTheWindow)
   EXPECT_LE(dv, 3.5f);
 }
 
+TEST(TextureCentroidTest, AlongEpipolarIgnoresAnEdgeParallelToTheLine) {
+  // The corner of a bright patch (x >= 22, y >= 19) in the window centred on (20, 20): a vertical
+  // outline at x = 21.5 on rows 19-23 (across a horizontal epipolar line) and a horizontal rim at
+  // y = 18.5 over columns 22-23 (along it). All the energy pulls the point off the outline
+  // towards the rim; the energy along the line keeps it on the outline, at its rows' middle.
+  cv::Mat image(40, 40, CV_8UC1, cv::Scalar(50));
+  image(cv::Rect(22, 19, 18, 21)).setTo(150);
+  float du = 0, dv = 0;
+  ASSERT_TRUE(TextureCentroidOffset(image, 20, 20, 3, &du, &dv));
+  EXPECT_GT(du, 1.6f);
+  EXPECT_LT(dv, 0.9f);
+  ASSERT_TRUE(TextureCentroidOffsetAlong(image, 20, 20, 3, 1.0, 0.0, &du, &dv));
+  EXPECT_FLOAT_EQ(du, 1.5f);
+  EXPECT_FLOAT_EQ(dv, 1.0f);
+  // Along a vertical line the roles swap: the rim counts, the outline does not.
+  ASSERT_TRUE(TextureCentroidOffsetAlong(image, 20, 20, 3, 0.0, 1.0, &du, &dv));
+  EXPECT_FLOAT_EQ(dv, -1.5f);
+  // With both directions weighted alike it is the plain centroid.
+  float pu = 0, pv = 0;
+  ASSERT_TRUE(TextureCentroidOffset(image, 20, 20, 3, &pu, &pv));
+  ASSERT_TRUE(TextureCentroidOffsetAlong(image, 20, 20, 3, 1.0, 1.0, &du, &dv));
+  EXPECT_NEAR(du, pu, 1e-5);
+  EXPECT_NEAR(dv, pv, 1e-5);
+}
+
 }  // namespace
 }  // namespace rover
