@@ -53,13 +53,14 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   if (!inside(0.0)) return false;
 
   const int params = options.shear ? 4 : 3;  // shift, [shear,] gain, offset
-  double s = 0.0, shear = 0.0, gain = 1.0, offset = 0.0;
+  // x = (shift along the curve, shear, gain, offset); without the shear its entry stays 0.
+  Eigen::Vector4d x(0.0, 0.0, 1.0, 0.0);
   {
     // Gain and offset from the windows' moments at the start.
     double r_sum = 0.0, r_sq = 0.0, l_sq = 0.0;
     for (int y = -half, k = 0; y <= half; ++y) {
-      for (int x = -half; x <= half; ++x, ++k) {
-        const float r = Bilinear(right, c0.x() + x, c0.y() + y);
+      for (int xx = -half; xx <= half; ++xx, ++k) {
+        const float r = Bilinear(right, c0.x() + xx, c0.y() + y);
         r_sum += r;
         r_sq += r * r;
         l_sq += (l[k] - l_mean) * (l[k] - l_mean);
@@ -67,68 +68,161 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
     }
     const double r_mean = r_sum / n, r_var = r_sq / n - r_mean * r_mean;
     if (!(r_var > 1e-6) || !(l_sq > 1e-6)) return false;
-    gain = std::sqrt(l_sq / n / r_var);
-    offset = l_mean - gain * r_mean;
+    x(2) = std::sqrt(l_sq / n / r_var);
+    x(3) = l_mean - x(2) * r_mean;
   }
+  // The normal equations and the cost at x.
   Eigen::Matrix4d h;
-  double residual_sq = 0.0;
-  int iteration = 0;
-  bool converged = false;
-  for (; iteration < options.max_iterations; ++iteration) {
-    h.setZero();
-    Eigen::Vector4d g = Eigen::Vector4d::Zero();
-    residual_sq = 0.0;
+  Eigen::Vector4d g;
+  double l_sum = 0.0, l_sq_sum = 0.0;
+  for (int k = 0; k < n; ++k) {
+    l_sum += l[k];
+    l_sq_sum += static_cast<double>(l[k]) * l[k];
+  }
+  auto linearise = [&](const Eigen::Vector4d& at) {
+    const double s = at(0), shear = at(1), gain = at(2), offset = at(3);
+    // The residual e = gain * r + offset - l is linear in the samples, so the normal equations
+    // need only sums of products of r, its derivative along the curve dr and l, row by row (the
+    // shear's Jacobian is dr times the row). The shift is the same along a row, so each row's
+    // bilinear weights (of the sample and of the taps half a pixel either side along the
+    // curve) are computed once.
+    double dd[3] = {}, dr_r[3] = {}, dr_1[3] = {}, dr_l[3] = {};  // weighted by 1, y, y^2
+    double rr = 0.0, r1 = 0.0, rl = 0.0;
     for (int y = -half, k = 0; y <= half; ++y) {
       const double along = s + shear * y;
-      const double bx = c0.x() + along * t.x(), by = c0.y() + along * t.y() + y;
-      for (int x = -half; x <= half; ++x, ++k) {
-        const double px = bx + x;
-        const float r = Bilinear(right, px, by);
-        // The derivative along the curve, from taps half a pixel either side.
-        const float dr = Bilinear(right, px + 0.5 * t.x(), by + 0.5 * t.y()) -
-                         Bilinear(right, px - 0.5 * t.x(), by - 0.5 * t.y());
-        const double e = gain * r + offset - l[k];
-        Eigen::Vector4d j;
-        if (options.shear) {
-          j << gain * dr, gain * dr * y, r, 1.0;
-        } else {
-          j << gain * dr, r, 1.0, 0.0;
+      const double bx = c0.x() + along * t.x() - half, by = c0.y() + along * t.y() + y;
+      struct Tap {
+        const unsigned char* p0;
+        std::size_t step;
+        float fx, fy;
+        float At(int x) const {
+          const unsigned char* a = p0 + x;
+          const unsigned char* b = a + step;
+          const float top = a[0] + fx * (a[1] - a[0]);
+          return top + fy * (b[0] + fx * (b[1] - b[0]) - top);
         }
-        h.noalias() += j * j.transpose();
-        g.noalias() += j * e;
-        residual_sq += e * e;
+      };
+      auto tap = [&](double x, double yy) {
+        const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(yy));
+        return Tap{right.ptr<unsigned char>(iy) + ix, right.step, static_cast<float>(x - ix), static_cast<float>(yy - iy)};
+      };
+      const Tap centre = tap(bx, by), plus = tap(bx + 0.5 * t.x(), by + 0.5 * t.y()),
+                minus = tap(bx - 0.5 * t.x(), by - 0.5 * t.y());
+      float row_dd = 0, row_dr_r = 0, row_dr = 0, row_dr_l = 0, row_rr = 0, row_r = 0, row_rl = 0;
+      for (int x = 0; x < w; ++x, ++k) {
+        const float r = centre.At(x);
+        const float dr = plus.At(x) - minus.At(x);
+        row_dd += dr * dr;
+        row_dr_r += dr * r;
+        row_dr += dr;
+        row_dr_l += dr * l[k];
+        row_rr += r * r;
+        row_r += r;
+        row_rl += r * l[k];
+      }
+      const double weight[3] = {1.0, static_cast<double>(y), static_cast<double>(y) * y};
+      for (int m = 0; m < 3; ++m) {
+        dd[m] += weight[m] * row_dd;
+        dr_r[m] += weight[m] * row_dr_r;
+        dr_1[m] += weight[m] * row_dr;
+        dr_l[m] += weight[m] * row_dr_l;
+      }
+      rr += row_rr;
+      r1 += row_r;
+      rl += row_rl;
+    }
+    // Sums of the residual against each Jacobian column: sum(dr * e) with the row weights m.
+    auto dr_e = [&](int m) { return gain * dr_r[m] + offset * dr_1[m] - dr_l[m]; };
+    const double r_e = gain * rr + offset * r1 - rl, one_e = gain * r1 + offset * n - l_sum;
+    const double cost = gain * gain * rr + offset * offset * n + l_sq_sum + 2.0 * gain * offset * r1 -
+                        2.0 * gain * rl - 2.0 * offset * l_sum;
+    h.setZero();
+    g.setZero();
+    if (options.shear) {
+      // Columns: gain dr, gain dr y, r, 1.
+      h(0, 0) = gain * gain * dd[0];
+      h(0, 1) = gain * gain * dd[1];
+      h(1, 1) = gain * gain * dd[2];
+      h(0, 2) = gain * dr_r[0];
+      h(1, 2) = gain * dr_r[1];
+      h(0, 3) = gain * dr_1[0];
+      h(1, 3) = gain * dr_1[1];
+      h(2, 2) = rr;
+      h(2, 3) = r1;
+      h(3, 3) = n;
+      g << gain * dr_e(0), gain * dr_e(1), r_e, one_e;
+    } else {
+      // Columns: gain dr, r, 1.
+      h(0, 0) = gain * gain * dd[0];
+      h(0, 1) = gain * dr_r[0];
+      h(0, 2) = gain * dr_1[0];
+      h(1, 1) = rr;
+      h(1, 2) = r1;
+      h(2, 2) = n;
+      h(3, 3) = 1.0;
+      g << gain * dr_e(0), r_e, one_e, 0.0;
+    }
+    h.triangularView<Eigen::StrictlyLower>() = h.transpose();
+    return std::max(0.0, cost);
+  };
+  auto feasible = [&](const Eigen::Vector4d& at) {
+    return std::abs(at(0)) <= options.max_shift_px && at(2) > 0.0 && std::abs(at(1)) <= 0.5 &&
+           inside(std::abs(at(0)) + std::abs(at(1)) * half);
+  };
+  // Gauss-Newton with step halving: bilinear sampling makes the cost piecewise smooth, with
+  // kinks at whole pixels where plain Gauss-Newton steps to and fro forever. A step that does
+  // not lower the cost is halved; the fit has converged when the shift's step is tiny.
+  double cost = linearise(x);
+  Eigen::Matrix4d h_at_x = h;
+  int iteration = 0;
+  bool converged = false;
+  constexpr double kTolerancePx = 0.01;
+  while (iteration < options.max_iterations && !converged) {
+    ++iteration;
+    if (!(h(0, 0) > 1e-9)) return false;  // no texture along the curve
+    // Fixed-size (no allocation); without the shear the fourth unknown is pinned to 0.
+    const Eigen::LDLT<Eigen::Matrix4d> solver(h);
+    if (solver.info() != Eigen::Success) return false;
+    Eigen::Vector4d delta;
+    const Eigen::Vector4d d = -solver.solve(g);
+    if (!d.allFinite()) return false;
+    if (options.shear) {
+      delta = d;
+    } else {
+      delta << d(0), 0.0, d(1), d(2);  // (shift, gain, offset, pinned)
+    }
+    // At most half a pixel a step: far from the minimum the linearisation overshoots.
+    if (std::abs(delta(0)) > 0.5) delta *= 0.5 / std::abs(delta(0));
+    bool improved = false;
+    for (int halving = 0; halving < 2; ++halving, delta *= 0.5) {
+      const Eigen::Vector4d candidate = x + delta;
+      // The minimum lies beyond the allowed shift: the fit has left the correlator's peak.
+      if (std::abs(candidate(0)) > options.max_shift_px) return false;
+      if (!feasible(candidate)) continue;
+      const double candidate_cost = linearise(candidate);
+      if (candidate_cost <= cost) {
+        x = candidate;
+        cost = candidate_cost;
+        h_at_x = h;
+        improved = true;
+        break;
       }
     }
-    const Eigen::MatrixXd hp = h.topLeftCorner(params, params);
-    const Eigen::LDLT<Eigen::MatrixXd> solver(hp);
-    if (solver.info() != Eigen::Success || !(h(0, 0) > 1e-9)) return false;
-    const Eigen::VectorXd delta = -solver.solve(g.head(params));
-    if (!delta.allFinite()) return false;
-    s += delta(0);
-    if (options.shear) {
-      shear = std::clamp(shear + delta(1), -0.5, 0.5);
-      gain += delta(2);
-      offset += delta(3);
-    } else {
-      gain += delta(1);
-      offset += delta(2);
-    }
-    if (std::abs(s) > options.max_shift_px || !(gain > 0.0) || !inside(std::abs(s) + std::abs(shear) * half)) {
-      return false;
-    }
-    if (std::abs(delta(0)) < 0.005) {
+    if (!improved) {
+      // Neither the Gauss-Newton step (a descent direction) nor its half lowers the cost: x sits
+      // in the minimum, on one of the kinks, to within the step.
       converged = true;
-      ++iteration;
       break;
     }
+    if (std::abs(delta(0)) < kTolerancePx) converged = true;
   }
-  if (!converged) return false;
+  if (!converged || !feasible(x)) return false;
+  const double s = x(0), shear = x(1);
   // The shift's variance: the residual's per-pixel variance times the shift's term of the
   // inverse normal matrix (a texture that hardly changes along the curve makes it large).
-  const Eigen::MatrixXd hp = h.topLeftCorner(params, params);
-  const Eigen::MatrixXd covariance = hp.inverse();
+  const Eigen::Matrix4d covariance = h_at_x.inverse();
   const double dof = std::max(1, n - params);
-  const double sigma = std::sqrt(std::max(0.0, residual_sq / dof * covariance(0, 0)));
+  const double sigma = std::sqrt(std::max(0.0, cost / dof * covariance(0, 0)));
   if (!std::isfinite(sigma)) return false;
 
   // Back onto the curve (the tangent is straight only to first order) and score the windows.
@@ -149,6 +243,22 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   }
   const double var_l = sll - sl * sl / n, var_r = srr - sr * sr / n;
   out->score = var_l > 0.0 && var_r > 0.0 ? static_cast<float>((slr - sl * sr / n) / std::sqrt(var_l * var_r)) : -1.f;
+  // How much of the left window's texture varies along the curve: sin^2 of the angle between
+  // a straight edge and the curve, about a half for texture without a direction.
+  double along = 0.0, all = 0.0;
+  for (int y = -half; y <= half; ++y) {
+    const unsigned char* row = left.ptr<unsigned char>(v1 + y) + u1;
+    const unsigned char* above = row - left.step;
+    const unsigned char* below = row + left.step;
+    for (int x = -half; x <= half; ++x) {
+      if (u1 + x < 1 || u1 + x + 1 >= left.cols || v1 + y < 1 || v1 + y + 1 >= left.rows) continue;
+      const double gx = 0.5 * (row[x + 1] - row[x - 1]), gy = 0.5 * (below[x] - above[x]);
+      const double ga = gx * tangent.x() + gy * tangent.y();
+      along += ga * ga;
+      all += gx * gx + gy * gy;
+    }
+  }
+  out->texture_along = all > 0.0 ? along / all : 0.0;
   out->u2 = on_curve.x();
   out->v2 = on_curve.y();
   out->shift_px = s;
@@ -170,7 +280,7 @@ bool RefineMatchForOptions(const proto::TerrainMapOptions& options, const cv::Ma
                            o, &r)) {
     return false;
   }
-  if (options.epipolar_refine_max_sigma_px() > 0.0 && r.sigma_px > options.epipolar_refine_max_sigma_px()) return false;
+  if (r.texture_along < options.epipolar_refine_min_texture_along()) return false;
   *u2 = static_cast<float>(r.u2);
   *v2 = static_cast<float>(r.v2);
   return true;

@@ -24,6 +24,9 @@ struct EpipolarRefineResult {
   double start_off_curve_px = 0.0;  // how far the correlator's match lay from the curve
   double sigma_px = 0.0;      // the shift's standard deviation from the fit's residual and texture
   double shear = 0.0;         // px of shift along the curve per row (0 without the option)
+  // The fraction of the left window's gradient energy along the curve (sin^2 of the angle
+  // between an edge and the curve; about 0.5 for texture without a direction).
+  double texture_along = 0.0;
   float score = -1.f;         // zero-mean NCC of the windows at the refined, sheared position
   int iterations = 0;
 };

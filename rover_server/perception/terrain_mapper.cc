@@ -172,9 +172,10 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
     return Status::Error("min_peak_sharpness needs subpixel: the sharpness is the row fit's");
   }
   if (o.epipolar_refine_iterations() > 0 &&
-      !(o.epipolar_refine_max_shift_px() > 0.0 && o.epipolar_refine_max_sigma_px() >= 0.0)) {
+      !(o.epipolar_refine_max_shift_px() > 0.0 && o.epipolar_refine_min_texture_along() >= 0.0 &&
+        o.epipolar_refine_min_texture_along() <= 1.0)) {
     return Status::Error("epipolar_refine_iterations needs epipolar_refine_max_shift_px > 0 and "
-                         "epipolar_refine_max_sigma_px >= 0");
+                         "epipolar_refine_min_texture_along in [0, 1]");
   }
   if (o.interest_measure() == proto::INTEREST_MEASURE_UNSPECIFIED) return Status::Error("interest_measure must be set");
   if (!(o.interest_threshold() >= 0.0)) return Status::Error("interest_threshold must be >= 0");

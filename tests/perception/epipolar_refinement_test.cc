@@ -100,6 +100,38 @@ TEST(EpipolarRefinementTest, RejectsTextureThatDoesNotFixTheShift) {
   EXPECT_FALSE(RefineAlongEpipolar(texture, Texture(3.0), 48, 32, 3, geometry, 45.7, 32.0, tight, &r));
 }
 
+TEST(EpipolarRefinementTest, MeasuresHowMuchTextureVariesAlongTheLine) {
+  // An edge 10 degrees off a horizontal line: refinable, but only sin^2(10 deg) = 0.03 of its
+  // gradient lies along the line (epipolar_refine_min_texture_along rejects it); a texture
+  // without a direction has about half.
+  cv::Mat left(64, 96, CV_8UC1), right(64, 96, CV_8UC1);
+  const double slope = std::tan(10.0 * M_PI / 180.0), d = 5.0;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 96; ++x) {
+      auto f = [&](double xx) { return 128.0 + 60.0 * std::tanh((y - 32 - slope * (xx - 48)) / 1.5); };
+      left.at<unsigned char>(y, x) = cv::saturate_cast<unsigned char>(f(x));
+      right.at<unsigned char>(y, x) = cv::saturate_cast<unsigned char>(f(x + d));
+    }
+  const RectifiedGeometry geometry;
+  EpipolarRefineResult r;
+  EpipolarRefineOptions wide;
+  wide.max_shift_px = 3.0;
+  ASSERT_TRUE(RefineAlongEpipolar(left, right, 48, 32, 3, geometry, 48 - d, 32, wide, &r));
+  EXPECT_NEAR(r.texture_along, std::pow(std::sin(10.0 * M_PI / 180.0), 2), 0.02);
+  ASSERT_TRUE(RefineAlongEpipolar(Texture(0.0), Texture(6.0), 48, 32, 3, geometry, 42.0, 32.0, {}, &r));
+  EXPECT_GT(r.texture_along, 0.3);
+  // Through the options: the edge is refused at 0.05, kept at 0.
+  proto::TerrainMapOptions o = RectifiedPairOptions();
+  o.set_epipolar_refine_iterations(8);
+  o.set_epipolar_refine_max_shift_px(3.0);
+  float u2 = 48 - d, v2 = 32;
+  EXPECT_TRUE(RefineMatchForOptions(o, left, right, 48, 32, geometry, &u2, &v2));
+  o.set_epipolar_refine_min_texture_along(0.05);
+  u2 = 48 - d;
+  v2 = 32;
+  EXPECT_FALSE(RefineMatchForOptions(o, left, right, 48, 32, geometry, &u2, &v2));
+}
+
 TEST(EpipolarRefinementTest, ShearMeasuresASlantedWindowAtItsCentreRow) {
   // Disparity growing by 0.25 px a row (the ground seen from a rover): a fronto-parallel window
   // averages the rows' shifts with their texture's weights, the sheared fit measures the centre.
