@@ -172,6 +172,9 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
   if (o.min_peak_sharpness() > 0.0 && !o.subpixel()) {
     return Status::Error("min_peak_sharpness needs subpixel: the sharpness is the row fit's");
   }
+  if (o.epipolar_refine_iterations() > 100) {
+    return Status::Error("epipolar_refine_iterations above 100 is not sensible (the fit converges in a few)");
+  }
   if (o.epipolar_refine_iterations() > 0 &&
       !(o.epipolar_refine_max_shift_px() > 0.0 && o.epipolar_refine_min_texture_along() >= 0.0 &&
         o.epipolar_refine_min_texture_along() <= 1.0)) {

@@ -192,6 +192,15 @@ TEST(TerrainMapperTest, OptionsAreValidated) {
   o = DefaultTerrainMapOptions();
   o.clear_ground_patch_fractions();
   EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  // The epipolar refinement: a shift limit is required, and the iterations are bounded.
+  o = DefaultTerrainMapOptions();
+  o.set_epipolar_refine_iterations(8);
+  o.set_epipolar_refine_max_shift_px(0.0);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  o.set_epipolar_refine_max_shift_px(1.5);
+  EXPECT_TRUE(TerrainMapper::Create(o).ok());
+  o.set_epipolar_refine_iterations(1000000);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
 }
 
 // Points on the soil just outside the rock whose disparity is the rock's: "fattening", a window
