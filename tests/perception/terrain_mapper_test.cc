@@ -516,5 +516,16 @@ TEST(TerrainMapperTest, ThesisBaselineOnMiddleburyConesIsAboutStereoBMAccuracy) 
   EXPECT_LT(r.bad_fraction, 0.075);  // measured 6.8%; StereoBM 6.4% on the same pair
 }
 
+// Issue 5's accuracy target on the real pair: the shipped preset returns at most 3% of its points
+// off by more than a pixel (StereoBM: 6.4%), and keeps most of the baseline's points.
+TEST(TerrainMapperTest, ImprovedPresetOnMiddleburyConesIsWithinThreePercent) {
+  proto::TerrainMapOptions options = RectifiedOptions(1);
+  ASSERT_TRUE(
+      MergeTextProtoFile(std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_improved.textproto", &options).ok());
+  const ConesResult r = RunCones(options);
+  EXPECT_GT(r.points, 85000u);        // measured 88,706
+  EXPECT_LE(r.bad_fraction, 0.030);   // measured 2.83%
+}
+
 }  // namespace
 }  // namespace rover
