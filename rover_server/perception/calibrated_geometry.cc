@@ -39,11 +39,23 @@ CalibratedGeometry::CalibratedGeometry(const StereoRig& rig, double near_m, doub
 }
 
 Eigen::Vector2d CalibratedGeometry::RightPixelAtDepth(double u1, double v1, double z) const {
-  const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});  // (x, y, 1)
-  const Eigen::Vector3d p_left = ray * z;
+  return RightPixelOnRay(rig_.left.Unproject({u1, v1}), z);
+}
+
+Eigen::Vector2d CalibratedGeometry::RightPixelOnRay(const Eigen::Vector3d& ray, double z) const {
+  const Eigen::Vector3d p_left = ray * z;  // ray = (x, y, 1)
   const Eigen::Vector3d p_right = rig_.R_right_left * p_left + rig_.T_right_left_m;
   if (p_right.z() <= 1e-6) return {std::nan(""), std::nan("")};
   return rig_.right.Project(p_right);
+}
+
+void CalibratedGeometry::RightSearchFor(double u1, double v1, double, double, EpipolarLine* line, double* u_min,
+                                        double* u_max) const {
+  const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});
+  const Eigen::Vector2d far = RightPixelOnRay(ray, far_m_), near = RightPixelOnRay(ray, near_m_);
+  *line = LineThrough(far, near);
+  *u_min = std::min(far.x(), near.x());
+  *u_max = std::max(far.x(), near.x());
 }
 
 EpipolarLine CalibratedGeometry::RightLineFor(double u1, double v1) const {

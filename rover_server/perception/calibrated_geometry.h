@@ -51,6 +51,8 @@ class CalibratedGeometry : public StereoGeometry {
   // The right-image columns a left pixel's match can take, between the far and near depths
   // (the disparity arguments do not apply to an unrectified pair and are ignored).
   void RightColumnRange(double u1, double v1, double d_lo, double d_hi, double* u_min, double* u_max) const override;
+  void RightSearchFor(double u1, double v1, double d_lo, double d_hi, EpipolarLine* line, double* u_min,
+                      double* u_max) const override;
   // The largest distance, over a grid of left pixels, between the true epipolar curve and its
   // chord: the band half-height the lens demands (in right-image rows).
   double MaxCurveDeviationPx() const { return max_curve_deviation_px_; }
@@ -59,6 +61,7 @@ class CalibratedGeometry : public StereoGeometry {
  private:
   // Where the left pixel's ray at depth z (left camera z) lands in the right image.
   Eigen::Vector2d RightPixelAtDepth(double u1, double v1, double z) const;
+  Eigen::Vector2d RightPixelOnRay(const Eigen::Vector3d& ray, double z) const;  // ray = (x, y, 1)
   bool TriangulateRays(const Eigen::Vector3d& left_ray, const Eigen::Vector3d& right_ray_in_left,
                        Eigen::Vector3d* p_left) const;
   // d(ray)/d(pixel) of a camera's Unproject at `ray` (x, y, 1): the inverse of the projection's

@@ -30,6 +30,14 @@ class StereoGeometry {
   // pointing towards smaller right columns; calibrated pairs override it with the lens's curve.
   virtual bool RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
                               Eigen::Vector2d* tangent) const;
+  // RightLineFor and RightColumnRange together, for a search: calibrated pairs unproject the left
+  // pixel once for both (the lens's undistortion is iterative, and was called four times a
+  // candidate). The same values as the two calls.
+  virtual void RightSearchFor(double u1, double v1, double d_lo, double d_hi, EpipolarLine* line, double* u_min,
+                              double* u_max) const {
+    *line = RightLineFor(u1, v1);
+    RightColumnRange(u1, v1, d_lo, d_hi, u_min, u_max);
+  }
   // True when every epipolar line is the image row of its point (rectified pairs).
   virtual bool RowsAreEpipolar() const { return false; }
   // False when Triangulate always returns false (a rectified pair without focal length or

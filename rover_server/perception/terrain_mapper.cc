@@ -433,9 +433,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // [d_lo, d_hi].
   auto search = [&](const Candidate& c, bool near, double d_lo, double d_hi) {
     SearchBand band;
-    band.line = geometry.RightLineFor(c.u, c.v);
-    geometry.RightColumnRange(c.u, c.v, options_.min_disparity_px(), options_.max_disparity_px(), &band.u_min,
-                              &band.u_max);
+    geometry.RightSearchFor(c.u, c.v, options_.min_disparity_px(), options_.max_disparity_px(), &band.line,
+                            &band.u_min, &band.u_max);
     if (near) {
       band.u_min = std::max(band.u_min, c.u - d_hi);
       band.u_max = std::min(band.u_max, c.u - d_lo);
