@@ -538,20 +538,29 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       if (u - reach >= area.x0 && v - reach >= area.y0 && u + reach < area.x1 && v + reach < area.y1) {
         // The whole neighbourhood inside the area (nearly every point): schedule() without its
         // bounds tests, a few percent of a dense map.
-        for (int dy = -reach; dy <= reach; dy += half) {
-          const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
-          for (int dx = -reach; dx <= reach; dx += half) {
-            const std::size_t i = row + static_cast<std::size_t>(u + dx);
-            // Without a branch (the compiler kept one for the ternary form): neighbourhoods
-            // overlap irregularly, so "already scheduled" was mispredicted once a point.
-            const unsigned char old = level_of_[i];
-            const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
-            level_of_[i] = static_cast<unsigned char>(old | (next_level & ~keep));
-            std::uint32_t was, now;
-            std::memcpy(&was, &parent_disparity_[i], 4);
-            std::memcpy(&now, &parent, 4);
-            now = (was & keep) | (now & ~keep);
-            std::memcpy(&parent_disparity_[i], &now, 4);
+        // Without a branch (the compiler kept one for the ternary form): neighbourhoods overlap
+        // irregularly, so "already scheduled" was mispredicted once a point.
+        std::uint32_t parent_bits;
+        std::memcpy(&parent_bits, &parent, 4);
+        auto update = [&](std::size_t i) {
+          const unsigned char old = level_of_[i];
+          const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
+          level_of_[i] = static_cast<unsigned char>(old | (next_level & ~keep));
+          std::uint32_t was;
+          std::memcpy(&was, &parent_disparity_[i], 4);
+          const std::uint32_t now = (was & keep) | (parent_bits & ~keep);
+          std::memcpy(&parent_disparity_[i], &now, 4);
+        };
+        const std::size_t centre = static_cast<std::size_t>(v) * left.cols + static_cast<std::size_t>(u);
+        if (reach == half) {
+          // The prose's (step)^2: the eight neighbours at +-half, unrolled (the centre is this
+          // point, examined already).
+          const std::ptrdiff_t dy = static_cast<std::ptrdiff_t>(half) * left.cols, dx = half;
+          for (const std::ptrdiff_t o : {-dy - dx, -dy, -dy + dx, -dx, dx, dy - dx, dy, dy + dx}) update(centre + o);
+        } else {
+          for (int dy = -reach; dy <= reach; dy += half) {
+            const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
+            for (int dx = -reach; dx <= reach; dx += half) update(row + static_cast<std::size_t>(u + dx));
           }
         }
       } else {
