@@ -327,16 +327,19 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   std::vector<Candidate>& interesting = interesting_;
   int examined = 0;
   bool test_interest = true;  // false at levels the option inherit_interest_below_step_px covers
+  // A candidate for correlation. Member by member: a braced temporary went through the stack and
+  // its two 4-byte stores were reloaded as one 8-byte word, a store-forwarding stall per candidate.
+  auto add_candidate = [&](int u, int v, float parent) __attribute__((always_inline)) {
+    Candidate& c = interesting.emplace_back();
+    c.u = u;
+    c.v = v;
+    c.parent_disparity = parent;
+    map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+  };
   auto consider = [&](int u, int v, float parent) {
     ++examined;
     if (!test_interest) {
-      // Member by member: a braced temporary went through the stack and its two 4-byte stores
-      // were reloaded as one 8-byte word, a store-forwarding stall per candidate.
-      Candidate& c = interesting.emplace_back();
-      c.u = u;
-      c.v = v;
-      c.parent_disparity = parent;
-      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+      add_candidate(u, v, parent);
       return;
     }
     const std::size_t cell = static_cast<std::size_t>(v >> 1) * cache_width + (u >> 1);
@@ -345,13 +348,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       field.AtFloat(u, v, signature);
       signature_stamp_[cell] = frame_;
     }
-    if (IsInteresting(signature, ground_by_row[v].data())) {
-      Candidate& c = interesting.emplace_back();
-      c.u = u;
-      c.v = v;
-      c.parent_disparity = parent;
-      map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
-    }
+    if (IsInteresting(signature, ground_by_row[v].data())) add_candidate(u, v, parent);
   };
   interesting.clear();
   auto ti = Clock::now();
@@ -595,9 +592,17 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     for (int v = area.y0; v < area.y1; ++v) {
       const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
       const float* parents = parent_disparity_.data() + row_start;
-      ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
-                    [&](int u) { consider(u, v, parents[u]); });
+      if (test_interest) {
+        ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
+                      [&](int u) { consider(u, v, parents[u]); });
+      } else {
+        // Levels that inherit interest take every candidate (the dense levels' tens of
+        // thousands): straight in, without consider()'s call.
+        ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
+                      [&](int u) { add_candidate(u, v, parents[u]); });
+      }
     }
+    if (!test_interest) examined = static_cast<int>(interesting.size());
     if (examined == 0) break;
   }
   if (grow && !unmatched.empty()) {
