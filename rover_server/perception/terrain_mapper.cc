@@ -381,7 +381,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   std::vector<Candidate>& unmatched = unmatched_;
   const bool grow = options_.grow_disparity_radius_px() > 0.0;
   const bool refine_epipolar = options_.epipolar_refine_iterations() > 0;
-  auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) {
+  auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) __attribute__((always_inline)) {
     bool ok = match.found && match.score >= threshold;
     if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
     if (ok && options_.left_right_check()) {
