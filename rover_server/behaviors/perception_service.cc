@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/framing/frame_codec.h"
+#include "common/options/options_loader.h"
 #include "rover_server/perception/terrain_mesh.h"
 
 namespace rover {
@@ -58,8 +59,15 @@ StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const pro
   StatusOr<StereoRig> rig = ReadStereoRigYaml(path.string());
   if (!rig.ok()) return rig.status();
   proto::TerrainMapOptions map_options = options.terrain_map();
+  if (!options.terrain_map_preset_file().empty()) {
+    std::filesystem::path preset(options.terrain_map_preset_file());
+    if (preset.is_relative()) preset = std::filesystem::path(deploy_dir) / preset;
+    if (Status s = MergeTextProtoFile(preset.string(), &map_options); !s.ok()) {
+      return Status::Error("perception.terrain_map_preset_file: " + s.message());
+    }
+  }
   auto mapper = TerrainMapper::Create(map_options);
-  if (!mapper.ok()) return mapper.status();
+  if (!mapper.ok()) return Status::Error("perception terrain map options: " + mapper.status().message());
   return std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
 }
 

@@ -64,6 +64,8 @@ class PerceptionService {
 
   const StereoRig& rig() const { return rig_; }
   const proto::PerceptionOptions& options() const { return options_; }
+  // What the mapper runs with: terrain_map, the preset file merged over it, the measured band.
+  const proto::TerrainMapOptions& terrain_map_options() const { return mapper_.options(); }
   std::size_t world_map_size() const;
 
  private:

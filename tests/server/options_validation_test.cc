@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "rover_server/behaviors/drive_options.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/server/server_options.h"
 #include "rover_server/sim/sim_options.h"
 #include "tests/support/loopback_server.h"
@@ -28,6 +29,22 @@ TEST(OptionsValidationTest, NonsenseIsRejectedNamingTheField) {
   config = testing::TestConfig();
   config.mutable_sim()->set_real_time_factor(-1);
   EXPECT_NE(ValidateSimOptions(config.sim()).message().find("real_time_factor"), std::string::npos);
+}
+
+// The rover can run a preset's terrain maps: the file is merged over terrain_map at start-up, and
+// a missing or malformed one stops the service with the file named.
+TEST(OptionsValidationTest, PerceptionTakesATerrainMapPresetFile) {
+  const std::string deploy = std::string(ROVER_SOURCE_DIR) + "/deploy";
+  proto::PerceptionOptions options = testing::TestConfig().perception();
+  options.set_terrain_map_preset_file("presets/stereo_sim.textproto");
+  auto service = PerceptionService::Create(options, deploy);
+  ASSERT_TRUE(service.ok()) << service.status().message();
+  EXPECT_GT((*service)->terrain_map_options().epipolar_refine_iterations(), 0u);
+  EXPECT_TRUE((*service)->terrain_map_options().left_right_check());
+  options.set_terrain_map_preset_file("presets/no_such_preset.textproto");
+  service = PerceptionService::Create(options, deploy);
+  ASSERT_FALSE(service.ok());
+  EXPECT_NE(service.status().message().find("no_such_preset"), std::string::npos) << service.status().message();
 }
 
 }  // namespace
