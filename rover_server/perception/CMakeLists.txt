@@ -2,6 +2,6 @@
 # correlation, triangulation, adaptive refinement.
 add_library(rover_perception haar_wavelet.cc texture_signature.cc stereo_geometry.cc ncc_matcher.cc
             terrain_mapper.cc terrain_mesh.cc height_grid.cc world_map.cc calibrated_geometry.cc
-            pixel_locator.cc texture_centroid.cc epipolar_refinement.cc)
+            pixel_locator.cc texture_centroid.cc epipolar_refinement.cc shifted_window.cc)
 target_link_libraries(rover_perception PUBLIC rover_proto common_status common_camera Eigen3::Eigen opencv_core
                       PRIVATE opencv_imgproc)

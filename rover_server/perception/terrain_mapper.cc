@@ -11,6 +11,7 @@
 #include "rover_server/perception/epipolar_refinement.h"
 #include "rover_server/perception/haar_wavelet.h"
 #include "rover_server/perception/ncc_matcher.h"
+#include "rover_server/perception/shifted_window.h"
 #include "rover_server/perception/texture_centroid.h"
 #include "rover_server/perception/texture_signature.h"
 
@@ -183,6 +184,11 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
   if (o.grow_disparity_radius_px() > 0.0 &&
       !(o.grow_correlation_threshold() >= -1.0 && o.grow_correlation_threshold() <= 1.0)) {
     return Status::Error("grow_correlation_threshold must be in [-1, 1]");
+  }
+  if (o.grow_shifted_window_px() > 0 && !(o.grow_disparity_radius_px() > 0.0 && o.grow_shifted_window_px() <= 5 &&
+                                           o.grow_shifted_min_neighbours() <= 8)) {
+    return Status::Error("grow_shifted_window_px needs grow_disparity_radius_px > 0, is at most 5, and "
+                         "grow_shifted_min_neighbours at most 8");
   }
   if (o.correlation_window() < 3 || o.correlation_window() > 11 || o.correlation_window() % 2 == 0) {
     return Status::Error("correlation_window must be odd, in [3, 11] (thesis: 7)");
@@ -609,6 +615,36 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     pending.assign(unmatched.begin(), unmatched.end());
     tried_with.assign(pending.size(), 0);
     float around[8];
+    // grow_shifted_window_px: the best of the eight off-centre windows, its disparity given to
+    // the candidate's pixel when the pixel sides with it (shifted_window.h).
+    const int shift = static_cast<int>(options_.grow_shifted_window_px());
+    auto accept_shifted = [&](const Candidate& c, double d_lo, double d_hi, double threshold) {
+      const int h = matcher.half();
+      NccMatch best;
+      Candidate best_c = c;
+      for (const auto& o : ShiftedWindowOffsets(shift)) {
+        Candidate s = c;
+        s.u += o[0];
+        s.v += o[1];
+        if (s.u < h || s.v < h || s.u >= left.cols - h || s.v >= left.rows - h) continue;
+        const NccMatch m = search(s, true, d_lo, d_hi);
+        if (m.found && (!best.found || m.score > best.score)) {
+          best = m;
+          best_c = s;
+        }
+      }
+      if (!best.found || !PixelSidesWithShift(left, c.u, c.v, best_c.u - c.u, best_c.v - c.v, h) ||
+          !accept(best_c, best, threshold)) {
+        return false;
+      }
+      TerrainPoint& q = map.points.back();
+      const float dx = static_cast<float>(c.u - best_c.u), dy = static_cast<float>(c.v - best_c.v);
+      q.u += dx;
+      q.v += dy;
+      q.u_right += dx;
+      q.v_right += dy;
+      return true;
+    };
     for (int round = 0; round < kMaxGrowRounds && !pending.empty(); ++round) {
       const std::size_t before = map.points.size();
       std::size_t kept = 0;
@@ -629,6 +665,9 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
           std::nth_element(around, around + n / 2, around + n);
           const double d = around[n / 2];
           matched = accept(c, search(c, true, d - radius, d + radius), grow_threshold);
+          if (!matched && shift > 0 && n >= static_cast<int>(options_.grow_shifted_min_neighbours())) {
+            matched = accept_shifted(c, d - radius, d + radius, grow_threshold);
+          }
         }
         if (matched) {
           TerrainPoint& p = map.points.back();

@@ -456,6 +456,83 @@ TEST(TerrainMapperTest, GrowthMapsWeakMatchesNextToGoodOnesWithTheirDisparity) {
   }
 }
 
+// A bright rock (disparity 20) on faint dark soil (disparity 8), its outline 1-2 px outside the
+// candidates' lattice of 4 (columns and rows 0 mod 4). In the right image a 3 px band of noise
+// rings the rock (what an occluded or re-shadowed strip does): a rim pixel's centred window,
+// whose soil columns or rows land in the band, fails; a window shifted onto the rock does not.
+SyntheticPair MakeRimPair() {
+  const int w = 256, h = 243;
+  cv::RNG rng(17);
+  cv::Mat soil(h, w, CV_8UC1), rock_texture(h, w, CV_8UC1), band_noise(h, w, CV_8UC1);
+  rng.fill(soil, cv::RNG::NORMAL, 60, 2);
+  rng.fill(rock_texture, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(rock_texture, rock_texture, cv::Size(0, 0), 1.0);
+  cv::normalize(rock_texture, rock_texture, 130, 250, cv::NORM_MINMAX);
+  rng.fill(band_noise, cv::RNG::UNIFORM, 0, 256);
+  SyntheticPair p;
+  p.rock = cv::Rect(103, 111, 56, 50);
+  auto compose = [&](int soil_shift, int rock_shift, bool band) {
+    const cv::Rect ring(p.rock.x - rock_shift - 3, p.rock.y - 3, p.rock.width + 6, p.rock.height + 6);
+    cv::Mat out(h, w, CV_8UC1);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int xs = std::clamp(x + soil_shift, 0, w - 1), xr = std::clamp(x + rock_shift, 0, w - 1);
+        out.at<unsigned char>(y, x) = p.rock.contains({xr, y}) ? rock_texture.at<unsigned char>(y, xr)
+                                      : band && ring.contains({x, y}) ? band_noise.at<unsigned char>(y, x)
+                                                                      : soil.at<unsigned char>(y, xs);
+      }
+    return out;
+  };
+  p.left = compose(0, 0, false);
+  p.right = compose(8, 20, true);
+  return p;
+}
+
+TEST(TerrainMapperTest, ShiftedWindowsMapTheRocksRimAtTheRocksDepth) {
+  const SyntheticPair p = MakeRimPair();
+  proto::TerrainMapOptions grown = RectifiedOptions(4);
+  grown.set_refine_unmatched_interesting(true);
+  grown.set_refine_full_step_reach(true);
+  grown.set_left_right_check(true);
+  grown.set_left_right_tolerance_px(1.0);
+  grown.set_grow_disparity_radius_px(1.0);
+  grown.set_grow_correlation_threshold(0.6);
+  proto::TerrainMapOptions shifted = grown;
+  shifted.set_grow_shifted_window_px(2);
+  shifted.set_grow_shifted_min_neighbours(2);
+  auto a = TerrainMapper::Create(grown)->Compute(p.left, p.right, RectifiedGeometry(), {});
+  auto mapper = TerrainMapper::Create(shifted);
+  ASSERT_TRUE(mapper.ok()) << mapper.status().message();
+  auto b = mapper->Compute(p.left, p.right, RectifiedGeometry(), {});
+  ASSERT_TRUE(a.ok() && b.ok());
+  // The rim: rock pixels within 3 px of the outline, where a centred 7x7 window straddles it.
+  const cv::Rect inner(p.rock.x + 3, p.rock.y + 3, p.rock.width - 6, p.rock.height - 6);
+  auto rim_points = [&](const TerrainMap& map, int* at_rock_depth) {
+    int n = 0;
+    *at_rock_depth = 0;
+    for (const TerrainPoint& pt : map.points) {
+      const cv::Point at(static_cast<int>(std::lround(pt.u)), static_cast<int>(std::lround(pt.v)));
+      if (!p.rock.contains(at) || inner.contains(at)) continue;
+      ++n;
+      *at_rock_depth += std::abs(pt.disparity() - 20.0f) < 1.0f;
+    }
+    return n;
+  };
+  int a_good = 0, b_good = 0;
+  const int a_rim = rim_points(*a, &a_good), b_rim = rim_points(*b, &b_good);
+  EXPECT_GE(b_rim, a_rim + 6) << a_rim;
+  EXPECT_EQ(b_good - a_good, b_rim - a_rim);  // every rim point added at the rock's depth
+  // No soil pixel beside the rock takes its depth: the soil's grey sides with the soil.
+  EXPECT_LE(FattenedPoints(*b, p.rock), FattenedPoints(*a, p.rock));
+  // The option is validated: it works inside the growth pass only.
+  proto::TerrainMapOptions no_growth = shifted;
+  no_growth.set_grow_disparity_radius_px(0.0);
+  EXPECT_FALSE(TerrainMapper::Create(no_growth).ok());
+  proto::TerrainMapOptions too_far = shifted;
+  too_far.set_grow_shifted_window_px(6);
+  EXPECT_FALSE(TerrainMapper::Create(too_far).ok());
+}
+
 TEST(TerrainMapperTest, ShippedPresetsMergeOverTheDefaultsAndValidate) {
   // A preset that names a field the proto lacks, or sets a value out of range, fails here rather
   // than on the rover.
