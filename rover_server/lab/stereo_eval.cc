@@ -151,23 +151,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
           }
         }
         // How far the match lies from the left pixel's epipolar curve (the believed calibration).
-        double epipolar_px = std::numeric_limits<double>::infinity();
-        {
-          const Eigen::Vector3d ray = calibration.left.Unproject({p.u, p.v});
-          const Eigen::Isometry3d T_rl = calibration.T_rightcam_leftcam();
-          Eigen::Vector2d previous(std::nan(""), std::nan(""));
-          const Eigen::Vector2d m(p.u_right, p.v_right);
-          for (int k = 0; k <= 400; ++k) {
-            const double z = 1.0 / (1.0 / 6.0 + (1.0 / 0.2 - 1.0 / 6.0) * k / 400.0);
-            const Eigen::Vector3d q = T_rl * (ray * z);
-            const Eigen::Vector2d c = calibration.right.Project(q);
-            if (previous.allFinite()) {
-              const Eigen::Vector2d d = c - previous;
-              const double t = std::clamp((m - previous).dot(d) / std::max(1e-12, d.squaredNorm()), 0.0, 1.0);
-              epipolar_px = std::min(epipolar_px, (previous + t * d - m).norm());
-            }
-            previous = c;
-          }
+        double epipolar_px = std::nan("");
+        Eigen::Vector2d on_curve, tangent;
+        if (geometry.RightCurveNear(p.u, p.v, p.u_right, p.v_right, &on_curve, &tangent)) {
+          epipolar_px = (on_curve - Eigen::Vector2d(p.u_right, p.v_right)).norm();
         }
         std::fprintf(stderr, "epi %.3f ", epipolar_px);
         std::fprintf(stderr, "map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "

@@ -59,7 +59,10 @@ void CalibratedGeometry::RightSearchFor(double u1, double v1, double, double, Ep
 }
 
 EpipolarLine CalibratedGeometry::RightLineFor(double u1, double v1) const {
-  return LineThrough(RightPixelAtDepth(u1, v1, far_m_), RightPixelAtDepth(u1, v1, near_m_));
+  EpipolarLine line;
+  double u_min, u_max;
+  RightSearchFor(u1, v1, 0.0, 0.0, &line, &u_min, &u_max);
+  return line;
 }
 
 EpipolarLine CalibratedGeometry::LeftLineFor(double u2, double v2) const {
@@ -71,21 +74,17 @@ EpipolarLine CalibratedGeometry::LeftLineFor(double u2, double v2) const {
   return LineThrough(left_at(far_m_), left_at(near_m_));
 }
 
-void CalibratedGeometry::RightColumnRange(double u1, double v1, double, double, double* u_min, double* u_max) const {
-  const Eigen::Vector2d far = RightPixelAtDepth(u1, v1, far_m_), near = RightPixelAtDepth(u1, v1, near_m_);
-  *u_min = std::min(far.x(), near.x());
-  *u_max = std::max(far.x(), near.x());
+void CalibratedGeometry::RightColumnRange(double u1, double v1, double d_lo, double d_hi, double* u_min,
+                                          double* u_max) const {
+  EpipolarLine line;
+  RightSearchFor(u1, v1, d_lo, d_hi, &line, u_min, u_max);
 }
 
 bool CalibratedGeometry::RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
                                         Eigen::Vector2d* tangent) const {
   const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});
   if (!ray.allFinite()) return false;
-  auto at = [&](double inverse_depth) -> Eigen::Vector2d {
-    const Eigen::Vector3d p_right = rig_.R_right_left * (ray / inverse_depth) + rig_.T_right_left_m;
-    if (p_right.z() <= 1e-6) return {std::nan(""), std::nan("")};
-    return rig_.right.Project(p_right);
-  };
+  auto at = [&](double inverse_depth) { return RightPixelOnRay(ray, 1.0 / inverse_depth); };
   const double w_near = 1.0 / near_m_, w_far = 1.0 / far_m_;
   // Start from the chord's parameter: the curve is monotonic in inverse depth and nearly straight.
   const Eigen::Vector2d far = at(w_far), near = at(w_near);
