@@ -312,12 +312,23 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // Read only where level_of_ marks a pixel scheduled, which writes it too: no clearing needed.
   parent_disparity_.resize(pixels);
   int level_index = 1;  // the level being scheduled: candidates of level k carry level_of_ == k
+  // Pixel i becomes a candidate of the level being scheduled with this parent disparity, unless
+  // a level (this one included) has it already. Without a branch (the compiler kept one for the
+  // plain form): neighbourhoods overlap irregularly, so "already scheduled" was mispredicted
+  // about once a point.
+  auto schedule_index = [&](std::size_t i, float parent) __attribute__((always_inline)) {
+    const unsigned char old = level_of_[i];
+    const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
+    level_of_[i] = static_cast<unsigned char>(old | (static_cast<unsigned char>(level_index) & ~keep));
+    std::uint32_t was, now;
+    std::memcpy(&was, &parent_disparity_[i], 4);
+    std::memcpy(&now, &parent, 4);
+    now = (was & keep) | (now & ~keep);
+    std::memcpy(&parent_disparity_[i], &now, 4);
+  };
   auto schedule = [&](int u, int v, float parent) {
     if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
-    const std::size_t i = static_cast<std::size_t>(v) * left.cols + u;
-    if (level_of_[i]) return;
-    level_of_[i] = static_cast<unsigned char>(level_index);
-    parent_disparity_[i] = parent;
+    schedule_index(static_cast<std::size_t>(v) * left.cols + u, parent);
   };
 
   const int cache_width = (left.cols + 1) / 2;
@@ -521,7 +532,6 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tt = Clock::now();
 
     ++level_index;
-    const unsigned char next_level = static_cast<unsigned char>(level_index);
     const int half = step / 2;
     // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
     // +- step (the pseudo-code).
@@ -541,29 +551,18 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       if (u - reach >= area.x0 && v - reach >= area.y0 && u + reach < area.x1 && v + reach < area.y1) {
         // The whole neighbourhood inside the area (nearly every point): schedule() without its
         // bounds tests, a few percent of a dense map.
-        // Without a branch (the compiler kept one for the ternary form): neighbourhoods overlap
-        // irregularly, so "already scheduled" was mispredicted once a point.
-        std::uint32_t parent_bits;
-        std::memcpy(&parent_bits, &parent, 4);
-        auto update = [&](std::size_t i) {
-          const unsigned char old = level_of_[i];
-          const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
-          level_of_[i] = static_cast<unsigned char>(old | (next_level & ~keep));
-          std::uint32_t was;
-          std::memcpy(&was, &parent_disparity_[i], 4);
-          const std::uint32_t now = (was & keep) | (parent_bits & ~keep);
-          std::memcpy(&parent_disparity_[i], &now, 4);
-        };
         const std::size_t centre = static_cast<std::size_t>(v) * left.cols + static_cast<std::size_t>(u);
         if (reach == half) {
           // The prose's (step)^2: the eight neighbours at +-half, unrolled (the centre is this
           // point, examined already).
           const std::ptrdiff_t dy = static_cast<std::ptrdiff_t>(half) * left.cols, dx = half;
-          for (const std::ptrdiff_t o : {-dy - dx, -dy, -dy + dx, -dx, dx, dy - dx, dy, dy + dx}) update(centre + o);
+          for (const std::ptrdiff_t o : {-dy - dx, -dy, -dy + dx, -dx, dx, dy - dx, dy, dy + dx}) {
+            schedule_index(centre + o, parent);
+          }
         } else {
           for (int dy = -reach; dy <= reach; dy += half) {
             const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
-            for (int dx = -reach; dx <= reach; dx += half) update(row + static_cast<std::size_t>(u + dx));
+            for (int dx = -reach; dx <= reach; dx += half) schedule_index(row + static_cast<std::size_t>(u + dx), parent);
           }
         }
       } else {
