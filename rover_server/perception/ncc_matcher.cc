@@ -659,7 +659,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   // them are excluded below, so those products never reach a score.
   const int table_depth = TableDepth(depth);
   // Scratch only grows (a run reads just its own part): a resize that shrank or grew by turns
-  // was a mispredicted branch a run.
+  // took a data-dependent branch every run (cachegrind's branch model counted it mispredicted).
   const std::size_t table_size = static_cast<std::size_t>(span + 1) * table_depth;
   if (column_products_.size() < table_size) column_products_.resize(table_size);
   const std::size_t stride_l = L.image.step, stride_r = R.image.step;

@@ -314,8 +314,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   int level_index = 1;  // the level being scheduled: candidates of level k carry level_of_ == k
   // Pixel i becomes a candidate of the level being scheduled with this parent disparity, unless
   // a level (this one included) has it already. Without a branch (the compiler kept one for the
-  // plain form): neighbourhoods overlap irregularly, so "already scheduled" was mispredicted
-  // about once a point.
+  // plain form): neighbourhoods overlap irregularly, so "already scheduled" is data-dependent
+  // (cachegrind's branch model counted about one misprediction a point).
   auto schedule_index = [&](std::size_t i, float parent) __attribute__((always_inline)) {
     const unsigned char old = level_of_[i];
     const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
