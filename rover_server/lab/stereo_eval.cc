@@ -69,6 +69,53 @@ bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f*
   return std::isfinite(best);
 }
 
+// Whether a bad point lies on a true surface one pixel away: the truth at one of the pixels
+// within 1.5 px of it (the 3 x 3 around its nearest pixel, or the 4 x 4 around a point between
+// pixels) is within `tolerance_m` of its estimate. Such a point measured a rock's outline and was
+// placed up to a pixel beside it (a window straddling the outline cannot place it better), as
+// against a mismatch, whose estimate lies on no surface near its pixel.
+bool OnSurfaceWithinOnePixel(const SimCameraView& view, const TerrainPoint& p, double tolerance_m) {
+  for (int v = static_cast<int>(std::floor(p.v)) - 1; v <= static_cast<int>(std::ceil(p.v)) + 1; ++v) {
+    for (int u = static_cast<int>(std::floor(p.u)) - 1; u <= static_cast<int>(std::ceil(p.u)) + 1; ++u) {
+      if (u < 0 || v < 0 || u >= view.points_cam_m.cols || v >= view.points_cam_m.rows) continue;
+      if (std::hypot(u - p.u, v - p.v) > 1.5) continue;
+      const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
+      if (std::isfinite(t[0]) && (p.p_left_m - Eigen::Vector3f(t[0], t[1], t[2])).norm() <= tolerance_m) return true;
+    }
+  }
+  return false;
+}
+
+// The surface the mesh claims against the truth: each pixel inside triangle (a, b, c) whose true
+// range is inside the look-ahead, with the 3-D point interpolated from the corners' (barycentric
+// in the image), counted, and counted again when it is more than bad_error_m from the truth (a
+// triangle bridging a rock to the soil behind it claims a surface that is not there).
+void CountMeshPixelsOff(const SimCameraView& view, const TerrainPoint& a, const TerrainPoint& b, const TerrainPoint& c,
+                        const StereoEvalOptions& eval, std::size_t* pixels, std::size_t* off) {
+  if (!a.has_xyz || !b.has_xyz || !c.has_xyz) return;
+  const double det = (b.v - c.v) * (a.u - c.u) + (c.u - b.u) * (a.v - c.v);
+  if (std::abs(det) < 1e-9) return;
+  const int u0 = std::max(0, static_cast<int>(std::floor(std::min({a.u, b.u, c.u}))));
+  const int u1 = std::min(view.points_cam_m.cols - 1, static_cast<int>(std::ceil(std::max({a.u, b.u, c.u}))));
+  const int v0 = std::max(0, static_cast<int>(std::floor(std::min({a.v, b.v, c.v}))));
+  const int v1 = std::min(view.points_cam_m.rows - 1, static_cast<int>(std::ceil(std::max({a.v, b.v, c.v}))));
+  for (int v = v0; v <= v1; ++v) {
+    for (int u = u0; u <= u1; ++u) {
+      const double wa = ((b.v - c.v) * (u - c.u) + (c.u - b.u) * (v - c.v)) / det;
+      const double wb = ((c.v - a.v) * (u - c.u) + (a.u - c.u) * (v - c.v)) / det;
+      const double wc = 1.0 - wa - wb;
+      if (wa < 0.0 || wb < 0.0 || wc < 0.0) continue;
+      const float range = view.range_m.at<float>(v, u);
+      if (!(range <= eval.lookahead_m)) continue;
+      const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
+      const Eigen::Vector3f claimed = static_cast<float>(wa) * a.p_left_m + static_cast<float>(wb) * b.p_left_m +
+                                      static_cast<float>(wc) * c.p_left_m;
+      ++*pixels;
+      *off += (claimed - Eigen::Vector3f(t[0], t[1], t[2])).norm() > eval.bad_error_m;
+    }
+  }
+}
+
 }  // namespace
 
 StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const StereoRenderer& renderer,
@@ -173,7 +220,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       if (range <= eval.lookahead_m) {
         ++result.points_in_lookahead;
         result.max_error_in_lookahead_m = std::max(result.max_error_in_lookahead_m, error);
-        result.bad_in_lookahead += error > eval.bad_error_m;
+        if (error > eval.bad_error_m) {
+          ++result.bad_in_lookahead;
+          result.bad_at_outline_in_lookahead += OnSurfaceWithinOnePixel(render.left, p, eval.bad_error_m);
+        }
       }
     }
     // The surface the planners and the console use: the mesh over the points, where a triangle
@@ -188,6 +238,9 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         corners[k] = cv::Point(static_cast<int>(std::lround(q.u)), static_cast<int>(std::lround(q.v)));
       }
       cv::fillConvexPoly(mesh_covered, corners, 3, cv::Scalar(1));
+      CountMeshPixelsOff(render.left, map->points[mesh.vertices[t[0]]], map->points[mesh.vertices[t[1]]],
+                         map->points[mesh.vertices[t[2]]], eval, &result.mesh_pixels_in_lookahead,
+                         &result.mesh_pixels_off_in_lookahead);
     }
     if (!eval.dump_dir.empty()) {
       // Rocks tinted blue near a point, light blue under the mesh, magenta uncovered (dark blue

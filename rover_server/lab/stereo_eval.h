@@ -32,6 +32,13 @@ struct StereoEvalResult {
   double max_error_in_lookahead_m = 0.0;
   std::size_t bad_in_lookahead = 0;     // points inside the look-ahead with error > bad_error_m
   std::size_t points_in_lookahead = 0;
+  // Of bad_in_lookahead, those whose estimate is on a true surface within a pixel of where the
+  // point is (a rock's outline measured, the point placed beside it), the rest being mismatches.
+  std::size_t bad_at_outline_in_lookahead = 0;
+  // Pixels inside the mesh's triangles whose true range is inside the look-ahead, and those
+  // where the mesh's interpolated surface is more than bad_error_m from the truth.
+  std::size_t mesh_pixels_in_lookahead = 0;
+  std::size_t mesh_pixels_off_in_lookahead = 0;
   double rock_coverage = 0.0;           // rock pixels inside the look-ahead near a map point
   double rock_mesh_coverage = 0.0;      // ... near a point or inside the map's mesh (long edges cut)
   // Where the rock pixels inside the look-ahead that no point or mesh covers are, as fractions of
