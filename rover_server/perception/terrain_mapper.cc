@@ -209,9 +209,16 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
       !(o.danger_distance_m() >= 0.0) || !(o.uniqueness_margin() >= 0.0) || !(o.half_window_min_score() >= 0.0) ||
       !(o.half_window_min_score() <= 1.0) || !(o.min_peak_sharpness() >= 0.0) || !(o.consistency_radius_px() >= 0.0) ||
       !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0) ||
+      !(o.consistency_isolated_radius_px() >= 0.0) || !(o.consistency_isolated_radius_px() <= 64.0) ||
+      !(o.consistency_isolated_max_range_deviation() >= 0.0) ||
       !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
     return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
-                         "consistency_radius_px <= 64)");
+                         "consistency_radius_px and consistency_isolated_radius_px <= 64)");
+  }
+  if (o.consistency_isolated_radius_px() > 0.0 &&
+      !(o.consistency_radius_px() > 0.0 && o.consistency_isolated_radius_px() > o.consistency_radius_px())) {
+    return Status::Error("consistency_isolated_radius_px needs consistency_radius_px > 0 and must exceed it (it "
+                         "judges the points the radius finds too few neighbours for)");
   }
   return Status::Ok();
 }
@@ -727,14 +734,19 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     map.times.triangulation_ms += Ms(tp, Clock::now());
   }
   if (options_.consistency_radius_px() > 0.0) {
-    DropInconsistentPoints(options_.consistency_radius_px(), options_.consistency_max_range_deviation(), &map,
-                           static_cast<int>(options_.consistency_min_support()));
+    ConsistencyRule rule;
+    rule.radius_px = options_.consistency_radius_px();
+    rule.max_deviation = options_.consistency_max_range_deviation();
+    rule.min_support = static_cast<int>(options_.consistency_min_support());
+    rule.isolated_radius_px = options_.consistency_isolated_radius_px();
+    rule.isolated_max_deviation = options_.consistency_isolated_max_range_deviation();
+    DropInconsistentPoints(rule, &map);
   }
   map.times.total_ms = Ms(t0, Clock::now());
   return Status::Ok();
 }
 
-void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map, int min_support) {
+void DropInconsistentPoints(const ConsistencyRule& rule, TerrainMap* map) {
   // Range where the geometry is metric, else disparity (its reciprocal up to scale): a relative
   // deviation means about the same in either.
   auto depth = [](const TerrainPoint& p) { return p.has_xyz ? p.p_left_m.norm() : p.disparity(); };
@@ -744,13 +756,13 @@ void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* 
     const TerrainPoint& p = map->points[i];
     point_at[static_cast<std::size_t>(p.v) * width + static_cast<std::size_t>(p.u)] = static_cast<int>(i);
   }
-  const int radius = static_cast<int>(radius_px);
-  const double r2 = radius_px * radius_px;
   std::vector<unsigned char> keep(map->points.size(), 1);
   std::vector<float> around;
-  for (std::size_t i = 0; i < map->points.size(); ++i) {
+  // The depths of the other points within radius_px of point i, into `around`.
+  auto gather = [&](std::size_t i, double radius_px) {
     const TerrainPoint& p = map->points[i];
-    const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
+    const int u = static_cast<int>(p.u), v = static_cast<int>(p.v), radius = static_cast<int>(radius_px);
+    const double r2 = radius_px * radius_px;
     around.clear();
     for (int y = std::max(0, v - radius); y <= std::min(height - 1, v + radius); ++y) {
       for (int x = std::max(0, u - radius); x <= std::min(width - 1, u + radius); ++x) {
@@ -759,19 +771,30 @@ void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* 
         around.push_back(depth(map->points[j]));
       }
     }
-    if (around.size() < 2) continue;
-    if (min_support > 0) {
-      // Kept, whatever the median says, when enough neighbours lie at about its depth: a point
-      // on a rock's outline, whose neighbours are half soil, keeps the company of the rock's
-      // points; an isolated mismatch has none.
-      const double own = depth(p);
-      int support = 0;
-      for (float d : around) support += std::abs(d - own) <= max_deviation * std::abs(own);
-      if (support >= min_support) continue;
+  };
+  // How many of `around` lie within `deviation` of depth `own`.
+  auto support_for = [&](double own, double deviation) {
+    int support = 0;
+    for (float d : around) support += std::abs(d - own) <= deviation * std::abs(own);
+    return support;
+  };
+  for (std::size_t i = 0; i < map->points.size(); ++i) {
+    const double own = depth(map->points[i]);
+    gather(i, rule.radius_px);
+    if (around.size() < 2) {
+      if (rule.isolated_radius_px > 0.0) {
+        gather(i, rule.isolated_radius_px);
+        if (!around.empty() && support_for(own, rule.isolated_max_deviation) == 0) keep[i] = 0;
+      }
+      continue;
     }
+    // Kept, whatever the median says, when enough neighbours lie at about its depth: a point on
+    // a rock's outline, whose neighbours are half soil, keeps the company of the rock's points;
+    // an isolated mismatch has none.
+    if (rule.min_support > 0 && support_for(own, rule.max_deviation) >= rule.min_support) continue;
     std::nth_element(around.begin(), around.begin() + static_cast<std::ptrdiff_t>(around.size() / 2), around.end());
     const double median = around[around.size() / 2];
-    if (std::abs(depth(p) - median) > max_deviation * std::abs(median)) keep[i] = 0;
+    if (std::abs(own - median) > rule.max_deviation * std::abs(median)) keep[i] = 0;
   }
   // Judged against the unfiltered map (so the order of points does not matter), then dropped.
   std::size_t out = 0;

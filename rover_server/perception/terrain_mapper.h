@@ -35,14 +35,28 @@ struct DangerRule {
   double min_disparity_px = 0.0;
 };
 
-// Drops the points of `map` whose depth (range with metric geometry, else disparity) departs
-// from the median depth of the other points within radius_px image pixels by more than
-// max_deviation times that median. Points with fewer than two neighbours are kept; every point is
-// judged against the unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the
-// last level.
-// With min_support > 0 a point that fails that test is still kept when at least min_support of
-// those neighbours lie within max_deviation of its own depth.
-void DropInconsistentPoints(double radius_px, double max_deviation, TerrainMap* map, int min_support = 0);
+// Which points DropInconsistentPoints drops (TerrainMapOptions.consistency_*): depth is range
+// with metric geometry, else disparity, and deviations are fractions of a depth.
+struct ConsistencyRule {
+  // A point whose depth departs from the median depth of the other points within radius_px
+  // image pixels by more than max_deviation times that median.
+  double radius_px = 0.0;
+  double max_deviation = 0.0;
+  // With min_support > 0 a point that fails that test is still kept when at least min_support of
+  // those neighbours lie within max_deviation of its own depth.
+  int min_support = 0;
+  // The median cannot judge a point with fewer than two neighbours within radius_px; such a point
+  // is kept, unless isolated_radius_px > 0: then it is dropped when points lie within
+  // isolated_radius_px of it and none of them within isolated_max_deviation of its depth (a
+  // mismatch among the matches around it). A point with no neighbour even there is kept (a lone
+  // pebble has nothing to disagree with).
+  double isolated_radius_px = 0.0;
+  double isolated_max_deviation = 0.0;
+};
+
+// Drops the points of `map` that `rule` calls inconsistent, every point judged against the
+// unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the last level.
+void DropInconsistentPoints(const ConsistencyRule& rule, TerrainMap* map);
 
 // Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
 // signature against the ground's, interest points from a coarse grid, epipolar correlation with

@@ -375,7 +375,10 @@ TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbou
     for (int u = 10; u <= 20; u += 2) add(u, v, u == 14 && v == 14 ? 16.0f : 10.0f + 0.05f * u);
   add(35, 35, 3.0f);  // alone: nothing to disagree with
   const std::size_t before = map.points.size();
-  DropInconsistentPoints(4.0, 0.1, &map);
+  ConsistencyRule rule;
+  rule.radius_px = 4.0;
+  rule.max_deviation = 0.1;
+  DropInconsistentPoints(rule, &map);
   ASSERT_EQ(map.points.size(), before - 1);
   for (const TerrainPoint& pt : map.points) EXPECT_FALSE(pt.u == 14.0f && pt.v == 14.0f);
   EXPECT_EQ(map.points.back().u, 35.0f);
@@ -401,7 +404,11 @@ TEST(TerrainMapperTest, ConsistencySupportKeepsASmallRockTheMedianWouldDrop) {
   add(42, 40, 8.0f);
   add(41, 41, 30.0f);  // an isolated mismatch among soil
   auto survivors = [&](TerrainMap m, int min_support) {
-    DropInconsistentPoints(6.0, 0.1, &m, min_support);
+    ConsistencyRule rule;
+    rule.radius_px = 6.0;
+    rule.max_deviation = 0.1;
+    rule.min_support = min_support;
+    DropInconsistentPoints(rule, &m);
     int rock = 0, mismatch = 0;
     for (const TerrainPoint& pt : m.points) {
       rock += pt.disparity() == 20.0f;
@@ -415,6 +422,53 @@ TEST(TerrainMapperTest, ConsistencySupportKeepsASmallRockTheMedianWouldDrop) {
   EXPECT_EQ(support_rock, 4);  // three companions each keep it
   EXPECT_EQ(median_mismatch, 0);
   EXPECT_EQ(support_mismatch, 0);  // the mismatch has no company either way
+}
+
+TEST(TerrainMapperTest, ConsistencyIsolatedRadiusJudgesPointsTheMedianCannot) {
+  // Points 8 px apart (a coarse level's lattice): within the 6 px radius each has no neighbour,
+  // so the median judges none of them. A mismatch among them, a point that agrees with the
+  // lattice around it, and a lone pebble far from everything.
+  TerrainMap map;
+  map.width = 80;
+  map.height = 80;
+  auto add = [&](int u, int v, float disparity) {
+    TerrainPoint pt;
+    pt.u = static_cast<float>(u);
+    pt.v = static_cast<float>(v);
+    pt.u_right = pt.u - disparity;
+    pt.v_right = pt.v;
+    map.points.push_back(pt);
+  };
+  for (int v = 8; v <= 40; v += 8)
+    for (int u = 8; u <= 40; u += 8) add(u, v, u == 24 && v == 24 ? 30.0f : 10.0f + 0.02f * u);
+  add(70, 70, 25.0f);  // the pebble: nothing within 12 px
+  ConsistencyRule rule;
+  rule.radius_px = 6.0;
+  rule.max_deviation = 0.05;
+  rule.min_support = 2;
+  auto has = [](const TerrainMap& m, float u, float v) {
+    for (const TerrainPoint& pt : m.points)
+      if (pt.u == u && pt.v == v) return true;
+    return false;
+  };
+  TerrainMap before = map;
+  DropInconsistentPoints(rule, &before);
+  EXPECT_EQ(before.points.size(), map.points.size());  // off: every lone point kept, as before
+  rule.isolated_radius_px = 12.0;
+  rule.isolated_max_deviation = 0.1;
+  DropInconsistentPoints(rule, &map);
+  EXPECT_FALSE(has(map, 24, 24));  // the mismatch: its four neighbours 8 px away all disagree
+  EXPECT_TRUE(has(map, 16, 24));   // its neighbours, whose own neighbours agree, stay
+  EXPECT_TRUE(has(map, 70, 70));   // the pebble has nothing to disagree with
+  EXPECT_EQ(map.points.size(), before.points.size() - 1);
+  // The rule is validated: it widens the consistency radius, so it needs one and must exceed it.
+  proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+  o.set_consistency_isolated_radius_px(12.0);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  o.set_consistency_radius_px(12.0);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  o.set_consistency_radius_px(6.0);
+  EXPECT_TRUE(TerrainMapper::Create(o).ok());
 }
 
 TEST(TerrainMapperTest, GrowthMapsWeakMatchesNextToGoodOnesWithTheirDisparity) {
