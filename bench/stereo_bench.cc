@@ -4,6 +4,8 @@
 //   build/bin/stereo_bench --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
 //       --benchmark_enable_random_interleaving=true
 // (interleaving spreads a shared machine's load over every contestant alike; compare ratios).
+#include <cmath>
+
 #include <benchmark/benchmark.h>
 
 #include <opencv2/calib3d.hpp>
@@ -116,7 +118,9 @@ void BM_TerrainMapperLevel1(benchmark::State& state) {
 
 // The rover's own case: a rendered pair of the roaming yard facing a rock field, through the
 // simulated cameras' calibration (unrectified, wide-angle), whole pipeline. state.range(0) is the
-// final level; state.range(1) 0 = 256x243, 1 = 512x486.
+// final level; state.range(1) 0 = 256x243, 1 = 512x486; state.range(2) 1 = the rover's preset
+// (deploy/presets/stereo_sim.textproto with the band measured from the lens, as rover_lab eval
+// stereo --measured-band --options runs it), 0 = the thesis's defaults.
 void BM_TerrainMapperSimPair(benchmark::State& state) {
   static const auto world = rover::SimWorld::LoadFile(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/roaming_yard.textproto");
   static const auto renderer = rover::StereoRenderer::Create(*world, rover::DefaultSimStereoOptions());
@@ -138,8 +142,17 @@ void BM_TerrainMapperSimPair(benchmark::State& state) {
     // pixels is the thesis's step of 8 at 256x243, so levels are counted from 32.
     options.set_initial_step_px(32);
   }
-  auto mapper = rover::TerrainMapper::Create(options);
   const rover::CalibratedGeometry geometry(*rig);
+  if (state.range(2) == 1) {
+    const rover::Status s =
+        rover::MergeTextProtoFile(std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_sim.textproto", &options);
+    if (!s.ok()) {
+      state.SkipWithError(s.message().c_str());
+      return;
+    }
+    options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(geometry.MaxCurveDeviationPx() + 0.5)));
+  }
+  auto mapper = rover::TerrainMapper::Create(options);
   rover::DangerRule danger;
   danger.max_range_m = options.danger_distance_m();
   rover::TerrainMap map;
@@ -151,13 +164,14 @@ void BM_TerrainMapperSimPair(benchmark::State& state) {
   state.counters["wavelet_ms"] = map.times.wavelet_ms;
   state.counters["interest_ms"] = map.times.interest_ms;
   state.counters["correlation_ms"] = map.times.correlation_ms;
+  state.counters["triangulation_ms"] = map.times.triangulation_ms;
   state.counters["speedup_vs_thesis_7_5s"] = 7500.0 / std::max(1e-6, map.times.total_ms);
 }
 
 BENCHMARK(BM_OpenCvStereoBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenCvStereoSGBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TerrainMapperLevel1)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_TerrainMapperSimPair)->Args({4, 0})->Args({1, 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TerrainMapperSimPair)->Args({4, 0, 0})->Args({1, 1, 0})->Args({4, 0, 1})->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
