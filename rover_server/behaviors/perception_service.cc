@@ -141,7 +141,7 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     data.add_interest_uv(packed & 0xffff);
     data.add_interest_uv(packed >> 16);
   }
-  const TerrainMesh mesh = BuildTerrainMesh(*result.map);
+  const TerrainMesh mesh = BuildTerrainMesh(*result.map, MeshOptionsFor(mapper_.options()));
   for (const auto& t : mesh.triangles) {
     const int a = published_index[mesh.vertices[t[0]]], b = published_index[mesh.vertices[t[1]]],
               c = published_index[mesh.vertices[t[2]]];

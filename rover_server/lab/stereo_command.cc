@@ -210,7 +210,7 @@ int Run(const StereoArgs& args) {
       return std::cerr << "rover_lab stereo: cannot write " << args.overlay_out << "\n", kExitUsage;
     }
   }
-  if (!args.mesh_out.empty() && !WriteMesh(*map, BuildTerrainMesh(*map), args.mesh_out)) {
+  if (!args.mesh_out.empty() && !WriteMesh(*map, BuildTerrainMesh(*map, MeshOptionsFor(options)), args.mesh_out)) {
     return std::cerr << "rover_lab stereo: cannot write " << args.mesh_out << "\n", kExitUsage;
   }
 

@@ -230,7 +230,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     // spanning a depth jump has been cut (so a rock's hole-free interior counts, its outline's
     // leap to the ground does not).
     cv::Mat mesh_covered = covered.clone();
-    const TerrainMesh mesh = BuildTerrainMesh(*map);
+    const TerrainMesh mesh = BuildTerrainMesh(*map, MeshOptionsFor(map_options));
     for (const auto& t : mesh.triangles) {
       cv::Point corners[3];
       for (int k = 0; k < 3; ++k) {

@@ -7,6 +7,12 @@
 
 namespace rover {
 
+TerrainMeshOptions MeshOptionsFor(const proto::TerrainMapOptions& options) {
+  TerrainMeshOptions mesh;
+  if (options.mesh_max_edge_m() > 0.0) mesh.max_edge_m = options.mesh_max_edge_m();
+  return mesh;
+}
+
 TerrainMesh BuildTerrainMesh(const TerrainMap& map, const TerrainMeshOptions& options) {
   TerrainMesh mesh;
   if (map.points.size() < 3 || map.width <= 0 || map.height <= 0) return mesh;

@@ -3,6 +3,7 @@
 #include <array>
 #include <vector>
 
+#include "proto/perception.pb.h"
 #include "rover_server/perception/terrain_map.h"
 
 namespace rover {
@@ -19,6 +20,9 @@ struct TerrainMeshOptions {
   double max_edge_m = 0.15;   // cut triangles with a 3-D edge longer than this (metric maps)
   double max_edge_px = 24.0;  // ... or an image edge longer than this (always)
 };
+
+// The mesh options a map's options ask for (TerrainMapOptions.mesh_max_edge_m, 0 = the default).
+TerrainMeshOptions MeshOptionsFor(const proto::TerrainMapOptions& options);
 
 // Points without 3-D coordinates are meshed in the image plane only (the max_edge_m test is
 // skipped for them). Duplicate pixels keep the first point.

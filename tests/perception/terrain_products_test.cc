@@ -42,6 +42,17 @@ TEST(TerrainMeshTest, TrianglesAcrossADepthJumpAreCut) {
   EXPECT_GT(mesh.triangles.size(), 0u);
 }
 
+TEST(TerrainMeshTest, TheMapOptionsSetWhereTheMeshIsCut) {
+  // A ramp whose columns step 0.18 m in depth: cut at the default 0.15 m, kept at 0.2 m.
+  TerrainMap map = GridMap(4);
+  for (TerrainPoint& p : map.points) p.p_left_m.z() = 1.0f + 0.18f * (p.u - 20.0f) / 8.0f;
+  proto::TerrainMapOptions options;
+  EXPECT_EQ(MeshOptionsFor(options).max_edge_m, TerrainMeshOptions().max_edge_m);  // 0: the default
+  EXPECT_TRUE(BuildTerrainMesh(map, MeshOptionsFor(options)).triangles.empty());
+  options.set_mesh_max_edge_m(0.2);
+  EXPECT_EQ(BuildTerrainMesh(map, MeshOptionsFor(options)).triangles.size(), 2u * 3 * 3);
+}
+
 TEST(TerrainMeshTest, TooFewPointsGiveAnEmptyMesh) {
   EXPECT_TRUE(BuildTerrainMesh(GridMap(1)).triangles.empty());
 }
