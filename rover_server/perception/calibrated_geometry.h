@@ -57,6 +57,11 @@ class CalibratedGeometry : public StereoGeometry {
   // chord: the band half-height the lens demands (in right-image rows).
   double MaxCurveDeviationPx() const { return max_curve_deviation_px_; }
   const StereoRig& rig() const { return rig_; }
+  bool LeftCameraMount(Eigen::Isometry3d* T_rover_left) const override {
+    if (rig_.T_rover_leftcam.isApprox(Eigen::Isometry3d::Identity())) return false;
+    *T_rover_left = rig_.T_rover_leftcam;
+    return true;
+  }
 
  private:
   // Where the left pixel's ray at depth z (left camera z) lands in the right image.

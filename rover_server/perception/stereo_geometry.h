@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace rover {
 
@@ -38,6 +39,10 @@ class StereoGeometry {
     *line = RightLineFor(u1, v1);
     RightColumnRange(u1, v1, d_lo, d_hi, u_min, u_max);
   }
+  // Where the left camera sits on the rover (rover frame: x forward, y left, z up, origin on the
+  // ground plane under the body). False when the geometry knows no mount (rectified pairs; a
+  // calibration without T_rover_leftcam reads as the identity, which is no camera mount).
+  virtual bool LeftCameraMount(Eigen::Isometry3d* /*T_rover_left*/) const { return false; }
   // True when every epipolar line is the image row of its point (rectified pairs).
   virtual bool RowsAreEpipolar() const { return false; }
   // False when Triangulate always returns false (a rectified pair without focal length or

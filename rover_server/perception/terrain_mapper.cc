@@ -211,9 +211,14 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
       !(o.consistency_radius_px() <= 64.0) || !(o.consistency_max_range_deviation() >= 0.0) ||
       !(o.consistency_isolated_radius_px() >= 0.0) || !(o.consistency_isolated_radius_px() <= 64.0) ||
       !(o.consistency_isolated_max_range_deviation() >= 0.0) || !(o.mesh_max_edge_m() >= 0.0) ||
+      !(o.max_below_wheel_plane_m() >= 0.0) || !(o.max_below_wheel_plane_range_m() >= 0.0) ||
       !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
     return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
                          "consistency_radius_px and consistency_isolated_radius_px <= 64)");
+  }
+  if (o.max_below_wheel_plane_m() > 0.0 && !(o.max_below_wheel_plane_range_m() > 0.0)) {
+    return Status::Error("max_below_wheel_plane_m needs max_below_wheel_plane_range_m > 0 (how far ahead the "
+                         "ground is trusted to be near the wheels' plane)");
   }
   if (o.consistency_isolated_radius_px() > 0.0 &&
       !(o.consistency_radius_px() > 0.0 && o.consistency_isolated_radius_px() > o.consistency_radius_px())) {
@@ -733,6 +738,12 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     }
     map.times.triangulation_ms += Ms(tp, Clock::now());
   }
+  Eigen::Isometry3d T_rover_left;
+  if (options_.max_below_wheel_plane_m() > 0.0 && geometry.LeftCameraMount(&T_rover_left)) {
+    // Before the consistency filter, so that no point below the ground vouches for another.
+    DropPointsBelowWheelPlane(T_rover_left, options_.max_below_wheel_plane_m(),
+                              options_.max_below_wheel_plane_range_m(), &map);
+  }
   if (options_.consistency_radius_px() > 0.0) {
     ConsistencyRule rule;
     rule.radius_px = options_.consistency_radius_px();
@@ -744,6 +755,18 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   }
   map.times.total_ms = Ms(t0, Clock::now());
   return Status::Ok();
+}
+
+void DropPointsBelowWheelPlane(const Eigen::Isometry3d& T_rover_left, double margin_m, double range_m,
+                               TerrainMap* map) {
+  const Eigen::Isometry3f T = T_rover_left.cast<float>();
+  const float floor_z = -static_cast<float>(margin_m), reach2 = static_cast<float>(range_m * range_m);
+  std::size_t kept = 0;
+  for (const TerrainPoint& p : map->points) {
+    const bool below = p.has_xyz && p.p_left_m.squaredNorm() <= reach2 && (T * p.p_left_m).z() < floor_z;
+    if (!below) map->points[kept++] = p;
+  }
+  map->points.resize(kept);
 }
 
 void DropInconsistentPoints(const ConsistencyRule& rule, TerrainMap* map) {

@@ -58,6 +58,12 @@ struct ConsistencyRule {
 // unfiltered map. TerrainMapOptions.consistency_radius_px runs it after the last level.
 void DropInconsistentPoints(const ConsistencyRule& rule, TerrainMap* map);
 
+// Drops the points of `map` within range_m of the left camera that lie more than margin_m below
+// the rover frame's ground plane (z = 0), the left camera at T_rover_left
+// (TerrainMapOptions.max_below_wheel_plane_m). Points without 3-D coordinates are kept.
+void DropPointsBelowWheelPlane(const Eigen::Isometry3d& T_rover_left, double margin_m, double range_m,
+                               TerrainMap* map);
+
 // Texture- and distance-adaptive semi-sparse stereo (thesis 3.1): Haar wavelet, texture
 // signature against the ground's, interest points from a coarse grid, epipolar correlation with
 // subpixel fits, triangulation, and refinement around dangerous points down to the final level.

@@ -166,6 +166,14 @@ TEST(EpipolarRefinementTest, CalibratedCurveNearAMatchIsTheLensCurve) {
   auto rig = ReadStereoRigYaml(DefaultDeployDir() + "/calibration/sim_stereo_256x243.yml");
   ASSERT_TRUE(rig.ok()) << rig.status().message();
   const CalibratedGeometry geometry(*rig);
+  // The calibration's camera mount, for the terrain prior (max_below_wheel_plane_m); a rig
+  // without one has none.
+  Eigen::Isometry3d mount;
+  ASSERT_TRUE(geometry.LeftCameraMount(&mount));
+  EXPECT_TRUE(mount.isApprox(rig->T_rover_leftcam));
+  StereoRig unmounted = *rig;
+  unmounted.T_rover_leftcam = Eigen::Isometry3d::Identity();
+  EXPECT_FALSE(CalibratedGeometry(unmounted).LeftCameraMount(&mount));
   // A point seen by both cameras near the image's corner, where the curve bends most.
   for (const Eigen::Vector2d& pixel : {Eigen::Vector2d(30, 200), Eigen::Vector2d(128, 150), Eigen::Vector2d(220, 100)}) {
     const Eigen::Vector3d ray = rig->left.Unproject(pixel);

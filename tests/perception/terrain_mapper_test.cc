@@ -471,6 +471,42 @@ TEST(TerrainMapperTest, ConsistencyIsolatedRadiusJudgesPointsTheMedianCannot) {
   EXPECT_TRUE(TerrainMapper::Create(o).ok());
 }
 
+TEST(TerrainMapperTest, PointsFarBelowTheWheelPlaneNearbyAreDropped) {
+  // The rover's camera 0.36 m up, looking 20 degrees down (the simulated mount): a point on the
+  // ground 1 m ahead, one 0.5 m below it there (a match of a pixel whose partner left the right
+  // image), one 0.1 m below (a dip the margin allows), and one 0.5 m below but 4 m away.
+  Eigen::Isometry3d T_rover_left = Eigen::Isometry3d::Identity();
+  T_rover_left.linear() << 0, -0.34202, 0.93969, -1, 0, 0, 0, -0.93969, -0.34202;
+  T_rover_left.translation() = Eigen::Vector3d(0.28, 0.05, 0.36);
+  TerrainMap map;
+  map.width = map.height = 100;
+  auto add = [&](double x, double z) {
+    TerrainPoint p;
+    p.has_xyz = true;
+    p.p_left_m = (T_rover_left.inverse() * Eigen::Vector3d(x, 0.0, z)).cast<float>();
+    map.points.push_back(p);
+  };
+  add(1.0, 0.0);
+  add(1.0, -0.5);
+  add(1.0, -0.1);
+  add(4.0, -0.5);
+  DropPointsBelowWheelPlane(T_rover_left, 0.2, 1.5, &map);
+  ASSERT_EQ(map.points.size(), 3u);
+  for (const TerrainPoint& p : map.points) {
+    const Eigen::Vector3d q = T_rover_left * p.p_left_m.cast<double>();
+    EXPECT_FALSE(q.x() < 2.0 && q.z() < -0.2) << q.transpose();
+  }
+  // Validated: the margin needs a range to hold over.
+  proto::TerrainMapOptions o = DefaultTerrainMapOptions();
+  o.set_max_below_wheel_plane_m(0.2);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  o.set_max_below_wheel_plane_range_m(1.5);
+  EXPECT_TRUE(TerrainMapper::Create(o).ok());
+  // A rectified pair knows no mount, so the option cannot act there.
+  Eigen::Isometry3d mount;
+  EXPECT_FALSE(RectifiedGeometry(500.0, 0.1).LeftCameraMount(&mount));
+}
+
 TEST(TerrainMapperTest, GrowthMapsWeakMatchesNextToGoodOnesWithTheirDisparity) {
   // The right image is noisier on the right half of the rock, so scores there fall below the
   // thesis's 0.80 but mostly stay above 0.5. Growth finds that half from the clean one, with the
