@@ -89,9 +89,11 @@ bool OnSurfaceWithinOnePixel(const SimCameraView& view, const TerrainPoint& p, d
 // The surface the mesh claims against the truth: each pixel inside triangle (a, b, c) whose true
 // range is inside the look-ahead, with the 3-D point interpolated from the corners' (barycentric
 // in the image), counted, and counted again when it is more than bad_error_m from the truth (a
-// triangle bridging a rock to the soil behind it claims a surface that is not there).
+// triangle bridging a rock to the soil behind it claims a surface that is not there). `counted`
+// (CV_8UC1, the image's size) marks the pixels counted already, so that a pixel on an edge two
+// triangles share counts once.
 void CountMeshPixelsOff(const SimCameraView& view, const TerrainPoint& a, const TerrainPoint& b, const TerrainPoint& c,
-                        const StereoEvalOptions& eval, std::size_t* pixels, std::size_t* off) {
+                        const StereoEvalOptions& eval, cv::Mat* counted, std::size_t* pixels, std::size_t* off) {
   if (!a.has_xyz || !b.has_xyz || !c.has_xyz) return;
   const double det = (b.v - c.v) * (a.u - c.u) + (c.u - b.u) * (a.v - c.v);
   if (std::abs(det) < 1e-9) return;
@@ -104,7 +106,8 @@ void CountMeshPixelsOff(const SimCameraView& view, const TerrainPoint& a, const 
       const double wa = ((b.v - c.v) * (u - c.u) + (c.u - b.u) * (v - c.v)) / det;
       const double wb = ((c.v - a.v) * (u - c.u) + (a.u - c.u) * (v - c.v)) / det;
       const double wc = 1.0 - wa - wb;
-      if (wa < 0.0 || wb < 0.0 || wc < 0.0) continue;
+      if (wa < 0.0 || wb < 0.0 || wc < 0.0 || counted->at<unsigned char>(v, u)) continue;
+      counted->at<unsigned char>(v, u) = 1;
       const float range = view.range_m.at<float>(v, u);
       if (!(range <= eval.lookahead_m)) continue;
       const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
@@ -231,6 +234,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     // leap to the ground does not).
     cv::Mat mesh_covered = covered.clone();
     const TerrainMesh mesh = BuildTerrainMesh(*map, MeshOptionsFor(map_options));
+    cv::Mat mesh_pixel_counted(render.left.image.size(), CV_8UC1, cv::Scalar(0));
     for (const auto& t : mesh.triangles) {
       cv::Point corners[3];
       for (int k = 0; k < 3; ++k) {
@@ -239,7 +243,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       }
       cv::fillConvexPoly(mesh_covered, corners, 3, cv::Scalar(1));
       CountMeshPixelsOff(render.left, map->points[mesh.vertices[t[0]]], map->points[mesh.vertices[t[1]]],
-                         map->points[mesh.vertices[t[2]]], eval, &result.mesh_pixels_in_lookahead,
+                         map->points[mesh.vertices[t[2]]], eval, &mesh_pixel_counted, &result.mesh_pixels_in_lookahead,
                          &result.mesh_pixels_off_in_lookahead);
     }
     if (!eval.dump_dir.empty()) {

@@ -69,7 +69,7 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
   EXPECT_GT(r.uncovered_outside_area, 0.0);  // the thesis searches only the ground ahead
   EXPECT_GE(r.rock_mesh_coverage_seen, r.rock_mesh_coverage);
   // Some bad points are outlines placed a pixel beside themselves, not all; the mesh covers
-  // pixels and claims a wrong surface over a few of them (measured 29 of 115; 2.8% of 26,893).
+  // pixels and claims a wrong surface over a few of them (measured 29 of 115; 3.1% of 16,899).
   EXPECT_GT(r.bad_at_outline_in_lookahead, 0u);
   EXPECT_LT(r.bad_at_outline_in_lookahead, r.bad_in_lookahead);
   EXPECT_GT(r.mesh_pixels_in_lookahead, 1000u);
@@ -80,8 +80,8 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
 TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
-  // Measured 1 vs 115 of 1316 and 1013, 90.5% vs 74.9% (94.6% of what both cameras see), mesh
-  // pixels more than 10 cm off 27 of 18,570 vs 752 of 26,893.
+  // Measured 1 vs 115 of 1316 and 1013, 90.9% vs 74.9% (95.0% of what both cameras see), mesh
+  // pixels more than 10 cm off 35 of 18,841 vs 523 of 16,899.
   EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
   EXPECT_LT(3 * sim.mesh_pixels_off_in_lookahead * thesis.mesh_pixels_in_lookahead,
             thesis.mesh_pixels_off_in_lookahead * sim.mesh_pixels_in_lookahead);
