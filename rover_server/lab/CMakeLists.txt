@@ -1,3 +1,6 @@
+# rover_lab's command-line arguments shared by its commands (and their tests).
+add_library(rover_lab_args pose_argument.cc)
+target_link_libraries(rover_lab_args PUBLIC common_status common_geometry)
 # Evaluations shared by rover_lab and the tests.
 add_library(rover_lab_eval stereo_eval.cc)
 target_link_libraries(rover_lab_eval PUBLIC rover_perception rover_sim_cameras opencv_imgproc opencv_imgcodecs)
@@ -8,6 +11,6 @@ target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception 
 
 add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
                calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_lab_eval rover_arm_eval rover_behaviors rover_calibration
+target_link_libraries(rover_lab PRIVATE rover_lab_args rover_lab_eval rover_arm_eval rover_behaviors rover_calibration
                       rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
                       opencv_imgcodecs opencv_imgproc)

@@ -4,11 +4,14 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "common/options/options_loader.h"
 #include "rover_server/behaviors/perception_service.h"
+#include "rover_server/lab/pose_argument.h"
 #include "rover_server/lab/stereo_eval.h"
 #include "rover_server/sim/stereo_renderer.h"
 
@@ -21,6 +24,7 @@ struct EvalStereoArgs {
   std::string options_file;
   int level = 0;
   bool json = false, measured_band = false, full_res = false;
+  std::vector<std::string> pose_texts;
   StereoEvalOptions eval;
 };
 
@@ -44,6 +48,11 @@ int Run(const EvalStereoArgs& args) {
   auto rig = ReadStereoRigYaml(calib);
   if (!rig.ok()) return std::cerr << "rover_lab eval stereo: " << rig.status().message() << "\n", 2;
   StereoEvalOptions eval = args.eval;
+  for (const std::string& text : args.pose_texts) {
+    StatusOr<Pose2> pose = ParsePoseArgument("--pose", text);
+    if (!pose.ok()) return std::cerr << "rover_lab eval stereo: " << pose.status().message() << "\n", 2;
+    eval.given_poses.push_back(*pose);
+  }
   eval.full_resolution = args.full_res;
   auto result = EvaluateStereoOnSim(*world, **renderer, *rig, options, eval);
   if (!result.ok()) return std::cerr << "rover_lab eval stereo: " << result.status().message() << "\n", 2;
@@ -92,6 +101,8 @@ void AddEvalStereoCommand(CLI::App& eval) {
   CLI::App* cmd = eval.add_subcommand("stereo", "terrain maps of rendered pairs graded against the simulator's truth");
   cmd->add_option("--world", args->world, "World text file")->check(CLI::ExistingFile)->capture_default_str();
   cmd->add_option("--poses", args->eval.poses, "rendered poses (rock-facing, clear of rocks)")->check(CLI::PositiveNumber);
+  cmd->add_option("--pose", args->pose_texts,
+                  "grade this rover pose x_m,y_m,yaw_deg instead of random ones (repeatable; --poses is then ignored)");
   cmd->add_option("--seed", args->eval.seed, "seed of the poses and the sensor noise");
   cmd->add_option("--calib", args->calib, "the calibration the rover uses (default: deploy/calibration's)");
   cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the thesis defaults");

@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,6 +16,7 @@
 #include "common/camera/stereo_rig.h"
 #include "common/geometry/pose2.h"
 #include "common/options/options_loader.h"
+#include "rover_server/lab/pose_argument.h"
 #include "rover_server/sim/calibration_targets.h"
 #include "rover_server/sim/render_scene.h"
 #include "rover_server/sim/rover_body.h"
@@ -40,28 +40,6 @@ struct SimRenderArgs {
   bool pose_given = false;  // --pose "" is a malformed pose, not the start pose
 };
 
-// "x,y,yaw_deg", all three finite numbers.
-StatusOr<Pose2> ParsePose(const std::string& text) {
-  std::vector<double> values;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(item, &used);
-      while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
-      values.push_back(v);
-    } catch (const std::exception&) {
-      return Status::Error("--pose '" + text + "': '" + item + "' is not a number (expected x_m,y_m,yaw_deg)");
-    }
-  }
-  if (values.size() != 3 || (!text.empty() && text.back() == ',')) {
-    return Status::Error("--pose '" + text + "': expected three numbers x_m,y_m,yaw_deg");
-  }
-  return Pose2{values[0], values[1], DegToRad(values[2])};
-}
-
 Status WriteImage(const std::string& path, const cv::Mat& image) {
   try {
     if (!cv::imwrite(path, image)) return Status::Error("cannot write " + path);
@@ -76,7 +54,7 @@ Status Run(const SimRenderArgs& args) {
   if (!world.ok()) return world.status();
   Pose2 pose = world->start_pose();
   if (args.pose_given) {
-    StatusOr<Pose2> parsed = ParsePose(args.pose);
+    StatusOr<Pose2> parsed = ParsePoseArgument("--pose", args.pose);
     if (!parsed.ok()) return parsed.status();
     pose = *parsed;
   }

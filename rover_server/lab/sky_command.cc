@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -14,6 +13,7 @@
 #include "common/geometry/pose2.h"
 #include "common/options/options_loader.h"
 #include "rover_server/calibration/stereo_calibration.h"
+#include "rover_server/lab/pose_argument.h"
 #include "rover_server/ground_truth/cross_locator.h"
 #include "rover_server/ground_truth/sky_calibration.h"
 
@@ -21,24 +21,6 @@ namespace rover {
 namespace {
 
 constexpr int kExitUsage = 2;
-
-StatusOr<Pose2> ParsePoseArg(const std::string& flag, const std::string& text) {
-  std::vector<double> values;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    try {
-      std::size_t used = 0;
-      values.push_back(std::stod(item, &used));
-      if (used != item.size() || !std::isfinite(values.back())) throw std::invalid_argument(item);
-    } catch (const std::exception&) {
-      values.clear();
-      break;
-    }
-  }
-  if (values.size() != 3) return Status::Error(flag + " '" + text + "': expected x_m,y_m,yaw_deg");
-  return Pose2{values[0], values[1], DegToRad(values[2])};
-}
 
 struct CalibrateArgs {
   std::string views, out, options_file;
@@ -91,11 +73,11 @@ Status RunLocate(const LocateArgs& args) {
   if (!args.options_file.empty()) {
     if (Status s = MergeTextProtoFile(args.options_file, &options); !s.ok()) return s;
   }
-  StatusOr<Pose2> seed = ParsePoseArg("--seed", args.seed);
+  StatusOr<Pose2> seed = ParsePoseArgument("--seed", args.seed);
   if (!seed.ok()) return seed.status();
   std::optional<Pose2> estimate = *seed;
   if (!args.estimate.empty()) {
-    StatusOr<Pose2> parsed = ParsePoseArg("--estimate", args.estimate);
+    StatusOr<Pose2> parsed = ParsePoseArgument("--estimate", args.estimate);
     if (!parsed.ok()) return parsed.status();
     estimate = *parsed;
   }

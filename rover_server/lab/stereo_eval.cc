@@ -151,9 +151,14 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
   const Eigen::Isometry3d T_right_left = true_rig.T_rightcam_leftcam();
   StereoRender render;
-  for (int i = 0; i < eval.poses; ++i) {
+  const int poses = eval.given_poses.empty() ? eval.poses : static_cast<int>(eval.given_poses.size());
+  for (int i = 0; i < poses; ++i) {
     Pose2 pose;
-    if (!DrawPose(world, rng, &pose)) return Status::Error("the world has no rock-facing pose clear of rocks");
+    if (!eval.given_poses.empty()) {
+      pose = eval.given_poses[static_cast<std::size_t>(i)];
+    } else if (!DrawPose(world, rng, &pose)) {
+      return Status::Error("the world has no rock-facing pose clear of rocks");
+    }
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
     auto map = mapper->Compute(render.left.image, render.right.image, geometry, danger);
     if (!map.ok()) return map.status();

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/camera/stereo_rig.h"
+#include "common/geometry/pose2.h"
 #include "common/status/status.h"
 #include "proto/perception.pb.h"
 #include "rover_server/sim/stereo_renderer.h"
@@ -17,6 +18,9 @@ namespace rover {
 // map covers, and how many points land on plain soil.
 struct StereoEvalOptions {
   int poses = 20;
+  // When not empty: grade these rover poses (world frame), in order, instead of `poses` drawn at
+  // random (a view the console showed, say).
+  std::vector<Pose2> given_poses;
   std::uint64_t seed = 1;
   bool full_resolution = false;
   double lookahead_m = 1.5;      // thesis 3.2: obstacles matter within 1.5 m
