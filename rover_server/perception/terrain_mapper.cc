@@ -294,7 +294,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   for (int i = 0; i + 3 < options_.ground_patch_fractions_size(); i += 4) {
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
   }
-  map.ground = MeanSignature(field, ground_boxes, 4);
+  map.ground = options_.ground_median() ? MedianSignature(field, ground_boxes, 4) : MeanSignature(field, ground_boxes, 4);
   // The ground each row is compared with: the thesis's one signature for every row, or the row
   // median when asked for.
   std::vector<std::array<float, kHaarChannels>> ground_by_row(

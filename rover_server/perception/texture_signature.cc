@@ -121,4 +121,25 @@ TextureSignature MeanSignature(const TextureField& field, const std::vector<Pixe
   return mean;
 }
 
+TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
+  std::array<std::vector<double>, kHaarChannels> samples;
+  step_px = std::max(1, step_px);
+  for (const PixelBox& box : boxes) {
+    for (int y = box.y0; y < box.y1; y += step_px) {
+      for (int x = box.x0; x < box.x1; x += step_px) {
+        const TextureSignature s = field.At(x, y);
+        for (int c = 0; c < kHaarChannels; ++c) samples[c].push_back(s.channel[c]);
+      }
+    }
+  }
+  TextureSignature median;
+  for (int c = 0; c < kHaarChannels; ++c) {
+    std::vector<double>& v = samples[c];
+    if (v.empty()) continue;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    median.channel[c] = v[v.size() / 2];
+  }
+  return median;
+}
+
 }  // namespace rover

@@ -50,5 +50,8 @@ struct PixelBox {
   int x0, y0, x1, y1;  // half-open
 };
 TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px);
+// The channel-wise median over the same points: a rock or its shadow covering less than half of
+// the patches does not move it, where it drags the mean towards itself.
+TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px);
 
 }  // namespace rover

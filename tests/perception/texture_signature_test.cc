@@ -57,5 +57,18 @@ TEST(TextureSignatureTest, MeanSignatureAveragesThePatches) {
   EXPECT_DOUBLE_EQ(plain.channel[kHaarD], 0.0);
 }
 
+TEST(TextureSignatureTest, MedianSignatureIgnoresARockCoveringLessThanHalfThePatches) {
+  // Plain soil with a textured "rock" over a third of the patch's columns: the mean takes a third
+  // of the rock's texture, the median stays the soil's.
+  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 32; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
+  const TextureField field = Field(image);
+  const std::vector<PixelBox> patch = {{0, 0, 96, 64}};
+  EXPECT_GT(MeanSignature(field, patch, 4).channel[kHaarD], 0.1);
+  EXPECT_DOUBLE_EQ(MedianSignature(field, patch, 4).channel[kHaarD], 0.0);
+  EXPECT_DOUBLE_EQ(MedianSignature(field, {}, 4).channel[kHaarD], 0.0);  // no samples: zero, as the mean
+}
+
 }  // namespace
 }  // namespace rover

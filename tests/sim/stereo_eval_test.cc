@@ -32,15 +32,18 @@ const Bench& TheBench() {
   return bench;
 }
 
-StereoEvalResult Evaluate(const std::string& preset) {
+StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& given_poses = {},
+                          bool ground_mean = false) {
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   if (!preset.empty()) {
     const Status s = MergeTextProtoFile(DefaultDeployDir() + "/presets/" + preset, options.mutable_terrain_map());
     EXPECT_TRUE(s.ok()) << s.message();
   }
+  if (ground_mean) options.mutable_terrain_map()->set_ground_median(false);
   StereoEvalOptions eval;
   eval.poses = 20;
+  eval.given_poses = given_poses;
   const Bench& b = TheBench();
   auto result = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
   EXPECT_TRUE(result.ok()) << result.status().message();
@@ -80,8 +83,8 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
 TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
-  // Measured 1 vs 115 of 1316 and 1013, 90.9% vs 74.9% (95.0% of what both cameras see), mesh
-  // pixels more than 10 cm off 35 of 18,841 vs 523 of 16,899.
+  // Measured 1 vs 115 of 1349 and 1013, 91.9% vs 74.9% (96.1% of what both cameras see), mesh
+  // pixels more than 10 cm off 44 of 19,391 vs 523 of 16,899.
   EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
   EXPECT_LT(3 * sim.mesh_pixels_off_in_lookahead * thesis.mesh_pixels_in_lookahead,
             thesis.mesh_pixels_off_in_lookahead * sim.mesh_pixels_in_lookahead);
@@ -90,6 +93,20 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   EXPECT_LT(sim.soil_fraction, thesis.soil_fraction);
   EXPECT_GT(sim.rock_mesh_coverage, thesis.rock_mesh_coverage + 0.1);
   EXPECT_GT(sim.rock_mesh_coverage_seen, 0.9);
+}
+
+TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) {
+  // The console test's view after its drive: a rock right ahead lies in the ground patches, so
+  // their mean signature looks textured and the soil everywhere turns interesting. Measured on
+  // the soil: 87% of the points with the mean, 38% with the preset's median; over 10 cm inside
+  // 1.5 m 11 and 5.
+  const std::vector<Pose2> approach = {{1.31, 1.31, DegToRad(45.0)}};
+  const StereoEvalResult mean = Evaluate("stereo_sim.textproto", approach, true);
+  const StereoEvalResult median = Evaluate("stereo_sim.textproto", approach);
+  EXPECT_EQ(median.maps, 1);
+  EXPECT_GT(mean.soil_fraction, 0.7);
+  EXPECT_LT(median.soil_fraction, 0.5);
+  EXPECT_LT(median.bad_in_lookahead, mean.bad_in_lookahead);
 }
 
 }  // namespace
