@@ -359,18 +359,21 @@ TEST(TerrainMapperTest, InheritedInterestSkipsTheTestOnlyAtTheFineLevels) {
   EXPECT_GT(correct, 0.95 * inside);
 }
 
+// A map point at (u, v) matched along its row at this disparity (no 3-D point).
+void AddRowPoint(TerrainMap* map, int u, int v, float disparity) {
+  TerrainPoint pt;
+  pt.u = static_cast<float>(u);
+  pt.v = static_cast<float>(v);
+  pt.u_right = pt.u - disparity;
+  pt.v_right = pt.v;
+  map->points.push_back(pt);
+}
+
 TEST(TerrainMapperTest, ConsistencyFilterDropsAPointThatDisagreesWithItsNeighbours) {
   TerrainMap map;
   map.width = 40;
   map.height = 40;
-  auto add = [&](int u, int v, float disparity) {
-    TerrainPoint pt;
-    pt.u = static_cast<float>(u);
-    pt.v = static_cast<float>(v);
-    pt.u_right = pt.u - disparity;
-    pt.v_right = pt.v;
-    map.points.push_back(pt);
-  };
+  auto add = [&](int u, int v, float disparity) { AddRowPoint(&map, u, v, disparity); };
   for (int v = 10; v <= 20; v += 2)
     for (int u = 10; u <= 20; u += 2) add(u, v, u == 14 && v == 14 ? 16.0f : 10.0f + 0.05f * u);
   add(35, 35, 3.0f);  // alone: nothing to disagree with
@@ -390,14 +393,7 @@ TEST(TerrainMapperTest, ConsistencySupportKeepsASmallRockTheMedianWouldDrop) {
   TerrainMap map;
   map.width = 60;
   map.height = 60;
-  auto add = [&](int u, int v, float disparity) {
-    TerrainPoint pt;
-    pt.u = static_cast<float>(u);
-    pt.v = static_cast<float>(v);
-    pt.u_right = pt.u - disparity;
-    pt.v_right = pt.v;
-    map.points.push_back(pt);
-  };
+  auto add = [&](int u, int v, float disparity) { AddRowPoint(&map, u, v, disparity); };
   for (int v = 10; v <= 30; v += 2)
     for (int u = 10; u <= 30; u += 2) add(u, v, (u == 20 || u == 22) && (v == 20 || v == 22) ? 20.0f : 8.0f);
   add(40, 40, 8.0f);
@@ -431,14 +427,7 @@ TEST(TerrainMapperTest, ConsistencyIsolatedRadiusJudgesPointsTheMedianCannot) {
   TerrainMap map;
   map.width = 80;
   map.height = 80;
-  auto add = [&](int u, int v, float disparity) {
-    TerrainPoint pt;
-    pt.u = static_cast<float>(u);
-    pt.v = static_cast<float>(v);
-    pt.u_right = pt.u - disparity;
-    pt.v_right = pt.v;
-    map.points.push_back(pt);
-  };
+  auto add = [&](int u, int v, float disparity) { AddRowPoint(&map, u, v, disparity); };
   for (int v = 8; v <= 40; v += 8)
     for (int u = 8; u <= 40; u += 8) add(u, v, u == 24 && v == 24 ? 30.0f : 10.0f + 0.02f * u);
   add(70, 70, 25.0f);  // the pebble: nothing within 12 px
