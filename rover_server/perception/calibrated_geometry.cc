@@ -95,17 +95,19 @@ bool CalibratedGeometry::RightCurveNear(double u1, double v1, double u2, double 
                          (w_near - w_far);
   const double h = 1e-4 * (w_near - w_far);
   Eigen::Vector2d c, dc;
+  // The curve's point and derivative at inverse depth w; false where either is undefined.
+  auto curve_at = [&](double w_at) {
+    c = at(w_at);
+    dc = (at(w_at + h) - at(w_at - h)) / (2.0 * h);
+    return c.allFinite() && dc.allFinite() && dc.squaredNorm() > 0.0;
+  };
   for (int iteration = 0; iteration < 4; ++iteration) {
-    c = at(w);
-    dc = (at(w + h) - at(w - h)) / (2.0 * h);
-    if (!c.allFinite() || !dc.allFinite() || !(dc.squaredNorm() > 0.0)) return false;
+    if (!curve_at(w)) return false;
     const double step = (target - c).dot(dc) / dc.squaredNorm();
     w = std::clamp(w + step, w_far, w_near);
     if (std::abs(step) * dc.norm() < 1e-3) break;
   }
-  c = at(w);
-  dc = (at(w + h) - at(w - h)) / (2.0 * h);
-  if (!c.allFinite() || !dc.allFinite() || !(dc.squaredNorm() > 0.0)) return false;
+  if (!curve_at(w)) return false;
   *point = c;
   *tangent = dc.normalized();  // larger inverse depth: nearer, larger disparity
   return true;

@@ -391,6 +391,16 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
 
   // A geometry without metric scale triangulates nothing: no call per point to learn that.
   const bool metric = geometry.HasMetricScale();
+  auto triangulate = [&](TerrainPoint& p) {
+    p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+  };
+  // Moves a point by (dx, dy) in both images, its disparity kept (its 3-D point is then stale).
+  auto move_point = [](TerrainPoint& p, float dx, float dy) {
+    p.u += dx;
+    p.v += dy;
+    p.u_right += dx;
+    p.v_right += dy;
+  };
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
@@ -551,7 +561,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     for (std::size_t k = level_begin; k < map.points.size(); ++k) {
       TerrainPoint& p = map.points[k];
       p.step_px = static_cast<std::uint8_t>(step);
-      p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+      triangulate(p);
       const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
                              : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
                                                             : true;
@@ -664,12 +674,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
           !accept(best_c, best, threshold)) {
         return false;
       }
-      TerrainPoint& q = map.points.back();
-      const float dx = static_cast<float>(c.u - best_c.u), dy = static_cast<float>(c.v - best_c.v);
-      q.u += dx;
-      q.v += dy;
-      q.u_right += dx;
-      q.v_right += dy;
+      move_point(map.points.back(), static_cast<float>(c.u - best_c.u), static_cast<float>(c.v - best_c.v));
       return true;
     };
     for (int round = 0; round < kMaxGrowRounds && !pending.empty(); ++round) {
@@ -699,7 +704,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
         if (matched) {
           TerrainPoint& p = map.points.back();
           p.step_px = static_cast<std::uint8_t>(step);
-          p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+          triangulate(p);
           point_index_[static_cast<std::size_t>(c.v) * left.cols + c.u] = static_cast<int>(map.points.size() - 1);
         } else {
           pending[kept] = c;
@@ -730,11 +735,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       } else if (!TextureCentroidOffset(left, static_cast<int>(p.u), static_cast<int>(p.v), matcher.half(), &du, &dv)) {
         continue;
       }
-      p.u += du;
-      p.v += dv;
-      p.u_right += du;
-      p.v_right += dv;
-      p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
+      move_point(p, du, dv);
+      triangulate(p);
     }
     map.times.triangulation_ms += Ms(tp, Clock::now());
   }
