@@ -43,19 +43,18 @@ bool DrawPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
   return false;
 }
 
-// The renderer's truth for a map point: the surface point seen at its pixel. A point placed
-// between pixel centres (place_at_texture_centroid) is graded against the pixel centres around
-// it (up to four) and the nearest of their surface points wins: at a rock's outline the truth
-// is sampled by one ray per pixel while the image mixes rock and soil there, so the nearest
-// centre alone may be the soil behind a point that sits on the outline. Points on the grid have
-// one pixel, so the thesis's maps are graded exactly as before. False where all of them see sky.
-bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f* truth) {
-  const int u0 = static_cast<int>(std::floor(p.u)), v0 = static_cast<int>(std::floor(p.v));
-  const int u1 = static_cast<int>(std::ceil(p.u)), v1 = static_cast<int>(std::ceil(p.v));
+// The surface point nearest a map point's estimate among the pixels whose centres lie in the box
+// floor(u) - grow .. ceil(u) + grow (the same in v) and within max_px of (u, v): its error in
+// metres, and the point in *truth. Infinity where all of them see sky.
+double NearestTruth(const SimCameraView& view, const TerrainPoint& p, int grow, double max_px,
+                    Eigen::Vector3f* truth) {
+  const int u0 = static_cast<int>(std::floor(p.u)) - grow, v0 = static_cast<int>(std::floor(p.v)) - grow;
+  const int u1 = static_cast<int>(std::ceil(p.u)) + grow, v1 = static_cast<int>(std::ceil(p.v)) + grow;
   double best = std::numeric_limits<double>::infinity();
   for (int v = v0; v <= v1; ++v) {
     for (int u = u0; u <= u1; ++u) {
       if (u < 0 || v < 0 || u >= view.points_cam_m.cols || v >= view.points_cam_m.rows) continue;
+      if (std::hypot(u - p.u, v - p.v) > max_px) continue;
       const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
       if (!std::isfinite(t[0])) continue;
       const Eigen::Vector3f candidate(t[0], t[1], t[2]);
@@ -66,7 +65,17 @@ bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f*
       }
     }
   }
-  return std::isfinite(best);
+  return best;
+}
+
+// The renderer's truth for a map point: the surface point seen at its pixel. A point placed
+// between pixel centres (place_at_texture_centroid) is graded against the pixel centres around
+// it (up to four) and the nearest of their surface points wins: at a rock's outline the truth
+// is sampled by one ray per pixel while the image mixes rock and soil there, so the nearest
+// centre alone may be the soil behind a point that sits on the outline. Points on the grid have
+// one pixel, so the thesis's maps are graded exactly as before. False where all of them see sky.
+bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f* truth) {
+  return std::isfinite(NearestTruth(view, p, 0, std::numeric_limits<double>::infinity(), truth));
 }
 
 // Whether a bad point lies on a true surface one pixel away: the truth at one of the pixels
@@ -75,15 +84,8 @@ bool TruthFor(const SimCameraView& view, const TerrainPoint& p, Eigen::Vector3f*
 // placed up to a pixel beside it (a window straddling the outline cannot place it better), as
 // against a mismatch, whose estimate lies on no surface near its pixel.
 bool OnSurfaceWithinOnePixel(const SimCameraView& view, const TerrainPoint& p, double tolerance_m) {
-  for (int v = static_cast<int>(std::floor(p.v)) - 1; v <= static_cast<int>(std::ceil(p.v)) + 1; ++v) {
-    for (int u = static_cast<int>(std::floor(p.u)) - 1; u <= static_cast<int>(std::ceil(p.u)) + 1; ++u) {
-      if (u < 0 || v < 0 || u >= view.points_cam_m.cols || v >= view.points_cam_m.rows) continue;
-      if (std::hypot(u - p.u, v - p.v) > 1.5) continue;
-      const cv::Vec3f t = view.points_cam_m.at<cv::Vec3f>(v, u);
-      if (std::isfinite(t[0]) && (p.p_left_m - Eigen::Vector3f(t[0], t[1], t[2])).norm() <= tolerance_m) return true;
-    }
-  }
-  return false;
+  Eigen::Vector3f nearest;
+  return NearestTruth(view, p, 1, 1.5, &nearest) <= tolerance_m;
 }
 
 // The surface the mesh claims against the truth: each pixel inside triangle (a, b, c) whose true
@@ -211,10 +213,9 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         if (geometry.RightCurveNear(p.u, p.v, p.u_right, p.v_right, &on_curve, &tangent)) {
           epipolar_px = (on_curve - Eigen::Vector2d(p.u_right, p.v_right)).norm();
         }
-        std::fprintf(stderr, "epi %.3f ", epipolar_px);
-        std::fprintf(stderr, "map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "
+        std::fprintf(stderr, "epi %.3f map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "
                      "rock_px %.1f ur %.3f vr %.3f ul_true %.3f vl_true %.3f ur_true %.3f vr_true %.3f err %.4f calib_err %.4f "
-                     "range %.3f\n", i, p.u,
+                     "range %.3f\n", epipolar_px, i, p.u,
                      p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(),
                      p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u), p.u_right,
                      p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm());
