@@ -52,7 +52,6 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   };
   if (!inside(0.0)) return false;
 
-  const int params = options.shear ? 4 : 3;  // shift, [shear,] gain, offset
   // x = (shift along the curve, shear, gain, offset); without the shear its entry stays 0.
   Eigen::Vector4d x(0.0, 0.0, 1.0, 0.0);
   {
@@ -173,7 +172,6 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   // kinks at whole pixels where plain Gauss-Newton steps to and fro forever. A step that does
   // not lower the cost is halved; the fit has converged when the shift's step is tiny.
   double cost = linearise(x);
-  Eigen::Matrix4d h_at_x = h;
   int iteration = 0;
   bool converged = false;
   constexpr double kTolerancePx = 0.01;
@@ -203,7 +201,6 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
       if (candidate_cost <= cost) {
         x = candidate;
         cost = candidate_cost;
-        h_at_x = h;
         improved = true;
         break;
       }
@@ -218,12 +215,6 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   }
   if (!converged || !feasible(x)) return false;
   const double s = x(0), shear = x(1);
-  // The shift's variance: the residual's per-pixel variance times the shift's term of the
-  // inverse normal matrix (a texture that hardly changes along the curve makes it large).
-  const Eigen::Matrix4d covariance = h_at_x.inverse();
-  const double dof = std::max(1, n - params);
-  const double sigma = std::sqrt(std::max(0.0, cost / dof * covariance(0, 0)));
-  if (!std::isfinite(sigma)) return false;
 
   // Back onto the curve (the tangent is straight only to first order) and score the windows.
   Eigen::Vector2d end = c0 + s * t, on_curve, tangent;
@@ -263,7 +254,6 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
   out->v2 = on_curve.y();
   out->shift_px = s;
   out->start_off_curve_px = std::hypot(u2 - c0.x(), v2 - c0.y());
-  out->sigma_px = sigma;
   out->shear = shear;
   out->iterations = iteration;
   return true;

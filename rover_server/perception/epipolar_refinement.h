@@ -22,7 +22,6 @@ struct EpipolarRefineResult {
   double u2 = 0.0, v2 = 0.0;  // the refined match, on the epipolar curve
   double shift_px = 0.0;      // along the curve from the start (positive: larger disparity)
   double start_off_curve_px = 0.0;  // how far the correlator's match lay from the curve
-  double sigma_px = 0.0;      // the shift's standard deviation from the fit's residual and texture
   double shear = 0.0;         // px of shift along the curve per row (0 without the option)
   // The fraction of the left window's gradient energy along the curve (sin^2 of the angle
   // between an edge and the curve; about 0.5 for texture without a direction).
@@ -50,8 +49,8 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
                          EpipolarRefineResult* out);
 
 // TerrainMapOptions.epipolar_refine_*: the match (*u2, *v2) of left pixel (u1, v1) refined in
-// place, with the correlation window; false rejects it (out of reach, no convergence, too
-// uncertain).
+// place, with the correlation window; false rejects it (out of reach, no convergence, or too
+// little texture along the curve).
 bool RefineMatchForOptions(const proto::TerrainMapOptions& options, const cv::Mat& left, const cv::Mat& right,
                            int u1, int v1, const StereoGeometry& geometry, float* u2, float* v2);
 
