@@ -23,10 +23,27 @@ struct EvalStereoArgs {
   std::string calib;
   std::string options_file;
   int level = 0;
-  bool json = false, measured_band = false, full_res = false;
+  bool json = false, measured_band = false, full_res = false, per_map = false;
   std::vector<std::string> pose_texts;
   StereoEvalOptions eval;
 };
+
+// One row a map: its pose (to grade it alone with --pose), its points and bad points, and its
+// rock pixels inside the look-ahead, covered and uncovered by why (as the summary's classes).
+void PrintPerMapTable(const StereoEvalResult& r) {
+  std::printf("  map  pose (x m, y m, yaw deg)   points  <1.5m  bad   rock px  covered  seen-covered  unseen  "
+              "unmatched  never  ms\n");
+  for (std::size_t i = 0; i < r.per_map.size(); ++i) {
+    const StereoEvalMap& m = r.per_map[i];
+    const std::size_t seen = m.rock_pixels - m.unseen;
+    char covered[16] = "-", seen_covered[16] = "-";
+    if (m.rock_pixels) std::snprintf(covered, sizeof(covered), "%.1f%%", 100.0 * m.rock_mesh_covered / m.rock_pixels);
+    if (seen) std::snprintf(seen_covered, sizeof(seen_covered), "%.1f%%", 100.0 * m.rock_mesh_covered / seen);
+    std::printf("  %3zu  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %9zu  %5zu  %.2f\n", i,
+                m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead, m.bad_in_lookahead,
+                m.rock_pixels, covered, seen_covered, m.unseen, m.unmatched, m.not_interesting, m.time_ms);
+  }
+}
 
 int Run(const EvalStereoArgs& args) {
   auto world = SimWorld::LoadFile(args.world);
@@ -64,12 +81,27 @@ int Run(const EvalStereoArgs& args) {
                 "\"mesh_pixels_in_lookahead\": %zu, \"mesh_pixels_off_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
                 "\"rock_mesh_coverage_seen\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
                 "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
-                "\"calibration\": \"%s\"}\n",
+                "\"calibration\": \"%s\"",
                 r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
                 r.max_error_in_lookahead_m, r.bad_in_lookahead, r.bad_at_outline_in_lookahead, r.points_in_lookahead,
                 r.mesh_pixels_in_lookahead, r.mesh_pixels_off_in_lookahead, r.rock_coverage, r.rock_mesh_coverage,
                 r.rock_mesh_coverage_seen, r.uncovered_unseen, r.uncovered_outside_area, r.uncovered_unmatched,
                 r.uncovered_not_interesting, r.soil_fraction, calib.c_str());
+    if (args.per_map) {
+      std::printf(", \"per_map\": [");
+      for (std::size_t i = 0; i < r.per_map.size(); ++i) {
+        const StereoEvalMap& m = r.per_map[i];
+        std::printf("%s{\"pose\": [%.3f, %.3f, %.1f], \"points\": %zu, \"points_in_lookahead\": %zu, "
+                    "\"bad_in_lookahead\": %zu, \"rock_pixels\": %zu, \"rock_mesh_covered\": %zu, "
+                    "\"uncovered\": {\"unseen\": %zu, \"outside_area\": %zu, \"unmatched\": %zu, "
+                    "\"not_interesting\": %zu}, \"time_ms\": %.3f}",
+                    i ? ", " : "", m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead,
+                    m.bad_in_lookahead, m.rock_pixels, m.rock_mesh_covered, m.unseen, m.outside_area, m.unmatched,
+                    m.not_interesting, m.time_ms);
+      }
+      std::printf("]");
+    }
+    std::printf("}\n");
   } else {
     std::printf("%d rendered pairs of %s, calibration %s\n", r.maps, args.world.c_str(), calib.c_str());
     std::printf("  %zu points (median %.0f a map), median pipeline time %.2f ms\n", r.points, r.median_points_per_map,
@@ -90,6 +122,7 @@ int Run(const EvalStereoArgs& args) {
                 "%.1f%% outside the search area, %.1f%% near an unmatched interesting point, %.1f%% never interesting\n",
                 100 * r.rock_mesh_coverage_seen, 100 * r.uncovered_unseen, 100 * r.uncovered_outside_area,
                 100 * r.uncovered_unmatched, 100 * r.uncovered_not_interesting);
+    if (args.per_map) PrintPerMapTable(r);
   }
   return 0;
 }
@@ -110,6 +143,8 @@ void AddEvalStereoCommand(CLI::App& eval) {
   cmd->add_flag("--measured-band", args->measured_band, "size the epipolar band from the lens's measured curve");
   cmd->add_flag("--full-res", args->full_res, "render and map 512x486 instead of 256x243");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
+  cmd->add_flag("--per-map", args->per_map,
+                "also list every map's pose, points, bad points and rock coverage (with --json: a per_map array)");
   cmd->add_option("--dump", args->eval.dump_dir, "write an error picture of every map into this directory");
   cmd->callback([args] {
     const int code = Run(*args);

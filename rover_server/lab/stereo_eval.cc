@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <iterator>
 #include <limits>
 #include <random>
 
@@ -165,6 +166,12 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     auto map = mapper->Compute(render.left.image, render.right.image, geometry, danger);
     if (!map.ok()) return map.status();
     ++result.maps;
+    // This map's share: the running totals before it, subtracted once it is graded.
+    StereoEvalMap row;
+    row.pose = pose;
+    row.time_ms = map->times.total_ms;
+    const std::size_t before[] = {result.points, result.points_in_lookahead, result.bad_in_lookahead, rock_pixels,
+                                  rock_mesh_covered, unseen, outside_area, unmatched, not_interesting};
     times.push_back(map->times.total_ms);
     counts.push_back(static_cast<double>(map->points.size()));
     // "Plain soil": soil pixels more than a correlation window from any rock, so a rock's own
@@ -252,39 +259,6 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
                          map->points[mesh.vertices[t[2]]], eval, &mesh_pixel_counted, &result.mesh_pixels_in_lookahead,
                          &result.mesh_pixels_off_in_lookahead);
     }
-    if (!eval.dump_dir.empty()) {
-      // Rocks tinted blue near a point, light blue under the mesh, magenta uncovered (dark blue
-      // beyond the look-ahead); points green within 1 cm, yellow within bad_error_m, red beyond, and
-      // magenta when the pixel sees soil.
-      cv::Mat picture;
-      cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
-      for (int v = 0; v < picture.rows; ++v)
-        for (int u = 0; u < picture.cols; ++u) {
-          if (render.left.id.at<int>(v, u) <= 0) continue;
-          const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
-          picture.at<cv::Vec3b>(v, u) = !near                                 ? cv::Vec3b(120, 60, 60)
-                                        : covered.at<unsigned char>(v, u)      ? cv::Vec3b(200, 120, 0)
-                                        : mesh_covered.at<unsigned char>(v, u) ? cv::Vec3b(230, 200, 120)
-                                                                               : cv::Vec3b(255, 0, 255);
-        }
-      for (const TerrainPoint& p : map->points) {
-        const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
-        Eigen::Vector3f truth;
-        const double error = p.has_xyz && TruthFor(render.left, p, &truth) ? (p.p_left_m - truth).norm() : 1e9;
-        const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
-                                                                                               : cv::Vec3b(0, 0, 255);
-        picture.at<cv::Vec3b>(v, u) = colour;
-      }
-      cv::Mat big;
-      cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
-      char name[64];
-      std::snprintf(name, sizeof(name), "/eval_%02d.png", i);
-      cv::imwrite(eval.dump_dir + name, big);
-      std::snprintf(name, sizeof(name), "/eval_%02d_left.png", i);
-      cv::imwrite(eval.dump_dir + name, render.left.image);
-      std::snprintf(name, sizeof(name), "/eval_%02d_right.png", i);
-      cv::imwrite(eval.dump_dir + name, render.right.image);
-    }
     // Interesting candidates, each marking the final step's neighbourhood around it.
     cv::Mat near_interesting(render.left.image.size(), CV_8UC1, cv::Scalar(0));
     for (std::uint32_t uv : map->interesting_uv) {
@@ -309,6 +283,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       const float right_range = render.right.range_m.at<float>(vr, ur);
       return std::isfinite(right_range) && std::abs(right_range - p_right.norm()) <= 0.01 + 0.03 * p_right.norm();
     };
+    cv::Mat unseen_mask(render.left.image.size(), CV_8UC1, cv::Scalar(0));  // uncovered, not seen by both
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         if (render.left.id.at<int>(v, u) <= 0) continue;
@@ -320,6 +295,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
           ++rock_mesh_covered;
         } else if (!seen_by_both(u, v)) {
           ++unseen;
+          unseen_mask.at<unsigned char>(v, u) = 1;
         } else if (u < ax0 || v < ay0 || u >= ax1 || v >= ay1) {
           ++outside_area;
         } else if (near_interesting.at<unsigned char>(v, u)) {
@@ -329,6 +305,47 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         }
       }
     }
+    if (!eval.dump_dir.empty()) {
+      // Rocks tinted blue near a point, light blue under the mesh, magenta uncovered, dark purple
+      // uncovered where both cameras do not see them whole (dark blue beyond the look-ahead);
+      // points green within 1 cm, yellow within bad_error_m, red beyond (or without truth).
+      cv::Mat picture;
+      cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
+      for (int v = 0; v < picture.rows; ++v)
+        for (int u = 0; u < picture.cols; ++u) {
+          if (render.left.id.at<int>(v, u) <= 0) continue;
+          const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
+          picture.at<cv::Vec3b>(v, u) = !near                                 ? cv::Vec3b(120, 60, 60)
+                                        : covered.at<unsigned char>(v, u)      ? cv::Vec3b(200, 120, 0)
+                                        : mesh_covered.at<unsigned char>(v, u) ? cv::Vec3b(230, 200, 120)
+                                        : unseen_mask.at<unsigned char>(v, u)  ? cv::Vec3b(110, 0, 110)
+                                                                               : cv::Vec3b(255, 0, 255);
+        }
+      for (const TerrainPoint& p : map->points) {
+        const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
+        Eigen::Vector3f truth;
+        const double error = p.has_xyz && TruthFor(render.left, p, &truth) ? (p.p_left_m - truth).norm() : 1e9;
+        const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
+                                                                                               : cv::Vec3b(0, 0, 255);
+        picture.at<cv::Vec3b>(v, u) = colour;
+      }
+      cv::Mat big;
+      cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
+      char name[64];
+      std::snprintf(name, sizeof(name), "/eval_%02d.png", i);
+      cv::imwrite(eval.dump_dir + name, big);
+      std::snprintf(name, sizeof(name), "/eval_%02d_left.png", i);
+      cv::imwrite(eval.dump_dir + name, render.left.image);
+      std::snprintf(name, sizeof(name), "/eval_%02d_right.png", i);
+      cv::imwrite(eval.dump_dir + name, render.right.image);
+    }
+    const std::size_t after[] = {result.points, result.points_in_lookahead, result.bad_in_lookahead, rock_pixels,
+                                 rock_mesh_covered, unseen, outside_area, unmatched, not_interesting};
+    std::size_t* const fields[] = {&row.points,       &row.points_in_lookahead, &row.bad_in_lookahead,
+                                   &row.rock_pixels,  &row.rock_mesh_covered,   &row.unseen,
+                                   &row.outside_area, &row.unmatched,           &row.not_interesting};
+    for (std::size_t k = 0; k < std::size(after); ++k) *fields[k] = after[k] - before[k];
+    result.per_map.push_back(row);
   }
   result.median_error_m = Median(errors);
   result.median_error_at_half_m = Median(errors_half);

@@ -28,8 +28,25 @@ struct StereoEvalOptions {
   std::string dump_dir;          // when set: an error picture of every map (eval_NN.png)
 };
 
+// One map's share of the figures, so that the pose behind a low coverage or a bad point can be
+// found and graded alone (`--pose`).
+struct StereoEvalMap {
+  Pose2 pose;                            // the rover's pose in the world
+  std::size_t points = 0;
+  std::size_t points_in_lookahead = 0;
+  std::size_t bad_in_lookahead = 0;
+  std::size_t rock_pixels = 0;           // rock pixels inside the look-ahead
+  std::size_t rock_mesh_covered = 0;     // ... near a point or inside the mesh
+  std::size_t unseen = 0;                // ... uncovered and not seen whole by both cameras
+  std::size_t outside_area = 0;
+  std::size_t unmatched = 0;
+  std::size_t not_interesting = 0;
+  double time_ms = 0.0;
+};
+
 struct StereoEvalResult {
   int maps = 0;
+  std::vector<StereoEvalMap> per_map;   // in the order the poses were graded
   std::size_t points = 0;
   double median_error_at_half_m = 0.0;  // points at true range 0.4-0.6 m
   double median_error_m = 0.0;

@@ -80,6 +80,39 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
   EXPECT_LT(r.mesh_pixels_off_in_lookahead, r.mesh_pixels_in_lookahead / 10);
 }
 
+TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
+  // Two given poses, so the rows' poses can be checked against what was asked for.
+  const std::vector<Pose2> poses = {{1.31, 1.31, DegToRad(45.0)}, {4.44, 2.53, DegToRad(-30.2)}};
+  const StereoEvalResult r = Evaluate("stereo_sim.textproto", poses);
+  ASSERT_EQ(r.per_map.size(), poses.size());
+  std::size_t points = 0, in_lookahead = 0, bad = 0, rock = 0, covered = 0, unseen = 0, rest = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const StereoEvalMap& m = r.per_map[i];
+    EXPECT_DOUBLE_EQ(m.pose.x_m, poses[i].x_m);
+    EXPECT_DOUBLE_EQ(m.pose.yaw_rad, poses[i].yaw_rad);
+    EXPECT_GT(m.rock_pixels, 0u);
+    // Every rock pixel is covered or uncovered for one reason.
+    EXPECT_EQ(m.rock_mesh_covered + m.unseen + m.outside_area + m.unmatched + m.not_interesting, m.rock_pixels);
+    EXPECT_GT(m.time_ms, 0.0);
+    points += m.points;
+    in_lookahead += m.points_in_lookahead;
+    bad += m.bad_in_lookahead;
+    rock += m.rock_pixels;
+    covered += m.rock_mesh_covered;
+    unseen += m.unseen;
+    rest += m.unmatched + m.not_interesting + m.outside_area;
+  }
+  EXPECT_EQ(points, r.points);
+  EXPECT_EQ(in_lookahead, r.points_in_lookahead);
+  EXPECT_EQ(bad, r.bad_in_lookahead);
+  EXPECT_NEAR(static_cast<double>(covered) / rock, r.rock_mesh_coverage, 1e-9);
+  EXPECT_NEAR(static_cast<double>(unseen) / rock, r.uncovered_unseen, 1e-9);
+  // The second view has a near rock mostly outside the right image (measured 2,730 of its 5,538
+  // rock pixels inside 1.5 m unseen by both cameras).
+  EXPECT_GT(3 * r.per_map[1].unseen, r.per_map[1].rock_pixels);
+  EXPECT_GT(rest, 0u);
+}
+
 TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
