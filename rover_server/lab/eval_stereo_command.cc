@@ -79,14 +79,15 @@ int Run(const EvalStereoArgs& args) {
                 "\"median_error_m\": %.4f, \"median_error_at_0_5m_m\": %.4f, \"max_error_in_lookahead_m\": %.4f, "
                 "\"bad_in_lookahead\": %zu, \"bad_at_outline_in_lookahead\": %zu, \"points_in_lookahead\": %zu, "
                 "\"mesh_pixels_in_lookahead\": %zu, \"mesh_pixels_off_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
-                "\"rock_mesh_coverage_seen\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
+                "\"rock_mesh_coverage_seen\": %.4f, \"rock_mesh_coverage_seen_interior\": %.4f, \"seen_interior_fraction\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
                 "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
                 "\"calibration\": \"%s\"",
                 r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
                 r.max_error_in_lookahead_m, r.bad_in_lookahead, r.bad_at_outline_in_lookahead, r.points_in_lookahead,
                 r.mesh_pixels_in_lookahead, r.mesh_pixels_off_in_lookahead, r.rock_coverage, r.rock_mesh_coverage,
-                r.rock_mesh_coverage_seen, r.uncovered_unseen, r.uncovered_outside_area, r.uncovered_unmatched,
-                r.uncovered_not_interesting, r.soil_fraction, calib.c_str());
+                r.rock_mesh_coverage_seen, r.rock_mesh_coverage_seen_interior, r.seen_interior_fraction, r.uncovered_unseen,
+                r.uncovered_outside_area, r.uncovered_unmatched, r.uncovered_not_interesting, r.soil_fraction,
+                calib.c_str());
     if (args.per_map) {
       std::printf(", \"per_map\": [");
       for (std::size_t i = 0; i < r.per_map.size(); ++i) {
@@ -122,6 +123,8 @@ int Run(const EvalStereoArgs& args) {
                 "%.1f%% outside the search area, %.1f%% near an unmatched interesting point, %.1f%% never interesting\n",
                 100 * r.rock_mesh_coverage_seen, 100 * r.uncovered_unseen, 100 * r.uncovered_outside_area,
                 100 * r.uncovered_unmatched, 100 * r.uncovered_not_interesting);
+    std::printf("  of those pixels, the %.1f%% at least half the final step inside their rock's outline: %.1f%% covered\n",
+                100 * r.seen_interior_fraction, 100 * r.rock_mesh_coverage_seen_interior);
     if (args.per_map) PrintPerMapTable(r);
   }
   return 0;

@@ -151,6 +151,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   std::vector<double> errors, errors_half, times, counts;
   std::size_t rock_pixels = 0, rock_covered = 0, rock_mesh_covered = 0, soil_points = 0;
   std::size_t unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
+  std::size_t interior_seen = 0, interior_covered = 0;  // seen rock reach or more inside its outline
   const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
   const Eigen::Isometry3d T_right_left = true_rig.T_rightcam_leftcam();
   StereoRender render;
@@ -284,6 +285,20 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       return std::isfinite(right_range) && std::abs(right_range - p_right.norm()) <= 0.01 + 0.03 * p_right.norm();
     };
     cv::Mat unseen_mask(render.left.image.size(), CV_8UC1, cv::Scalar(0));  // uncovered, not seen by both
+    // Pixels from the nearest outline pixel (one whose 4-neighbour sees another rock, the soil or
+    // the sky): a rock's interior lies `reach` or more inside, the strip outside it is narrower
+    // than the final step's half, which a window of the map's final step cannot place.
+    cv::Mat not_outline(render.left.image.size(), CV_8UC1, cv::Scalar(255)), outline_distance;
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
+        const int id = render.left.id.at<int>(v, u);
+        if ((u > 0 && render.left.id.at<int>(v, u - 1) != id) || (u + 1 < width && render.left.id.at<int>(v, u + 1) != id) ||
+            (v > 0 && render.left.id.at<int>(v - 1, u) != id) || (v + 1 < height && render.left.id.at<int>(v + 1, u) != id)) {
+          not_outline.at<unsigned char>(v, u) = 0;
+        }
+      }
+    }
+    cv::distanceTransform(not_outline, outline_distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         if (render.left.id.at<int>(v, u) <= 0) continue;
@@ -291,17 +306,23 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         if (!(range <= eval.lookahead_m)) continue;
         ++rock_pixels;
         rock_covered += covered.at<unsigned char>(v, u);
+        const bool interior = outline_distance.at<float>(v, u) >= static_cast<float>(reach);
         if (mesh_covered.at<unsigned char>(v, u)) {
           ++rock_mesh_covered;
+          interior_seen += interior;
+          interior_covered += interior;
         } else if (!seen_by_both(u, v)) {
           ++unseen;
           unseen_mask.at<unsigned char>(v, u) = 1;
-        } else if (u < ax0 || v < ay0 || u >= ax1 || v >= ay1) {
-          ++outside_area;
-        } else if (near_interesting.at<unsigned char>(v, u)) {
-          ++unmatched;
         } else {
-          ++not_interesting;
+          interior_seen += interior;
+          if (u < ax0 || v < ay0 || u >= ax1 || v >= ay1) {
+            ++outside_area;
+          } else if (near_interesting.at<unsigned char>(v, u)) {
+            ++unmatched;
+          } else {
+            ++not_interesting;
+          }
         }
       }
     }
@@ -359,6 +380,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     result.uncovered_not_interesting = not_interesting / n;
   }
   if (rock_pixels > unseen) result.rock_mesh_coverage_seen = static_cast<double>(rock_mesh_covered) / (rock_pixels - unseen);
+  if (interior_seen) result.rock_mesh_coverage_seen_interior = static_cast<double>(interior_covered) / interior_seen;
+  if (rock_pixels > unseen) result.seen_interior_fraction = static_cast<double>(interior_seen) / (rock_pixels - unseen);
   std::size_t all_points = 0;
   for (double c : counts) all_points += static_cast<std::size_t>(c);
   result.soil_fraction = all_points ? static_cast<double>(soil_points) / all_points : 0.0;

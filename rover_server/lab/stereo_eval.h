@@ -73,6 +73,11 @@ struct StereoEvalResult {
   double uncovered_not_interesting = 0.0;
   // rock_mesh_coverage counted over the rock pixels both cameras see (the first class left out).
   double rock_mesh_coverage_seen = 0.0;
+  // ... of those pixels, the ones half the final step or more inside their rock's outline: what a
+  // map whose points lie a step apart can be asked to cover (the strip outside them is the
+  // outline's own pixel and the one inside it at Level 4).
+  double rock_mesh_coverage_seen_interior = 0.0;
+  double seen_interior_fraction = 0.0;  // the share of those pixels in the interior
   double soil_fraction = 0.0;           // points on plain soil: more than 6 px from any rock
   double median_time_ms = 0.0;
   double median_points_per_map = 0.0;

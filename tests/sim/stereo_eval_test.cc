@@ -71,6 +71,12 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
                   r.uncovered_not_interesting, 1.0, 1e-9);
   EXPECT_GT(r.uncovered_outside_area, 0.0);  // the thesis searches only the ground ahead
   EXPECT_GE(r.rock_mesh_coverage_seen, r.rock_mesh_coverage);
+  // A rock's outline pixel and the one inside it are a fifth of the seen rock (measured 20.4%),
+  // and the thesis's map misses more of its interior than a window's misplacement explains
+  // (measured 83.7% covered).
+  EXPECT_GT(r.seen_interior_fraction, 0.6);
+  EXPECT_LT(r.seen_interior_fraction, 0.95);
+  EXPECT_LT(r.rock_mesh_coverage_seen_interior, 0.9);
   // Some bad points are outlines placed a pixel beside themselves, not all; the mesh covers
   // pixels and claims a wrong surface over a few of them (measured 29 of 115; 3.1% of 16,899).
   EXPECT_GT(r.bad_at_outline_in_lookahead, 0u);
@@ -126,6 +132,10 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   EXPECT_LT(sim.soil_fraction, thesis.soil_fraction);
   EXPECT_GT(sim.rock_mesh_coverage, thesis.rock_mesh_coverage + 0.1);
   EXPECT_GT(sim.rock_mesh_coverage_seen, 0.9);
+  // What the preset misses of the seen rock is mostly the two-pixel strip along outlines: inside
+  // it, measured 99.2% covered (96.1% with the strip).
+  EXPECT_GT(sim.rock_mesh_coverage_seen_interior, 0.97);
+  EXPECT_GT(sim.rock_mesh_coverage_seen_interior, sim.rock_mesh_coverage_seen);
 }
 
 TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) {
