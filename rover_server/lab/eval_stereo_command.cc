@@ -25,6 +25,7 @@ struct EvalStereoArgs {
   int level = 0;
   bool json = false, measured_band = false, full_res = false, per_map = false;
   std::vector<std::string> pose_texts;
+  std::string peer;
   StereoEvalOptions eval;
 };
 
@@ -71,6 +72,11 @@ int Run(const EvalStereoArgs& args) {
     eval.given_poses.push_back(*pose);
   }
   eval.full_resolution = args.full_res;
+  if (!args.peer.empty()) {
+    StatusOr<PeerStereo> peer = ParsePeerStereo(args.peer);
+    if (!peer.ok()) return std::cerr << "rover_lab eval stereo: --peer: " << peer.status().message() << "\n", 2;
+    eval.peer = *peer;
+  }
   auto result = EvaluateStereoOnSim(*world, **renderer, *rig, options, eval);
   if (!result.ok()) return std::cerr << "rover_lab eval stereo: " << result.status().message() << "\n", 2;
   const StereoEvalResult& r = *result;
@@ -104,7 +110,8 @@ int Run(const EvalStereoArgs& args) {
     }
     std::printf("}\n");
   } else {
-    std::printf("%d rendered pairs of %s, calibration %s\n", r.maps, args.world.c_str(), calib.c_str());
+    std::printf("%d rendered pairs of %s, calibration %s%s\n", r.maps, args.world.c_str(), calib.c_str(),
+                args.peer.empty() ? "" : (", mapped by OpenCV's " + PeerStereoName(*eval.peer)).c_str());
     std::printf("  %zu points (median %.0f a map), median pipeline time %.2f ms\n", r.points, r.median_points_per_map,
                 r.median_time_ms);
     std::printf("  3-D error: median %.1f mm overall, %.1f mm at 0.4-0.6 m\n", 1000 * r.median_error_m,
@@ -149,6 +156,9 @@ void AddEvalStereoCommand(CLI::App& eval) {
   cmd->add_flag("--per-map", args->per_map,
                 "also list every map's pose, points, bad points and rock coverage (with --json: a per_map array)");
   cmd->add_option("--dump", args->eval.dump_dir, "write an error picture of every map into this directory");
+  cmd->add_option("--peer", args->peer,
+                  "grade OpenCV's dense StereoBM (bm) or StereoSGBM (sgbm) on the same renders, rectified through the "
+                  "calibration, instead of the terrain mapper (--options then sets only the mesh's edge cut)");
   cmd->callback([args] {
     const int code = Run(*args);
     if (code != 0) throw CLI::RuntimeError(code);

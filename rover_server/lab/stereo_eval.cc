@@ -143,6 +143,13 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   }
   auto mapper = TerrainMapper::Create(map_options);
   if (!mapper.ok()) return mapper.status();
+  std::optional<OpenCvPeerMapper> peer;
+  if (eval.peer) {
+    auto created = OpenCvPeerMapper::Create(calibration, *eval.peer);
+    if (!created.ok()) return created.status();
+    peer = std::move(created).value();
+  }
+  TerrainMap map_storage;
   DangerRule danger;
   danger.max_range_m = map_options.danger_distance_m();
 
@@ -164,8 +171,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       return Status::Error("the world has no rock-facing pose clear of rocks");
     }
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
-    auto map = mapper->Compute(render.left.image, render.right.image, geometry, danger);
-    if (!map.ok()) return map.status();
+    const Status mapped = peer ? peer->Compute(render.left.image, render.right.image, &map_storage)
+                               : mapper->Compute(render.left.image, render.right.image, geometry, danger, &map_storage);
+    if (!mapped.ok()) return mapped;
+    const TerrainMap* map = &map_storage;
     ++result.maps;
     // This map's share: the running totals before it, subtracted once it is graded.
     StereoEvalMap row;

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -8,6 +9,7 @@
 #include "common/geometry/pose2.h"
 #include "common/status/status.h"
 #include "proto/perception.pb.h"
+#include "rover_server/lab/opencv_peer_map.h"
 #include "rover_server/sim/stereo_renderer.h"
 #include "rover_server/sim/world.h"
 
@@ -26,6 +28,9 @@ struct StereoEvalOptions {
   double lookahead_m = 1.5;      // thesis 3.2: obstacles matter within 1.5 m
   double bad_error_m = 0.10;     // an error this large inside the look-ahead counts as a failure
   std::string dump_dir;          // when set: an error picture of every map (eval_NN.png)
+  // When set: grade this OpenCV matcher's dense maps (opencv_peer_map.h) instead of the terrain
+  // mapper's, on the same renders.
+  std::optional<PeerStereo> peer;
 };
 
 // One map's share of the figures, so that the pose behind a low coverage or a bad point can be

@@ -3,6 +3,7 @@
 #include "rover_server/lab/stereo_eval.h"
 
 #include <cstdio>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -33,7 +34,7 @@ const Bench& TheBench() {
 }
 
 StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& given_poses = {},
-                          bool ground_mean = false) {
+                          bool ground_mean = false, std::optional<PeerStereo> peer = std::nullopt) {
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   if (!preset.empty()) {
@@ -44,6 +45,7 @@ StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& g
   StereoEvalOptions eval;
   eval.poses = 20;
   eval.given_poses = given_poses;
+  eval.peer = peer;
   const Bench& b = TheBench();
   auto result = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
   EXPECT_TRUE(result.ok()) << result.status().message();
@@ -150,6 +152,41 @@ TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) 
   EXPECT_GT(mean.soil_fraction, 0.7);
   EXPECT_LT(median.soil_fraction, 0.5);
   EXPECT_LT(median.bad_in_lookahead, mean.bad_in_lookahead);
+}
+
+TEST(StereoEvalTest, OpenCvBlockMatchingOnTheSameRendersIsGradedThroughTheCalibration) {
+  // StereoBM on the pairs rectified through the believed calibration: centimetre-accurate at half
+  // a metre (measured 6.0 mm), so the rectification and the way back to the original pixels are
+  // right, and yet a fifth of its points inside 1.5 m are over 10 cm off (measured 18.9%, the
+  // preset 0.07%): the bad-point target is strict for a dense matcher too.
+  const StereoEvalResult bm = Evaluate("", {}, false, PeerStereo::kBlockMatching);
+  const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
+  EXPECT_EQ(bm.maps, 20);
+  EXPECT_GT(bm.points, 100000u);
+  EXPECT_LT(bm.median_error_at_half_m, 0.01);
+  ASSERT_GT(bm.points_in_lookahead, 0u);
+  ASSERT_GT(sim.points_in_lookahead, 0u);
+  const double bm_share = static_cast<double>(bm.bad_in_lookahead) / bm.points_in_lookahead;
+  const double sim_share = static_cast<double>(sim.bad_in_lookahead) / sim.points_in_lookahead;
+  EXPECT_GT(bm_share, 0.05);
+  EXPECT_LT(10 * sim_share, bm_share);
+  EXPECT_GT(bm.soil_fraction, 0.5);  // dense: the plain soil is mapped too
+}
+
+TEST(StereoEvalTest, PeerRejectsUnknownNamesAndPairsOfTheWrongSize) {
+  EXPECT_FALSE(ParsePeerStereo("census").ok());
+  ASSERT_TRUE(ParsePeerStereo("sgbm").ok());
+  auto peer = OpenCvPeerMapper::Create(TheBench().rig, PeerStereo::kSemiGlobal);
+  ASSERT_TRUE(peer.ok()) << peer.status().message();
+  TerrainMap map;
+  const cv::Mat small(100, 100, CV_8UC1, cv::Scalar(90));
+  const Status s = peer->Compute(small, small, &map);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("calibration's size"), std::string::npos) << s.message();
+  // A flat pair at the right size maps nothing rather than failing.
+  const cv::Mat flat(TheBench().rig.left.height(), TheBench().rig.left.width(), CV_8UC1, cv::Scalar(90));
+  ASSERT_TRUE(peer->Compute(flat, flat, &map).ok());
+  EXPECT_TRUE(map.points.empty());
 }
 
 }  // namespace
