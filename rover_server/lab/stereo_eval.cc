@@ -122,6 +122,62 @@ void CountMeshPixelsOff(const SimCameraView& view, const TerrainPoint& a, const 
   }
 }
 
+// Each pixel's distance to the nearest outline pixel (CV_32F): one with a 4-neighbour that sees
+// another rock, the soil or the sky (`id` is the renderer's CV_32S surface id per pixel).
+cv::Mat OutlineDistance(const cv::Mat& id) {
+  cv::Mat not_outline(id.size(), CV_8UC1, cv::Scalar(255)), distance;
+  for (int v = 0; v < id.rows; ++v) {
+    for (int u = 0; u < id.cols; ++u) {
+      const int own = id.at<int>(v, u);
+      if ((u > 0 && id.at<int>(v, u - 1) != own) || (u + 1 < id.cols && id.at<int>(v, u + 1) != own) ||
+          (v > 0 && id.at<int>(v - 1, u) != own) || (v + 1 < id.rows && id.at<int>(v + 1, u) != own)) {
+        not_outline.at<unsigned char>(v, u) = 0;
+      }
+    }
+  }
+  cv::distanceTransform(not_outline, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  return distance;
+}
+
+// The --dump pictures of map `index`: eval_NN.png (the error picture, twice the size) and the
+// rendered pair. Rock pixels inside the look-ahead are tinted blue near a point, light blue under
+// the mesh, magenta uncovered, dark purple uncovered where both cameras do not see them whole
+// (dark blue beyond the look-ahead); points green within 1 cm, yellow within bad_error_m, red
+// beyond (or without truth).
+void WriteErrorPicture(const StereoRender& render, const TerrainMap& map, const cv::Mat& covered,
+                       const cv::Mat& mesh_covered, const cv::Mat& unseen, const StereoEvalOptions& eval, int index) {
+  cv::Mat picture;
+  cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
+  for (int v = 0; v < picture.rows; ++v) {
+    for (int u = 0; u < picture.cols; ++u) {
+      if (render.left.id.at<int>(v, u) <= 0) continue;
+      const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
+      picture.at<cv::Vec3b>(v, u) = !near                                 ? cv::Vec3b(120, 60, 60)
+                                    : covered.at<unsigned char>(v, u)      ? cv::Vec3b(200, 120, 0)
+                                    : mesh_covered.at<unsigned char>(v, u) ? cv::Vec3b(230, 200, 120)
+                                    : unseen.at<unsigned char>(v, u)       ? cv::Vec3b(110, 0, 110)
+                                                                           : cv::Vec3b(255, 0, 255);
+    }
+  }
+  for (const TerrainPoint& p : map.points) {
+    const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
+    Eigen::Vector3f truth;
+    const double error = p.has_xyz && TruthFor(render.left, p, &truth) ? (p.p_left_m - truth).norm() : 1e9;
+    const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
+                                                                                           : cv::Vec3b(0, 0, 255);
+    picture.at<cv::Vec3b>(v, u) = colour;
+  }
+  cv::Mat big;
+  cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
+  char name[64];
+  std::snprintf(name, sizeof(name), "/eval_%02d.png", index);
+  cv::imwrite(eval.dump_dir + name, big);
+  std::snprintf(name, sizeof(name), "/eval_%02d_left.png", index);
+  cv::imwrite(eval.dump_dir + name, render.left.image);
+  std::snprintf(name, sizeof(name), "/eval_%02d_right.png", index);
+  cv::imwrite(eval.dump_dir + name, render.right.image);
+}
+
 }  // namespace
 
 StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const StereoRenderer& renderer,
@@ -294,20 +350,9 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       return std::isfinite(right_range) && std::abs(right_range - p_right.norm()) <= 0.01 + 0.03 * p_right.norm();
     };
     cv::Mat unseen_mask(render.left.image.size(), CV_8UC1, cv::Scalar(0));  // uncovered, not seen by both
-    // Pixels from the nearest outline pixel (one whose 4-neighbour sees another rock, the soil or
-    // the sky): a rock's interior lies `reach` or more inside, the strip outside it is narrower
-    // than the final step's half, which a window of the map's final step cannot place.
-    cv::Mat not_outline(render.left.image.size(), CV_8UC1, cv::Scalar(255)), outline_distance;
-    for (int v = 0; v < height; ++v) {
-      for (int u = 0; u < width; ++u) {
-        const int id = render.left.id.at<int>(v, u);
-        if ((u > 0 && render.left.id.at<int>(v, u - 1) != id) || (u + 1 < width && render.left.id.at<int>(v, u + 1) != id) ||
-            (v > 0 && render.left.id.at<int>(v - 1, u) != id) || (v + 1 < height && render.left.id.at<int>(v + 1, u) != id)) {
-          not_outline.at<unsigned char>(v, u) = 0;
-        }
-      }
-    }
-    cv::distanceTransform(not_outline, outline_distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    // A rock's interior: half the final step or more inside its outline. A map whose points lie a
+    // step apart, each with its window on the rock, cannot be asked to place the strip outside.
+    const cv::Mat outline_distance = OutlineDistance(render.left.id);
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         if (render.left.id.at<int>(v, u) <= 0) continue;
@@ -335,40 +380,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         }
       }
     }
-    if (!eval.dump_dir.empty()) {
-      // Rocks tinted blue near a point, light blue under the mesh, magenta uncovered, dark purple
-      // uncovered where both cameras do not see them whole (dark blue beyond the look-ahead);
-      // points green within 1 cm, yellow within bad_error_m, red beyond (or without truth).
-      cv::Mat picture;
-      cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
-      for (int v = 0; v < picture.rows; ++v)
-        for (int u = 0; u < picture.cols; ++u) {
-          if (render.left.id.at<int>(v, u) <= 0) continue;
-          const bool near = render.left.range_m.at<float>(v, u) <= eval.lookahead_m;
-          picture.at<cv::Vec3b>(v, u) = !near                                 ? cv::Vec3b(120, 60, 60)
-                                        : covered.at<unsigned char>(v, u)      ? cv::Vec3b(200, 120, 0)
-                                        : mesh_covered.at<unsigned char>(v, u) ? cv::Vec3b(230, 200, 120)
-                                        : unseen_mask.at<unsigned char>(v, u)  ? cv::Vec3b(110, 0, 110)
-                                                                               : cv::Vec3b(255, 0, 255);
-        }
-      for (const TerrainPoint& p : map->points) {
-        const int u = static_cast<int>(std::lround(p.u)), v = static_cast<int>(std::lround(p.v));
-        Eigen::Vector3f truth;
-        const double error = p.has_xyz && TruthFor(render.left, p, &truth) ? (p.p_left_m - truth).norm() : 1e9;
-        const cv::Vec3b colour = error < 0.01 ? cv::Vec3b(0, 200, 0) : error < eval.bad_error_m ? cv::Vec3b(0, 220, 255)
-                                                                                               : cv::Vec3b(0, 0, 255);
-        picture.at<cv::Vec3b>(v, u) = colour;
-      }
-      cv::Mat big;
-      cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
-      char name[64];
-      std::snprintf(name, sizeof(name), "/eval_%02d.png", i);
-      cv::imwrite(eval.dump_dir + name, big);
-      std::snprintf(name, sizeof(name), "/eval_%02d_left.png", i);
-      cv::imwrite(eval.dump_dir + name, render.left.image);
-      std::snprintf(name, sizeof(name), "/eval_%02d_right.png", i);
-      cv::imwrite(eval.dump_dir + name, render.right.image);
-    }
+    if (!eval.dump_dir.empty()) WriteErrorPicture(render, *map, covered, mesh_covered, unseen_mask, eval, i);
     const std::size_t after[] = {result.points, result.points_in_lookahead, result.bad_in_lookahead, rock_pixels,
                                  rock_mesh_covered, unseen, outside_area, unmatched, not_interesting};
     std::size_t* const fields[] = {&row.points,       &row.points_in_lookahead, &row.bad_in_lookahead,
