@@ -30,19 +30,20 @@ struct EvalStereoArgs {
 };
 
 // One row a map: its pose (to grade it alone with --pose), its points and bad points, and its
-// rock pixels inside the look-ahead, covered and uncovered by why (as the summary's classes).
+// rock pixels inside the look-ahead, covered and uncovered by why (the summary's four classes).
 void PrintPerMapTable(const StereoEvalResult& r) {
   std::printf("  map  pose (x m, y m, yaw deg)   points  <1.5m  bad   rock px  covered  seen-covered  unseen  "
-              "unmatched  never  ms\n");
+              "outside  unmatched  never  ms\n");
   for (std::size_t i = 0; i < r.per_map.size(); ++i) {
     const StereoEvalMap& m = r.per_map[i];
     const std::size_t seen = m.rock_pixels - m.unseen;
     char covered[16] = "-", seen_covered[16] = "-";
     if (m.rock_pixels) std::snprintf(covered, sizeof(covered), "%.1f%%", 100.0 * m.rock_mesh_covered / m.rock_pixels);
     if (seen) std::snprintf(seen_covered, sizeof(seen_covered), "%.1f%%", 100.0 * m.rock_mesh_covered / seen);
-    std::printf("  %3zu  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %9zu  %5zu  %.2f\n", i,
+    std::printf("  %3zu  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %7zu  %9zu  %5zu  %.2f\n", i,
                 m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead, m.bad_in_lookahead,
-                m.rock_pixels, covered, seen_covered, m.unseen, m.unmatched, m.not_interesting, m.time_ms);
+                m.rock_pixels, covered, seen_covered, m.unseen, m.outside_area, m.unmatched, m.not_interesting,
+                m.time_ms);
   }
 }
 

@@ -1,6 +1,7 @@
 #include "rover_server/lab/opencv_peer_map.h"
 
 #include <chrono>
+#include <cmath>
 
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
