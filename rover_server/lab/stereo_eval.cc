@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <iterator>
 #include <limits>
 #include <random>
 
@@ -211,9 +210,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
 
   std::mt19937_64 rng(eval.seed);
   StereoEvalResult result;
-  std::vector<double> errors, errors_half, times, counts;
-  std::size_t rock_pixels = 0, rock_covered = 0, rock_mesh_covered = 0, soil_points = 0;
-  std::size_t unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
+  std::vector<double> errors, errors_half, counts;
+  std::size_t rock_covered = 0, soil_points = 0;
   std::size_t interior_seen = 0, interior_covered = 0;  // seen rock reach or more inside its outline
   const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
   const Eigen::Isometry3d T_right_left = true_rig.T_rightcam_leftcam();
@@ -232,13 +230,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     if (!mapped.ok()) return mapped;
     const TerrainMap* map = &map_storage;
     ++result.maps;
-    // This map's share: the running totals before it, subtracted once it is graded.
-    StereoEvalMap row;
+    // This map's counts; the totals are their sums.
+    StereoEvalMap& row = result.per_map.emplace_back();
     row.pose = pose;
     row.time_ms = map->times.total_ms;
-    const std::size_t before[] = {result.points, result.points_in_lookahead, result.bad_in_lookahead, rock_pixels,
-                                  rock_mesh_covered, unseen, outside_area, unmatched, not_interesting};
-    times.push_back(map->times.total_ms);
     counts.push_back(static_cast<double>(map->points.size()));
     // "Plain soil": soil pixels more than a correlation window from any rock, so a rock's own
     // shadow and outline do not count against the map.
@@ -296,14 +291,14 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       Eigen::Vector3f t;
       if (!p.has_xyz || !TruthFor(render.left, p, &t)) continue;
       const double error = (p.p_left_m - t).norm(), range = t.norm();
-      ++result.points;
+      ++row.points;
       errors.push_back(error);
       if (range >= 0.4 && range <= 0.6) errors_half.push_back(error);
       if (range <= eval.lookahead_m) {
-        ++result.points_in_lookahead;
+        ++row.points_in_lookahead;
         result.max_error_in_lookahead_m = std::max(result.max_error_in_lookahead_m, error);
         if (error > eval.bad_error_m) {
-          ++result.bad_in_lookahead;
+          ++row.bad_in_lookahead;
           result.bad_at_outline_in_lookahead += OnSurfaceWithinOnePixel(render.left, p, eval.bad_error_m);
         }
       }
@@ -358,36 +353,43 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         if (render.left.id.at<int>(v, u) <= 0) continue;
         const float range = render.left.range_m.at<float>(v, u);
         if (!(range <= eval.lookahead_m)) continue;
-        ++rock_pixels;
+        ++row.rock_pixels;
         rock_covered += covered.at<unsigned char>(v, u);
         const bool interior = outline_distance.at<float>(v, u) >= static_cast<float>(reach);
         if (mesh_covered.at<unsigned char>(v, u)) {
-          ++rock_mesh_covered;
+          ++row.rock_mesh_covered;
           interior_seen += interior;
           interior_covered += interior;
         } else if (!seen_by_both(u, v)) {
-          ++unseen;
+          ++row.unseen;
           unseen_mask.at<unsigned char>(v, u) = 1;
         } else {
           interior_seen += interior;
           if (u < ax0 || v < ay0 || u >= ax1 || v >= ay1) {
-            ++outside_area;
+            ++row.outside_area;
           } else if (near_interesting.at<unsigned char>(v, u)) {
-            ++unmatched;
+            ++row.unmatched;
           } else {
-            ++not_interesting;
+            ++row.not_interesting;
           }
         }
       }
     }
     if (!eval.dump_dir.empty()) WriteErrorPicture(render, *map, covered, mesh_covered, unseen_mask, eval, i);
-    const std::size_t after[] = {result.points, result.points_in_lookahead, result.bad_in_lookahead, rock_pixels,
-                                 rock_mesh_covered, unseen, outside_area, unmatched, not_interesting};
-    std::size_t* const fields[] = {&row.points,       &row.points_in_lookahead, &row.bad_in_lookahead,
-                                   &row.rock_pixels,  &row.rock_mesh_covered,   &row.unseen,
-                                   &row.outside_area, &row.unmatched,           &row.not_interesting};
-    for (std::size_t k = 0; k < std::size(after); ++k) *fields[k] = after[k] - before[k];
-    result.per_map.push_back(row);
+  }
+  std::vector<double> times;
+  std::size_t rock_pixels = 0, rock_mesh_covered = 0, unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
+  for (const StereoEvalMap& m : result.per_map) {
+    result.points += m.points;
+    result.points_in_lookahead += m.points_in_lookahead;
+    result.bad_in_lookahead += m.bad_in_lookahead;
+    rock_pixels += m.rock_pixels;
+    rock_mesh_covered += m.rock_mesh_covered;
+    unseen += m.unseen;
+    outside_area += m.outside_area;
+    unmatched += m.unmatched;
+    not_interesting += m.not_interesting;
+    times.push_back(m.time_ms);
   }
   result.median_error_m = Median(errors);
   result.median_error_at_half_m = Median(errors_half);
