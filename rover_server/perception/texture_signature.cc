@@ -7,7 +7,21 @@
 namespace rover {
 
 namespace {
+
 constexpr int kLanes = 4;  // channels per integral entry: H, V, D and a zero
+
+// Calls f(signature) for the field's signature at every step_px-th pixel (rows and columns) of
+// each box, the sample both ground signatures are taken over.
+template <typename F>
+void ForEachBoxSample(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px, F&& f) {
+  step_px = std::max(1, step_px);
+  for (const PixelBox& box : boxes) {
+    for (int y = box.y0; y < box.y1; y += step_px) {
+      for (int x = box.x0; x < box.x1; x += step_px) f(field.At(x, y));
+    }
+  }
+}
+
 }  // namespace
 
 TextureField::TextureField(const HaarPyramid& pyramid, const std::vector<int>& windows) { Reset(pyramid, windows); }
@@ -105,16 +119,10 @@ void TextureField::AtFloat(int x_px, int y_px, float out[kHaarChannels]) const {
 TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
   TextureSignature mean;
   int count = 0;
-  step_px = std::max(1, step_px);
-  for (const PixelBox& box : boxes) {
-    for (int y = box.y0; y < box.y1; y += step_px) {
-      for (int x = box.x0; x < box.x1; x += step_px) {
-        const TextureSignature s = field.At(x, y);
-        for (int c = 0; c < kHaarChannels; ++c) mean.channel[c] += s.channel[c];
-        ++count;
-      }
-    }
-  }
+  ForEachBoxSample(field, boxes, step_px, [&](const TextureSignature& s) {
+    for (int c = 0; c < kHaarChannels; ++c) mean.channel[c] += s.channel[c];
+    ++count;
+  });
   if (count > 0) {
     for (double& v : mean.channel) v /= count;
   }
@@ -123,15 +131,9 @@ TextureSignature MeanSignature(const TextureField& field, const std::vector<Pixe
 
 TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
   std::array<std::vector<double>, kHaarChannels> samples;
-  step_px = std::max(1, step_px);
-  for (const PixelBox& box : boxes) {
-    for (int y = box.y0; y < box.y1; y += step_px) {
-      for (int x = box.x0; x < box.x1; x += step_px) {
-        const TextureSignature s = field.At(x, y);
-        for (int c = 0; c < kHaarChannels; ++c) samples[c].push_back(s.channel[c]);
-      }
-    }
-  }
+  ForEachBoxSample(field, boxes, step_px, [&](const TextureSignature& s) {
+    for (int c = 0; c < kHaarChannels; ++c) samples[c].push_back(s.channel[c]);
+  });
   TextureSignature median;
   for (int c = 0; c < kHaarChannels; ++c) {
     std::vector<double>& v = samples[c];
