@@ -4,7 +4,12 @@
 //   build/bin/stereo_bench --benchmark_repetitions=9 --benchmark_report_aggregates_only=true
 //       --benchmark_enable_random_interleaving=true
 // (interleaving spreads a shared machine's load over every contestant alike; compare ratios).
+// BM_TerrainMapperAgainstStereoBM runs the improved map and StereoBM in turns for a ratio that a
+// drifting machine cannot skew.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <vector>
 
 #include <benchmark/benchmark.h>
 
@@ -88,18 +93,26 @@ void BM_OpenCvStereoSGBM(benchmark::State& state) {
 // state.range(0) == 0: thesis-faithful (full-range search for every point);
 // state.range(0) == 1: deploy/presets/stereo_improved.textproto merged over that, read from the
 // file so the benchmark measures exactly what the preset ships.
-void BM_TerrainMapperLevel1(benchmark::State& state) {
-  const Pair& p = Cones();
-  rover::proto::TerrainMapOptions options = rover::RectifiedPairOptions();
-  options.set_final_step_px(1);
-  if (state.range(0) == 1) {
+// The options of that map; false (the benchmark skipped with the reason) when the preset fails
+// to load.
+bool MiddleburyLevel1Options(benchmark::State& state, int variant, rover::proto::TerrainMapOptions* options) {
+  *options = rover::RectifiedPairOptions();
+  options->set_final_step_px(1);
+  if (variant == 1) {
     const rover::Status s = rover::MergeTextProtoFile(
-        std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_improved.textproto", &options);
+        std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_improved.textproto", options);
     if (!s.ok()) {
       state.SkipWithError(s.message().c_str());
-      return;
+      return false;
     }
   }
+  return true;
+}
+
+void BM_TerrainMapperLevel1(benchmark::State& state) {
+  const Pair& p = Cones();
+  rover::proto::TerrainMapOptions options;
+  if (!MiddleburyLevel1Options(state, static_cast<int>(state.range(0)), &options)) return;
   auto mapper = rover::TerrainMapper::Create(options);
   rover::RectifiedGeometry geometry;
   rover::TerrainMap map;
@@ -114,6 +127,63 @@ void BM_TerrainMapperLevel1(benchmark::State& state) {
   state.counters["interest_ms"] = map.times.interest_ms;
   state.counters["correlation_ms"] = map.times.correlation_ms;
   state.counters["triangulation_ms"] = map.times.triangulation_ms;
+}
+
+// StereoBM and the stereo_improved Level 1 map of BM_TerrainMapperLevel1/1 in turns, one call of
+// each per iteration (which goes first alternates), each timed on its own. The shared machine's
+// speed drifts by tens of percent within a minute, so two benchmarks run one after the other can
+// disagree about their ratio from one run to the next; side by side they see the same machine.
+// `ratio` is the map's summed time over StereoBM's, `median_ratio` the median of the
+// per-iteration ratios.
+void BM_TerrainMapperAgainstStereoBM(benchmark::State& state) {
+  const Pair& p = Cones();
+  rover::proto::TerrainMapOptions options;
+  if (!MiddleburyLevel1Options(state, 1, &options)) return;
+  auto mapper = rover::TerrainMapper::Create(options);
+  auto bm = cv::StereoBM::create(64, 7);
+  rover::RectifiedGeometry geometry;
+  rover::TerrainMap map;
+  cv::Mat disparity;
+  using Clock = std::chrono::steady_clock;
+  auto run_map = [&] {  // seconds
+    const auto t0 = Clock::now();
+    if (!mapper->Compute(p.left, p.right, geometry, {}, &map).ok()) std::abort();
+    benchmark::DoNotOptimize(map.points.data());
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  auto run_bm = [&] {
+    const auto t0 = Clock::now();
+    bm->compute(p.left, p.right, disparity);
+    benchmark::DoNotOptimize(disparity.data);
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  // Both warm (buffers grown, pages touched), as a rover's mapper is from its second frame on.
+  run_map();
+  run_bm();
+  double map_s = 0.0, bm_s = 0.0;
+  std::vector<double> ratios;
+  bool map_first = false;
+  for (auto _ : state) {
+    map_first = !map_first;
+    double m, b;
+    if (map_first) {
+      m = run_map();
+      b = run_bm();
+    } else {
+      b = run_bm();
+      m = run_map();
+    }
+    map_s += m;
+    bm_s += b;
+    ratios.push_back(m / b);
+  }
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["map_ms"] = 1e3 * map_s / iterations;
+  state.counters["stereo_bm_ms"] = 1e3 * bm_s / iterations;
+  state.counters["ratio"] = map_s / bm_s;
+  state.counters["median_ratio"] = ratios[ratios.size() / 2];
+  state.counters["points"] = static_cast<double>(map.points.size());
 }
 
 // The rover's own case: a rendered pair of the roaming yard facing a rock field, through the
@@ -171,6 +241,7 @@ void BM_TerrainMapperSimPair(benchmark::State& state) {
 BENCHMARK(BM_OpenCvStereoBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenCvStereoSGBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TerrainMapperLevel1)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TerrainMapperAgainstStereoBM)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TerrainMapperSimPair)->Args({4, 0, 0})->Args({1, 1, 0})->Args({4, 0, 1})->Unit(benchmark::kMillisecond);
 
 }  // namespace
