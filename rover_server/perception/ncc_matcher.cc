@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 
 #include <immintrin.h>
 
@@ -48,6 +49,120 @@ void DotCandidates(const std::int16_t* patch, int w, const unsigned char* image,
     DotCandidatesFixed<2>(patch, w, image, stride, n, acc);
   } else {
     DotCandidatesFixed<1>(patch, w, image, stride, n, acc);
+  }
+}
+
+// out[0..15] = a[i] | b[i] << 16 (16-bit lanes of an int32) for i = 0..15: two byte rows'
+// pixels paired for pmaddwd; b null pairs a with zeros.
+__attribute__((target("avx2"))) inline void InterleaveBlock(const unsigned char* a, const unsigned char* b,
+                                                            std::int32_t* out) {
+  const __m128i ra = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a));
+  const __m128i rb = b ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(b)) : _mm_setzero_si128();
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(ra, rb)));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + 8), _mm256_cvtepu8_epi16(_mm_unpackhi_epi8(ra, rb)));
+}
+
+// A window's zero-mean patch (Patch()) as the weights of DotCandidatesPairsAvx2: for each row dy
+// and tap pair p, patch[dy][2p] | patch[dy][2p + 1] << 16 (the lanes past the window are zero).
+void PairWeights(const std::int16_t* patch, int w, std::int32_t* weights) {
+  const int taps = (w + 1) / 2;
+  for (int dy = 0; dy < w; ++dy) {
+    for (int p = 0; p < taps; ++p) {
+      const std::uint32_t low = static_cast<std::uint16_t>(patch[dy * kPatchStride + 2 * p]);
+      const std::uint32_t high = static_cast<std::uint16_t>(patch[dy * kPatchStride + 2 * p + 1]);
+      weights[dy * taps + p] = static_cast<std::int32_t>(low | high << 16);
+    }
+  }
+}
+
+// acc[k] for k in [0, n), as DotCandidates computes it, eight candidates at a time from the
+// image's column pairs (InterleaveColumnPairs: pairs[x] = image[x] | image[x + 1] << 16): one
+// pmaddwd of eight candidates' pixel pairs at taps (x, x + 1) against that tap pair's weights
+// (PairWeights) gives their two products each, so a window row costs (w + 1) / 2 loads and
+// multiply-adds for eight candidates, where DotCandidates spends a load, an unpack and a
+// multiply-add a row for each (and a horizontal sum). Integer sums: the same values. Writes acc
+// up to n rounded up to eight (the extra lanes' sums are of the pixels past the run, never read),
+// and reads up to seven pairs past the last window's columns; the padded copies have sixteen
+// spare columns.
+template <int kTaps>
+__attribute__((target("avx2")))
+void DotCandidatesPairsFixedAvx2(const std::int32_t* weights, int w, const std::int32_t* pairs, std::size_t stride,
+                                 int n, std::int32_t* acc) {
+  for (int k = 0; k < n; k += 8) {
+    __m256i sum = _mm256_setzero_si256();
+    const std::int32_t* row = pairs + k;
+    const std::int32_t* row_weights = weights;
+    for (int dy = 0; dy < w; ++dy, row += stride, row_weights += kTaps) {
+      for (int p = 0; p < kTaps; ++p) {
+        const __m256i pixels = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 2 * p));
+        sum = _mm256_add_epi32(sum, _mm256_madd_epi16(pixels, _mm256_set1_epi32(row_weights[p])));
+      }
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(acc + k), sum);
+  }
+}
+
+__attribute__((target("avx2")))
+void DotCandidatesPairsAvx2(const std::int32_t* weights, int w, const std::int32_t* pairs, std::size_t stride, int n,
+                            std::int32_t* acc) {
+  switch ((w + 1) / 2) {
+    case 2: DotCandidatesPairsFixedAvx2<2>(weights, w, pairs, stride, n, acc); break;
+    case 3: DotCandidatesPairsFixedAvx2<3>(weights, w, pairs, stride, n, acc); break;
+    case 4: DotCandidatesPairsFixedAvx2<4>(weights, w, pairs, stride, n, acc); break;
+    case 5: DotCandidatesPairsFixedAvx2<5>(weights, w, pairs, stride, n, acc); break;
+    default: DotCandidatesPairsFixedAvx2<6>(weights, w, pairs, stride, n, acc); break;
+  }
+}
+
+// Match's scores of one row segment, eight at a time, as its scalar loop computes them
+// (float(acc) * inv_a * inv_b): writes scores[0, m) for the largest multiple of eight m <= n and
+// returns m, and sets *best to the first k < m whose score is the largest of them when that
+// beats `floor` (else leaves it alone), which is where the scalar loop's run of strict
+// improvements over `floor` ends. Each lane keeps its own first maximum; the segment's is the
+// earliest of the lanes that reach the largest.
+__attribute__((target("avx2")))
+int ScoreRowAvx2(const std::int32_t* acc, float inv_a, const float* inv_b, int n, float floor, float* scores,
+                 int* best) {
+  const int m = n / 8 * 8;
+  if (m == 0) return 0;
+  const __m256 a = _mm256_set1_ps(inv_a);
+  __m256 top = _mm256_set1_ps(-3.0f);
+  __m256i top_at = _mm256_setzero_si256();
+  __m256i at = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (int k = 0; k < m; k += 8, at = _mm256_add_epi32(at, _mm256_set1_epi32(8))) {
+    const __m256 s = _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(acc + k))), a),
+                                   _mm256_loadu_ps(inv_b + k));
+    _mm256_storeu_ps(scores + k, s);
+    const __m256 higher = _mm256_cmp_ps(s, top, _CMP_GT_OQ);
+    top = _mm256_blendv_ps(top, s, higher);
+    top_at = _mm256_blendv_epi8(top_at, at, _mm256_castps_si256(higher));
+  }
+  alignas(32) float lane_top[8];
+  alignas(32) std::int32_t lane_at[8];
+  _mm256_store_ps(lane_top, top);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lane_at), top_at);
+  float largest = lane_top[0];
+  for (int l = 1; l < 8; ++l) largest = std::max(largest, lane_top[l]);
+  if (!(largest > floor)) return m;
+  int first = m;
+  for (int l = 0; l < 8; ++l) {
+    if (lane_top[l] == largest) first = std::min(first, lane_at[l]);
+  }
+  *best = first;
+  return m;
+}
+
+// pairs[r * stride + x] = padded[r][x] | padded[r][x + 1] << 16 for every pixel of the padded copy
+// (its last column pairs with the next row's first, the very last pixel with zero).
+__attribute__((target("avx2")))
+void InterleaveColumnPairs(const cv::Mat& padded, std::vector<std::int32_t>* pairs) {
+  const std::size_t total = padded.total();
+  pairs->resize(total + 16);
+  const unsigned char* data = padded.data;
+  std::size_t x = 0;
+  for (; x + 17 <= total; x += 16) InterleaveBlock(data + x, data + x + 1, pairs->data() + x);
+  for (; x < total; ++x) {
+    (*pairs)[x] = data[x] | (x + 1 < total ? data[x + 1] : 0) << 16;
   }
 }
 
@@ -183,6 +298,7 @@ void NccMatcher::Reset(const cv::Mat& left, const cv::Mat& right) {
   MakeStats(left, window_, &stats_[kLeft]);
   MakeStats(right, window_, &stats_[kRight]);
   row_pairs_ready_ = false;
+  column_pairs_ready_ = false;
 }
 
 void NccMatcher::Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const {
@@ -276,7 +392,7 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
                               static_cast<int>(std::ceil(std::max(r0, r1))) + band.band_rows);
   const bool level_line = band.line.a == 0.0;  // rectified pairs: every column lies on one row
 
-  std::int32_t acc[kMaxSpan];
+  std::int32_t acc[kMaxSpan + 8];  // DotCandidatesPairsAvx2 fills whole groups of eight
   float scores[kMaxSpan];
   float best_row_scores[kMaxSpan];
   int best_row_start = 0, best_row_count = 0;
@@ -286,28 +402,74 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
   // a score beside an earlier best that a later best displaced is not counted: the margin test it
   // serves errs towards keeping a match, never towards inventing ambiguity.
   float second = -2.0f;
+  // The line's row at each column, rounded, once per search rather than once per column and row
+  // of the band: the rows' interval scans below evaluated it (a division and a floor) up to a
+  // hundred times a row, a fifth of a calibrated map's time.
+  // Calibrated pairs' bands are searched eight candidates at a time from the images' column
+  // pairs, built on a frame's first such search. Rectified pairs search only their coarse level
+  // through here (a few hundred points a frame), which would not repay building the pairs.
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
+  const bool by_pairs = have_avx2 && !level_line;
+  if (by_pairs && !column_pairs_ready_) {
+    InterleaveColumnPairs(stats_[kLeft].image, &column_pairs_[kLeft]);
+    InterleaveColumnPairs(stats_[kRight].image, &column_pairs_[kRight]);
+    column_pairs_ready_ = true;
+  }
+  std::int32_t pair_weights[kMaxWindow * 6];
+  if (by_pairs) PairWeights(patch, window_, pair_weights);
+  int* line_row = nullptr;
+  if (!level_line) {
+    if (line_rows_.size() < static_cast<std::size_t>(col_hi - col_lo + 1)) line_rows_.resize(col_hi - col_lo + 1);
+    line_row = line_rows_.data() - col_lo;
+    for (int c = col_lo; c <= col_hi; ++c) line_row[c] = static_cast<int>(std::floor(band.line.RowAt(c) + 0.5));
+  }
+  const bool rising = level_line || line_row[col_hi] >= line_row[col_lo];
   for (int row = row_lo; row <= row_hi; ++row) {
     int c0 = col_lo, c1 = col_hi;
     if (level_line) {
       if (std::abs(static_cast<int>(std::floor(band.line.RowAt(0) + 0.5)) - row) > band.band_rows) continue;
     } else {
-      // Columns whose line row rounds to within band_rows of this row. The line is monotonic in
-      // u, so they form one interval; find its ends (the range is short).
-      auto off_band = [&](int c) {
-        return std::abs(static_cast<int>(std::floor(band.line.RowAt(c) + 0.5)) - row) > band.band_rows;
-      };
-      while (c0 <= c1 && off_band(c0)) ++c0;
-      while (c1 >= c0 && off_band(c1)) --c1;
+      // Columns whose line row rounds to within band_rows of this row. The rounded rows are
+      // monotonic in u (every step of their arithmetic is), so those columns form one interval,
+      // found by bisection.
+      const int* first = line_row + col_lo;
+      const int* end = line_row + col_hi + 1;
+      const int lowest = row - band.band_rows, highest = row + band.band_rows;
+      const int* from;
+      const int* to;
+      if (rising) {
+        from = std::lower_bound(first, end, lowest);
+        to = std::upper_bound(from, end, highest);
+      } else {
+        from = std::lower_bound(first, end, highest, std::greater<int>());
+        to = std::upper_bound(from, end, lowest, std::greater<int>());
+      }
+      c0 = static_cast<int>(from - line_row);
+      c1 = static_cast<int>(to - line_row) - 1;
       if (c0 > c1) continue;
     }
     for (int start = c0; start <= c1; start += kMaxSpan) {
       const int n = std::min(kMaxSpan, c1 - start + 1);
-      DotCandidates(patch, window_, b.image.ptr<unsigned char>(row - half_) + (start - half_), b.image.step, n, acc);
+      // Groups of eight, but a remainder of fewer than four (the growth's short searches) one
+      // candidate at a time, which is cheaper for so few.
+      const int grouped = by_pairs ? (n / 8 + (n % 8 >= 4)) * 8 : 0;
+      if (grouped > 0) {
+        DotCandidatesPairsAvx2(pair_weights, window_,
+                               column_pairs_[other].data() + static_cast<std::size_t>(row - half_) * b.image.step +
+                                   (start - half_),
+                               b.image.step, grouped, acc);
+      }
+      if (grouped < n) {
+        DotCandidates(patch, window_, b.image.ptr<unsigned char>(row - half_) + (start + grouped - half_),
+                      b.image.step, n - grouped, acc + grouped);
+      }
       const float* inv_b = b.inv_sqrt_var.data() + static_cast<std::size_t>(row) * width_ + start;
       int row_best = -1;
       float row_best_score = best_score;
-      for (int k = 0; k < n; ++k) {
-        // A flat candidate window scores 0 * anything = 0: never above a real match's threshold.
+      // A flat candidate window scores 0 * anything = 0: never above a real match's threshold.
+      int k = have_avx2 ? ScoreRowAvx2(acc, inv_a, inv_b, n, best_score, scores, &row_best) : 0;
+      if (row_best >= 0) row_best_score = scores[row_best];
+      for (; k < n; ++k) {
         scores[k] = static_cast<float>(acc[k]) * inv_a * inv_b[k];
         if (scores[k] > row_best_score) {
           row_best_score = scores[k];
@@ -412,13 +574,6 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
 // Interleaves an image's rows in pairs for ColumnProductPrefix8Avx2: out[r * stride + x] =
 // image[r][x] | image[r + 1][x] << 16 (16-bit lanes of an int32), for every row r of the padded
 // copy but its last, which pairs with zeros.
-__attribute__((target("avx2"))) inline void InterleaveBlock(const unsigned char* a, const unsigned char* b,
-                                                            std::int32_t* out) {
-  const __m128i ra = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a));
-  const __m128i rb = b ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(b)) : _mm_setzero_si128();
-  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm256_cvtepu8_epi16(_mm_unpacklo_epi8(ra, rb)));
-  _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + 8), _mm256_cvtepu8_epi16(_mm_unpackhi_epi8(ra, rb)));
-}
 
 __attribute__((target("avx2")))
 void InterleaveRowPairs(const cv::Mat& padded, std::vector<std::int32_t>* out) {

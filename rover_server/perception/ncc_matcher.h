@@ -100,6 +100,11 @@ class NccMatcher {
   mutable std::vector<std::int32_t> row_pairs_[2];
   mutable bool row_pairs_ready_ = false;
   mutable std::vector<float> run_scores_;
+  mutable std::vector<int> line_rows_;  // Match's rounded line row per column of its band
+  // Both padded images' pixels paired with their right neighbours, for Match's AVX2 products
+  // (calibrated pairs only), built on a frame's first search.
+  mutable std::vector<std::int32_t> column_pairs_[2];
+  mutable bool column_pairs_ready_ = false;
   mutable std::vector<int> run_leftover_;
 };
 
