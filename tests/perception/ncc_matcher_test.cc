@@ -1,5 +1,6 @@
 #include "rover_server/perception/ncc_matcher.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -142,6 +143,63 @@ TEST(NccMatcherTest, BandFollowsASlopedEpipolarLine) {
   ASSERT_TRUE(m.found);
   EXPECT_EQ(m.u, 51);
   EXPECT_EQ(m.v, 43);
+}
+
+// A sloped band is searched eight candidates at a time (AVX2) with each row's columns found by
+// bisection: Match must return exactly the best of Score() over every position the band defines
+// (columns in the range plus slack, rows within band_rows of the line's rounded row and within
+// max_row_offset of the pixel), the first of equal scores in row-major order, and count them
+// all. Lines of both slopes, steep and shallow; every window size; bands wider than a vector.
+TEST(NccMatcherTest, SlopedBandsScoreEveryPositionOfTheBandAsScoreDoes) {
+  const int width = 160, height = 90;
+  const cv::Mat left = Noise(width, height, 41, 0.8);
+  const cv::Mat right = Noise(width, height, 42, 0.8);
+  std::mt19937 gen(43);
+  int searched = 0;
+  for (int window : {3, 5, 7, 9, 11}) {
+    const NccMatcher matcher(left, right, window);
+    const int half = window / 2;
+    for (int trial = 0; trial < 150; ++trial) {
+      const int u = std::uniform_int_distribution<int>(half, width - 1 - half)(gen);
+      const int v = std::uniform_int_distribution<int>(half, height - 1 - half)(gen);
+      const double slope = std::uniform_real_distribution<double>(-0.6, 0.6)(gen);
+      SearchBand band;
+      band.u_min = std::uniform_int_distribution<int>(-5, width - 10)(gen) + 0.3;
+      band.u_max = band.u_min + std::uniform_int_distribution<int>(0, 70)(gen);
+      // Through about the pixel's row in the middle of the range, as epipolar lines are.
+      const double middle = 0.5 * (band.u_min + band.u_max);
+      band.line = {slope, -1.0, v + std::uniform_real_distribution<double>(-2.0, 2.0)(gen) - slope * middle};
+      band.band_rows = std::uniform_int_distribution<int>(0, 3)(gen);
+      band.slack_cols = std::uniform_int_distribution<int>(0, 4)(gen);
+      band.max_row_offset = std::uniform_int_distribution<int>(0, 12)(gen);
+      const NccMatch m = matcher.Match(NccMatcher::kLeft, u, v, band, false);
+      float best = -2.0f;
+      int best_u = -1, best_v = -1, positions = 0;
+      const int col_lo = std::max(half, static_cast<int>(std::ceil(band.u_min)) - band.slack_cols);
+      const int col_hi = std::min(width - 1 - half, static_cast<int>(std::floor(band.u_max)) + band.slack_cols);
+      for (int row = std::max(half, v - band.max_row_offset); row <= std::min(height - 1 - half, v + band.max_row_offset);
+           ++row) {
+        for (int c = col_lo; c <= col_hi; ++c) {
+          if (std::abs(static_cast<int>(std::floor(band.line.RowAt(c) + 0.5)) - row) > band.band_rows) continue;
+          ++positions;
+          const float s = matcher.Score(NccMatcher::kLeft, u, v, c, row);
+          if (s > best) {
+            best = s;
+            best_u = c;
+            best_v = row;
+          }
+        }
+      }
+      ASSERT_EQ(m.found, positions > 0) << "window " << window << " trial " << trial;
+      if (!m.found) continue;
+      ++searched;
+      EXPECT_EQ(m.candidates, positions) << "window " << window << " trial " << trial;
+      EXPECT_EQ(m.score, best) << "window " << window << " trial " << trial;
+      EXPECT_EQ(m.u, best_u) << "window " << window << " trial " << trial;
+      EXPECT_EQ(m.v, best_v) << "window " << window << " trial " << trial;
+    }
+  }
+  EXPECT_GT(searched, 500);
 }
 
 }  // namespace
