@@ -5,6 +5,8 @@
 
 #include <Eigen/Dense>
 
+#include <immintrin.h>
+
 namespace rover {
 
 namespace {
@@ -23,12 +25,67 @@ inline float Bilinear(const cv::Mat& image, double x, double y) {
   return top + fy * (bottom - top);
 }
 
+// std::floor of a double in int range, as an integer: the same value without the libm call that
+// x86-64's baseline (no SSE4.1 roundsd) makes, three times a window row of every fit step.
+inline int FloorToInt(double x) {
+  const int i = static_cast<int>(x);
+  return i - (static_cast<double>(i) > x);
+}
+
+// A bilinear tap of the right image: the sample at column offset x from p0 (the top-left pixel
+// of the 2x2 cell, fractions fx and fy).
+struct Tap {
+  const unsigned char* p0;
+  std::size_t step;
+  float fx, fy;
+  float At(int x) const {
+    const unsigned char* a = p0 + x;
+    const unsigned char* b = a + step;
+    const float top = a[0] + fx * (a[1] - a[0]);
+    return top + fy * (b[0] + fx * (b[1] - b[0]) - top);
+  }
+};
+
+// Eight of a tap's samples from x0 on, lane by lane the float operations of Tap::At (the pixel
+// differences in integers, converted exactly): the same values.
+// p[x] + fx * (p[x + 1] - p[x]) for x = 0..7.
+__attribute__((target("avx2"))) inline __m256 RowEightAvx2(const unsigned char* p, float fx) {
+  const __m256i here = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
+  const __m256i next = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + 1)));
+  return _mm256_add_ps(_mm256_cvtepi32_ps(here),
+                       _mm256_mul_ps(_mm256_set1_ps(fx), _mm256_cvtepi32_ps(_mm256_sub_epi32(next, here))));
+}
+
+__attribute__((target("avx2"))) inline __m256 TapEightAvx2(const Tap& tap, int x0) {
+  const unsigned char* a = tap.p0 + x0;
+  const __m256 top = RowEightAvx2(a, tap.fx), bottom = RowEightAvx2(a + tap.step, tap.fx);
+  return _mm256_add_ps(top, _mm256_mul_ps(_mm256_set1_ps(tap.fy), _mm256_sub_ps(bottom, top)));
+}
+
+// r[x] = centre.At(x) and dr[x] = plus.At(x) - minus.At(x) for x in [0, w) (and a few lanes past
+// it), eight at a time. False, with nothing written, when the loads (nine bytes a row and block)
+// would reach past the image's data, where the caller samples one at a time.
+__attribute__((target("avx2")))
+bool SampleRowAvx2(const Tap& centre, const Tap& plus, const Tap& minus, int w, const unsigned char* data_end,
+                   float* r, float* dr) {
+  const int blocks = (w + 7) / 8;
+  for (const Tap* tap : {&centre, &plus, &minus}) {
+    if (tap->p0 + tap->step + 8 * blocks + 1 > data_end) return false;
+  }
+  for (int b = 0; b < blocks; ++b) {
+    _mm256_storeu_ps(r + 8 * b, TapEightAvx2(centre, 8 * b));
+    _mm256_storeu_ps(dr + 8 * b, _mm256_sub_ps(TapEightAvx2(plus, 8 * b), TapEightAvx2(minus, 8 * b)));
+  }
+  return true;
+}
+
 }  // namespace
 
 bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int v1, int half,
                          const StereoGeometry& geometry, double u2, double v2, const EpipolarRefineOptions& options,
                          EpipolarRefineResult* out) {
   if (half < 1 || 2 * half + 1 > kMaxWindow) return false;
+  static const bool have_avx2 = __builtin_cpu_supports("avx2");
   if (u1 < half || v1 < half || u1 + half >= left.cols || v1 + half >= left.rows) return false;
   Eigen::Vector2d c0, t;
   if (!geometry.RightCurveNear(u1, v1, u2, v2, &c0, &t)) return false;
@@ -90,27 +147,25 @@ bool RefineAlongEpipolar(const cv::Mat& left, const cv::Mat& right, int u1, int 
     for (int y = -half, k = 0; y <= half; ++y) {
       const double along = s + shear * y;
       const double bx = c0.x() + along * t.x() - half, by = c0.y() + along * t.y() + y;
-      struct Tap {
-        const unsigned char* p0;
-        std::size_t step;
-        float fx, fy;
-        float At(int x) const {
-          const unsigned char* a = p0 + x;
-          const unsigned char* b = a + step;
-          const float top = a[0] + fx * (a[1] - a[0]);
-          return top + fy * (b[0] + fx * (b[1] - b[0]) - top);
-        }
-      };
       auto tap = [&](double x, double yy) {
-        const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(yy));
+        const int ix = FloorToInt(x), iy = FloorToInt(yy);
         return Tap{right.ptr<unsigned char>(iy) + ix, right.step, static_cast<float>(x - ix), static_cast<float>(yy - iy)};
       };
       const Tap centre = tap(bx, by), plus = tap(bx + 0.5 * t.x(), by + 0.5 * t.y()),
                 minus = tap(bx - 0.5 * t.x(), by - 0.5 * t.y());
       float row_dd = 0, row_dr_r = 0, row_dr = 0, row_dr_l = 0, row_rr = 0, row_r = 0, row_rl = 0;
+      // The row's samples first (eight at a time where the CPU and the image allow), then the
+      // sums in the order the scalar loop adds them: the same floats either way.
+      float rs[16], drs[16];
+      if (!(have_avx2 && SampleRowAvx2(centre, plus, minus, w, right.dataend, rs, drs))) {
+        for (int x = 0; x < w; ++x) {
+          rs[x] = centre.At(x);
+          drs[x] = plus.At(x) - minus.At(x);
+        }
+      }
       for (int x = 0; x < w; ++x, ++k) {
-        const float r = centre.At(x);
-        const float dr = plus.At(x) - minus.At(x);
+        const float r = rs[x];
+        const float dr = drs[x];
         row_dd += dr * dr;
         row_dr_r += dr * r;
         row_dr += dr;
