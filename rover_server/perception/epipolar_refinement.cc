@@ -7,6 +7,8 @@
 
 #include <immintrin.h>
 
+#include "rover_server/perception/integer_rounding.h"
+
 namespace rover {
 
 namespace {
@@ -23,13 +25,6 @@ inline float Bilinear(const cv::Mat& image, double x, double y) {
   const float top = r0[0] + fx * (r0[1] - r0[0]);
   const float bottom = r1[0] + fx * (r1[1] - r1[0]);
   return top + fy * (bottom - top);
-}
-
-// std::floor of a double in int range, as an integer: the same value without the libm call that
-// x86-64's baseline (no SSE4.1 roundsd) makes, three times a window row of every fit step.
-inline int FloorToInt(double x) {
-  const int i = static_cast<int>(x);
-  return i - (static_cast<double>(i) > x);
 }
 
 // A bilinear tap of the right image: the sample at column offset x from p0 (the top-left pixel

@@ -2,11 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 
 #include <immintrin.h>
 
 #include <opencv2/core.hpp>
+
+#include "rover_server/perception/integer_rounding.h"
 
 namespace rover {
 
@@ -421,31 +422,30 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
   if (!level_line) {
     if (line_rows_.size() < static_cast<std::size_t>(col_hi - col_lo + 1)) line_rows_.resize(col_hi - col_lo + 1);
     line_row = line_rows_.data() - col_lo;
-    for (int c = col_lo; c <= col_hi; ++c) line_row[c] = static_cast<int>(std::floor(band.line.RowAt(c) + 0.5));
+    for (int c = col_lo; c <= col_hi; ++c) line_row[c] = FloorToInt(band.line.RowAt(c) + 0.5);
   }
   const bool rising = level_line || line_row[col_hi] >= line_row[col_lo];
+  int first = col_lo, past = col_lo;  // the in-band columns [first, past) of the last row
   for (int row = row_lo; row <= row_hi; ++row) {
     int c0 = col_lo, c1 = col_hi;
     if (level_line) {
       if (std::abs(static_cast<int>(std::floor(band.line.RowAt(0) + 0.5)) - row) > band.band_rows) continue;
     } else {
       // Columns whose line row rounds to within band_rows of this row. The rounded rows are
-      // monotonic in u (every step of their arithmetic is), so those columns form one interval,
-      // found by bisection.
-      const int* first = line_row + col_lo;
-      const int* end = line_row + col_hi + 1;
+      // monotonic in u (every step of their arithmetic is), so those columns form one interval
+      // [first, past), whose ends move a little from one row to the next: each is walked from
+      // where the last row left it. Columns before it lie below the band's lowest row (a rising
+      // line) or above its highest (a falling one), columns after it the other way.
       const int lowest = row - band.band_rows, highest = row + band.band_rows;
-      const int* from;
-      const int* to;
-      if (rising) {
-        from = std::lower_bound(first, end, lowest);
-        to = std::upper_bound(from, end, highest);
-      } else {
-        from = std::lower_bound(first, end, highest, std::greater<int>());
-        to = std::upper_bound(from, end, lowest, std::greater<int>());
-      }
-      c0 = static_cast<int>(from - line_row);
-      c1 = static_cast<int>(to - line_row) - 1;
+      auto before = [&](int c) { return rising ? line_row[c] < lowest : line_row[c] > highest; };
+      auto after = [&](int c) { return rising ? line_row[c] > highest : line_row[c] < lowest; };
+      while (first > col_lo && !before(first - 1)) --first;
+      while (first <= col_hi && before(first)) ++first;
+      if (past < first) past = first;
+      while (past > first && after(past - 1)) --past;
+      while (past <= col_hi && !after(past)) ++past;
+      c0 = first;
+      c1 = past - 1;
       if (c0 > c1) continue;
     }
     for (int start = c0; start <= c1; start += kMaxSpan) {

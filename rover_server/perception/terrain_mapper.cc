@@ -10,6 +10,7 @@
 
 #include "rover_server/perception/epipolar_refinement.h"
 #include "rover_server/perception/haar_wavelet.h"
+#include "rover_server/perception/integer_rounding.h"
 #include "rover_server/perception/ncc_matcher.h"
 #include "rover_server/perception/shifted_window.h"
 #include "rover_server/perception/texture_centroid.h"
@@ -82,16 +83,6 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
   }
 }
 
-// std::floor and std::ceil of a double in int range, as integers: the same values, without the
-// libm sequence that x86-64's baseline (no SSE4.1 roundsd) needs, twice per dense-level point.
-inline int FloorToInt(double x) {
-  const int i = static_cast<int>(x);
-  return i - (static_cast<double>(i) > x);
-}
-inline int CeilToInt(double x) {
-  const int i = static_cast<int>(x);
-  return i + (static_cast<double>(i) < x);
-}
 
 }  // namespace
 
