@@ -41,9 +41,7 @@ struct Tap {
   }
 };
 
-// Eight of a tap's samples from x0 on, lane by lane the float operations of Tap::At (the pixel
-// differences in integers, converted exactly): the same values.
-// p[x] + fx * (p[x + 1] - p[x]) for x = 0..7.
+// p[x] + fx * (p[x + 1] - p[x]) for x = 0..7, the difference in integers, converted exactly.
 __attribute__((target("avx2"))) inline __m256 RowEightAvx2(const unsigned char* p, float fx) {
   const __m256i here = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
   const __m256i next = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + 1)));
@@ -51,6 +49,8 @@ __attribute__((target("avx2"))) inline __m256 RowEightAvx2(const unsigned char* 
                        _mm256_mul_ps(_mm256_set1_ps(fx), _mm256_cvtepi32_ps(_mm256_sub_epi32(next, here))));
 }
 
+// Eight of a tap's samples from x0 on, lane by lane the float operations of Tap::At: the same
+// values.
 __attribute__((target("avx2"))) inline __m256 TapEightAvx2(const Tap& tap, int x0) {
   const unsigned char* a = tap.p0 + x0;
   const __m256 top = RowEightAvx2(a, tap.fx), bottom = RowEightAvx2(a + tap.step, tap.fx);

@@ -82,9 +82,10 @@ void PairWeights(const std::int16_t* patch, int w, std::int32_t* weights) {
 // (PairWeights) gives their two products each, so a window row costs (w + 1) / 2 loads and
 // multiply-adds for eight candidates, where DotCandidates spends a load, an unpack and a
 // multiply-add a row for each (and a horizontal sum). Integer sums: the same values. Writes acc
-// up to n rounded up to eight (the extra lanes' sums are of the pixels past the run, never read),
-// and reads up to seven pairs past the last window's columns; the padded copies have sixteen
-// spare columns.
+// up to n rounded up to eight (the extra lanes' sums are of windows past the run, never read), and
+// reads the windows of those extra lanes too, plus one pixel past each window (an odd window's
+// last pair); Match rounds up by four columns at most, within the padded copies' sixteen spare
+// columns.
 template <int kTaps>
 __attribute__((target("avx2")))
 void DotCandidatesPairsFixedAvx2(const std::int32_t* weights, int w, const std::int32_t* pairs, std::size_t stride,
@@ -403,9 +404,6 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
   // a score beside an earlier best that a later best displaced is not counted: the margin test it
   // serves errs towards keeping a match, never towards inventing ambiguity.
   float second = -2.0f;
-  // The line's row at each column, rounded, once per search rather than once per column and row
-  // of the band: the rows' interval scans below evaluated it (a division and a floor) up to a
-  // hundred times a row, a fifth of a calibrated map's time.
   // Calibrated pairs' bands are searched eight candidates at a time from the images' column
   // pairs, built on a frame's first such search. Rectified pairs search only their coarse level
   // through here (a few hundred points a frame), which would not repay building the pairs.
@@ -418,6 +416,9 @@ NccMatch NccMatcher::Match(Side from, int u, int v, const SearchBand& band, bool
   }
   std::int32_t pair_weights[kMaxWindow * 6];
   if (by_pairs) PairWeights(patch, window_, pair_weights);
+  // The line's row at each column, rounded, once per search rather than once per column and row
+  // of the band: the rows' interval scans below evaluated it (a division and a floor) up to a
+  // hundred times a row, a fifth of a calibrated map's time.
   int* line_row = nullptr;
   if (!level_line) {
     if (line_rows_.size() < static_cast<std::size_t>(col_hi - col_lo + 1)) line_rows_.resize(col_hi - col_lo + 1);
@@ -574,7 +575,6 @@ void ColumnProductPrefixAny(const unsigned char* left, std::size_t stride_l, con
 // Interleaves an image's rows in pairs for ColumnProductPrefix8Avx2: out[r * stride + x] =
 // image[r][x] | image[r + 1][x] << 16 (16-bit lanes of an int32), for every row r of the padded
 // copy but its last, which pairs with zeros.
-
 __attribute__((target("avx2")))
 void InterleaveRowPairs(const cv::Mat& padded, std::vector<std::int32_t>* out) {
   const int rows = padded.rows, stride = static_cast<int>(padded.step);

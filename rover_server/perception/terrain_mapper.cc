@@ -83,7 +83,6 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
   }
 }
 
-
 }  // namespace
 
 proto::TerrainMapOptions DefaultTerrainMapOptions() {
