@@ -499,36 +499,45 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       const int max_union = radius > 0.0 ? (own <= 8 ? 8 : std::max(16, own)) : 1 << 20;
       constexpr int kMaxGap = 4;
       constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
-      // Each point's column and integer disparity range, once, side by side: a run is then a
-      // slice of these arrays.
+      // Row by row (runs never cross a row): each point's column and integer disparity range
+      // side by side, so a run is a slice of these arrays. A row's arrays stay in cache, where a
+      // whole level's (a megabyte at Level 1 on the cones) went out to memory and back.
       const std::size_t count = interesting.size();
-      run_u.resize(count);
-      run_lo.resize(count);
-      run_hi.resize(count);
-      for (std::size_t k = 0; k < count; ++k) {
-        double lo, hi;
-        disparity_range(interesting[k], &lo, &hi);
-        run_u[k] = interesting[k].u;
-        run_lo[k] = CeilToInt(lo);
-        run_hi[k] = FloorToInt(hi);
-      }
-      for (std::size_t i = 0; i < count;) {
-        int run_d_lo = run_lo[i], run_d_hi = run_hi[i];
-        std::size_t j = i;
-        while (j + 1 < count && interesting[j + 1].v == interesting[i].v && run_u[j + 1] - run_u[j] <= kMaxGap &&
-               run_u[j + 1] - run_u[i] < kMaxRunColumns) {
-          const int a = run_lo[j + 1], b = run_hi[j + 1];
-          if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
-          run_d_lo = std::min(run_d_lo, a);
-          run_d_hi = std::max(run_d_hi, b);
-          ++j;
+      for (std::size_t row_begin = 0; row_begin < count;) {
+        std::size_t row_end = row_begin + 1;
+        while (row_end < count && interesting[row_end].v == interesting[row_begin].v) ++row_end;
+        const std::size_t row_count = row_end - row_begin;
+        if (run_u.size() < row_count) {
+          run_u.resize(row_count);
+          run_lo.resize(row_count);
+          run_hi.resize(row_count);
         }
-        if (run_matches.size() < j - i + 1) run_matches.resize(j - i + 1);  // grows only: see MatchRowRun
-        matcher.MatchRowRun(interesting[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
-                            run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
-                            run_matches.data());
-        for (std::size_t k = i; k <= j; ++k) accept(interesting[k], run_matches[k - i], threshold);
-        i = j + 1;
+        const Candidate* row = interesting.data() + row_begin;
+        for (std::size_t k = 0; k < row_count; ++k) {
+          double lo, hi;
+          disparity_range(row[k], &lo, &hi);
+          run_u[k] = row[k].u;
+          run_lo[k] = CeilToInt(lo);
+          run_hi[k] = FloorToInt(hi);
+        }
+        for (std::size_t i = 0; i < row_count;) {
+          int run_d_lo = run_lo[i], run_d_hi = run_hi[i];
+          std::size_t j = i;
+          while (j + 1 < row_count && run_u[j + 1] - run_u[j] <= kMaxGap && run_u[j + 1] - run_u[i] < kMaxRunColumns) {
+            const int a = run_lo[j + 1], b = run_hi[j + 1];
+            if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
+            run_d_lo = std::min(run_d_lo, a);
+            run_d_hi = std::max(run_d_hi, b);
+            ++j;
+          }
+          if (run_matches.size() < j - i + 1) run_matches.resize(j - i + 1);  // grows only: see MatchRowRun
+          matcher.MatchRowRun(row[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
+                              run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
+                              run_matches.data());
+          for (std::size_t k = i; k <= j; ++k) accept(row[k], run_matches[k - i], threshold);
+          i = j + 1;
+        }
+        row_begin = row_end;
       }
     } else {
       for (const Candidate& c : interesting) {
