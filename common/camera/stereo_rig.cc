@@ -22,11 +22,6 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
   return out;
 }
 
-cv::Mat DistortionRow(const DistortionCoefficients& d) {
-  if (d.rational()) return (cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6);
-  return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
-}
-
 Status ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char* key, int rows, int cols,
                   Eigen::MatrixXd* out) {
   const cv::FileNode node = fs[key];
@@ -92,6 +87,14 @@ StatusOr<CameraModel> MakeCamera(const Eigen::MatrixXd& k, const DistortionCoeff
 
 }  // namespace
 
+cv::Mat OpenCvCameraMatrix(const CameraModel& camera) { return ToCv(camera.K()); }
+
+cv::Mat OpenCvDistortion(const CameraModel& camera) {
+  const DistortionCoefficients& d = camera.distortion();
+  if (d.rational()) return (cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6);
+  return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
+}
+
 Eigen::Isometry3d StereoRig::T_rightcam_leftcam() const {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear() = R_right_left;
@@ -122,10 +125,10 @@ Status WriteStereoRigYaml(const StereoRig& rig, const std::string& path,
     if (!fs.isOpened()) return Status::Error(path + ": cannot open for writing");
     fs << "image_width" << rig.left.width();
     fs << "image_height" << rig.left.height();
-    fs << "M1" << ToCv(rig.left.K());
-    fs << "D1" << DistortionRow(rig.left.distortion());
-    fs << "M2" << ToCv(rig.right.K());
-    fs << "D2" << DistortionRow(rig.right.distortion());
+    fs << "M1" << OpenCvCameraMatrix(rig.left);
+    fs << "D1" << OpenCvDistortion(rig.left);
+    fs << "M2" << OpenCvCameraMatrix(rig.right);
+    fs << "D2" << OpenCvDistortion(rig.right);
     fs << "R" << ToCv(rig.R_right_left);
     fs << "T" << ToCv(rig.T_right_left_m);
     fs << "E" << ToCv(rig.Essential());

@@ -11,6 +11,7 @@
 
 namespace cv {
 class FileStorage;
+class Mat;
 }
 
 namespace rover {
@@ -39,6 +40,11 @@ struct StereoRig {
   // Both cameras resampled by `scale` (0.5 for 512x486 -> 256x243); the geometry is unchanged.
   StereoRig Scaled(double scale) const;
 };
+
+// A camera's matrix (3x3) and distortion row (k1 k2 p1 p2 k3, or k1 k2 p1 p2 k3 k4 k5 k6 for the
+// rational model) as OpenCV's calib3d functions and YAML files take them (CV_64F).
+cv::Mat OpenCvCameraMatrix(const CameraModel& camera);
+cv::Mat OpenCvDistortion(const CameraModel& camera);
 
 // OpenCV YAML (cv::FileStorage) with the keys the field already reads: image_width, image_height,
 // M1 D1 M2 D2 R T E F (D as k1 k2 p1 p2 k3, or

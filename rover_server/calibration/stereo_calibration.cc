@@ -453,15 +453,9 @@ Status WriteAtomically(const std::string& path, const std::function<Status(const
 }
 
 Status WriteStereoCalibration(const StereoCalibrationResult& result, const std::string& path) {
-  cv::Mat k1, d1, k2, d2, r, t;
-  cv::eigen2cv(result.rig.left.K(), k1);
-  cv::eigen2cv(result.rig.right.K(), k2);
-  auto dist = [](const DistortionCoefficients& d) {
-    return d.rational() ? cv::Mat((cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6))
-                        : cv::Mat((cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3));
-  };
-  d1 = dist(result.rig.left.distortion());
-  d2 = dist(result.rig.right.distortion());
+  const cv::Mat k1 = OpenCvCameraMatrix(result.rig.left), d1 = OpenCvDistortion(result.rig.left);
+  const cv::Mat k2 = OpenCvCameraMatrix(result.rig.right), d2 = OpenCvDistortion(result.rig.right);
+  cv::Mat r, t;
   cv::eigen2cv(result.rig.R_right_left, r);
   cv::eigen2cv(result.rig.T_right_left_m, t);
   cv::Mat r1, r2, p1, p2, q;

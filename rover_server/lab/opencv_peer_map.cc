@@ -7,21 +7,6 @@
 #include <opencv2/imgproc.hpp>
 
 namespace rover {
-namespace {
-
-cv::Mat CameraMatrix(const CameraModel& c) {
-  cv::Mat k;
-  cv::eigen2cv(c.K(), k);
-  return k;
-}
-
-cv::Mat Distortion(const CameraModel& c) {
-  const DistortionCoefficients& d = c.distortion();
-  if (d.rational()) return (cv::Mat_<double>(1, 8) << d.k1, d.k2, d.p1, d.p2, d.k3, d.k4, d.k5, d.k6);
-  return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
-}
-
-}  // namespace
 
 StatusOr<PeerStereo> ParsePeerStereo(const std::string& name) {
   if (name == "bm") return PeerStereo::kBlockMatching;
@@ -41,8 +26,8 @@ StatusOr<OpenCvPeerMapper> OpenCvPeerMapper::Create(const StereoRig& rig, PeerSt
   cv::Mat R, T, R1, R2, P1, P2;
   cv::eigen2cv(rig.R_right_left, R);
   cv::eigen2cv(rig.T_right_left_m, T);
-  const cv::Mat k1 = CameraMatrix(rig.left), d1 = Distortion(rig.left);
-  const cv::Mat k2 = CameraMatrix(rig.right), d2 = Distortion(rig.right);
+  const cv::Mat k1 = OpenCvCameraMatrix(rig.left), d1 = OpenCvDistortion(rig.left);
+  const cv::Mat k2 = OpenCvCameraMatrix(rig.right), d2 = OpenCvDistortion(rig.right);
   cv::stereoRectify(k1, d1, k2, d2, size, R, T, R1, R2, P1, P2, peer.Q_, cv::CALIB_ZERO_DISPARITY, 0.0, size);
   cv::initUndistortRectifyMap(k1, d1, R1, P1, size, CV_32FC1, peer.left_x_, peer.left_y_);
   cv::initUndistortRectifyMap(k2, d2, R2, P2, size, CV_32FC1, peer.right_x_, peer.right_y_);
