@@ -210,7 +210,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
 
   std::mt19937_64 rng(eval.seed);
   StereoEvalResult result;
-  std::vector<double> errors, errors_half, counts;
+  std::vector<double> errors, errors_half;
   std::size_t rock_covered = 0, soil_points = 0;
   std::size_t interior_seen = 0, interior_covered = 0;  // seen rock reach or more inside its outline
   const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
@@ -234,7 +234,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     StereoEvalMap& row = result.per_map.emplace_back();
     row.pose = pose;
     row.time_ms = map->times.total_ms;
-    counts.push_back(static_cast<double>(map->points.size()));
+    row.map_points = map->points.size();
     // "Plain soil": soil pixels more than a correlation window from any rock, so a rock's own
     // shadow and outline do not count against the map.
     cv::Mat rock_mask = render.left.id > 0, near_rock;
@@ -377,8 +377,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     }
     if (!eval.dump_dir.empty()) WriteErrorPicture(render, *map, covered, mesh_covered, unseen_mask, eval, i);
   }
-  std::vector<double> times;
-  std::size_t rock_pixels = 0, rock_mesh_covered = 0, unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
+  std::vector<double> times, counts;
+  std::size_t all_points = 0, rock_pixels = 0, rock_mesh_covered = 0, unseen = 0, outside_area = 0, unmatched = 0, not_interesting = 0;
   for (const StereoEvalMap& m : result.per_map) {
     result.points += m.points;
     result.points_in_lookahead += m.points_in_lookahead;
@@ -389,6 +389,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     outside_area += m.outside_area;
     unmatched += m.unmatched;
     not_interesting += m.not_interesting;
+    all_points += m.map_points;
+    counts.push_back(static_cast<double>(m.map_points));
     times.push_back(m.time_ms);
   }
   result.median_error_m = Median(errors);
@@ -402,11 +404,11 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     result.uncovered_unmatched = unmatched / n;
     result.uncovered_not_interesting = not_interesting / n;
   }
-  if (rock_pixels > unseen) result.rock_mesh_coverage_seen = static_cast<double>(rock_mesh_covered) / (rock_pixels - unseen);
+  if (rock_pixels > unseen) {
+    result.rock_mesh_coverage_seen = static_cast<double>(rock_mesh_covered) / (rock_pixels - unseen);
+    result.seen_interior_fraction = static_cast<double>(interior_seen) / (rock_pixels - unseen);
+  }
   if (interior_seen) result.rock_mesh_coverage_seen_interior = static_cast<double>(interior_covered) / interior_seen;
-  if (rock_pixels > unseen) result.seen_interior_fraction = static_cast<double>(interior_seen) / (rock_pixels - unseen);
-  std::size_t all_points = 0;
-  for (double c : counts) all_points += static_cast<std::size_t>(c);
   result.soil_fraction = all_points ? static_cast<double>(soil_points) / all_points : 0.0;
   result.median_time_ms = Median(times);
   result.median_points_per_map = Median(counts);

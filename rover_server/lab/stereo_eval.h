@@ -37,7 +37,8 @@ struct StereoEvalOptions {
 // found and graded alone (`--pose`).
 struct StereoEvalMap {
   Pose2 pose;                            // the rover's pose in the world
-  std::size_t points = 0;
+  std::size_t map_points = 0;            // every point the map returned
+  std::size_t points = 0;                // ... of them, those graded (a 3-D point and a truth)
   std::size_t points_in_lookahead = 0;
   std::size_t bad_in_lookahead = 0;
   std::size_t rock_pixels = 0;           // rock pixels inside the look-ahead
