@@ -110,7 +110,7 @@ def svg(points, path):
         parts.append(f'<text x="{x:.1f}" y="{height - bottom + 16}" text-anchor="middle">{decade:g}</text>')
         decade *= 10
     for y_value in range(int(y_lo), int(y_hi) + 1, 5):
-        y = top + (y_hi - y_value) / (y_hi - y_lo) * (height - top - bottom)
+        y = py(y_value / 100)
         parts.append(f'<line x1="{left}" y1="{y:.1f}" x2="{width - right}" y2="{y:.1f}" stroke="#ddd"/>')
         parts.append(f'<text x="{left - 6}" y="{y + 4:.1f}" text-anchor="end">{y_value}%</text>')
     target_y = py(0.95)
