@@ -500,8 +500,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       constexpr int kMaxGap = 4;
       constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
       // Row by row (runs never cross a row): each point's column and integer disparity range
-      // side by side, so a run is a slice of these arrays. A row's arrays stay in cache, where a
-      // whole level's (a megabyte at Level 1 on the cones) went out to memory and back.
+      // side by side, so a run is a slice of these arrays. A row's arrays are a few kilobytes,
+      // where a whole level's took 1.2 MB at Level 1 on the cones.
       const std::size_t count = interesting.size();
       for (std::size_t row_begin = 0; row_begin < count;) {
         std::size_t row_end = row_begin + 1;
