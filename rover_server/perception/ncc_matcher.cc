@@ -700,7 +700,8 @@ inline int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower,
 // per point (every XMM register is caller-saved). The same arithmetic, best, runner-up and
 // parabola as the scalar path; the points it cannot finish (a window within eight columns of the
 // image edge, or a parabola neighbour outside the table) are listed in `leftover` for the scalar
-// path, and their `out` entries are left untouched. Returns how many.
+// path, and their `out` entries are left untouched; every other entry is written. Returns how
+// many.
 __attribute__((target("avx2")))
 int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each, const int* d_hi_each,
                       bool subpixel, bool runner_up, int half, int width, int x0, const std::int32_t* table,
@@ -712,10 +713,12 @@ int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const
   for (int i = 0; i < count; ++i) {
     const int u = us[i];
     const float il = inv_l[u];
-    if (il == 0.0f) continue;
     const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width - 1 - half)));
     const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half));
-    if (lo > hi) continue;
+    if (il == 0.0f || lo > hi) {
+      out[i] = NccMatch();
+      continue;
+    }
     if (u - d_hi < 0 || u - d_hi + 8 > width) {
       leftover[left_over++] = i;
       continue;
@@ -750,7 +753,8 @@ int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const
         continue;
       }
     }
-    NccMatch& m = out[i];
+    // Built whole and stored once: every field, so that `out` needs no clearing beforehand.
+    NccMatch m;
     m.found = true;
     m.u = u - d_best;
     m.v = v;
@@ -763,6 +767,7 @@ int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const
       m.u_sub += ParabolaOffset(minus, best_score, plus);
       m.sharpness = 2.0f * best_score - minus - plus;
     }
+    out[i] = m;
   }
   return left_over;
 }
@@ -784,8 +789,10 @@ void ColumnProductPrefix(const unsigned char* left, std::size_t stride_l, const 
 
 void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each,
                              const int* d_hi_each, bool subpixel, bool runner_up, NccMatch* out) const {
-  for (int i = 0; i < count; ++i) out[i] = NccMatch();
-  if (count <= 0 || v < half_ || v >= height_ - half_ || d_lo > d_hi) return;
+  if (count <= 0 || v < half_ || v >= height_ - half_ || d_lo > d_hi) {
+    for (int i = 0; i < count; ++i) out[i] = NccMatch();
+    return;
+  }
   const ImageStats& L = stats_[kLeft];
   const ImageStats& R = stats_[kRight];
   // Columns x in [x0, x0 + span) cover every window of the run.
@@ -879,6 +886,7 @@ void NccMatcher::MatchRowRun(int v, const int* us, int count, int d_lo, int d_hi
   };
   // The scalar path, for any depth.
   auto match_point = [&](int i) {
+    out[i] = NccMatch();
     const int u = us[i];
     const float il = inv_l[u];
     if (il == 0.0f) return;

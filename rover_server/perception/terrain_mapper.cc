@@ -318,15 +318,19 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // a level (this one included) has it already. Without a branch (the compiler kept one for the
   // plain form): neighbourhoods overlap irregularly, so "already scheduled" is data-dependent
   // (cachegrind's branch model counted about one misprediction a point).
-  auto schedule_index = [&](std::size_t i, float parent) __attribute__((always_inline)) {
-    const unsigned char old = level_of_[i];
+  // The arrays by value: a byte store may alias anything, so through the members every call
+  // reloaded both vectors' data pointers.
+  unsigned char* const level_of = level_of_.data();
+  float* const parent_of = parent_disparity_.data();
+  auto schedule_index = [&, level_of, parent_of](std::size_t i, float parent) __attribute__((always_inline)) {
+    const unsigned char old = level_of[i];
     const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
-    level_of_[i] = static_cast<unsigned char>(old | (static_cast<unsigned char>(level_index) & ~keep));
+    level_of[i] = static_cast<unsigned char>(old | (static_cast<unsigned char>(level_index) & ~keep));
     std::uint32_t was, now;
-    std::memcpy(&was, &parent_disparity_[i], 4);
+    std::memcpy(&was, &parent_of[i], 4);
     std::memcpy(&now, &parent, 4);
     now = (was & keep) | (now & ~keep);
-    std::memcpy(&parent_disparity_[i], &now, 4);
+    std::memcpy(&parent_of[i], &now, 4);
   };
   auto schedule = [&](int u, int v, float parent) {
     if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
@@ -410,10 +414,11 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   std::vector<Candidate>& unmatched = unmatched_;
   const bool grow = options_.grow_disparity_radius_px() > 0.0;
   const bool refine_epipolar = options_.epipolar_refine_iterations() > 0;
-  auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) __attribute__((always_inline)) {
-    bool ok = match.found && match.score >= threshold;
-    if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
-    if (ok && options_.left_right_check()) {
+  // The checks after the score and its runner-up, in order; each is off unless its option asks
+  // (the rectified presets ask for none: one flag per match then, not four option reads).
+  auto further_checks = [&](const Candidate& c, const NccMatch& match, float* u_right, float* v_right) {
+    bool ok = true;
+    if (options_.left_right_check()) {
       // The reverse search covers the whole disparity range: an occluded point's best match
       // matches back to some other pixel, which is what the check is for.
       SearchBand back;
@@ -439,8 +444,16 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       };
       ok = half_agrees(-h, -h, 0, h) && half_agrees(0, -h, h, h) && half_agrees(-h, -h, h, 0) && half_agrees(-h, 0, h, h);
     }
+    if (ok && refine_epipolar) ok = RefineMatchForOptions(options_, left, right, c.u, c.v, geometry, u_right, v_right);
+    return ok;
+  };
+  const bool any_further_check = options_.left_right_check() || options_.min_peak_sharpness() > 0.0 ||
+                                 options_.half_window_min_score() > 0.0 || refine_epipolar;
+  auto accept = [&](const Candidate& c, const NccMatch& match, double threshold) __attribute__((always_inline)) {
+    bool ok = match.found && match.score >= threshold;
+    if (ok && want_runner_up) ok = match.score - match.runner_up >= options_.uniqueness_margin();
     float u_right = match.u_sub, v_right = match.v_sub;
-    if (ok && refine_epipolar) ok = RefineMatchForOptions(options_, left, right, c.u, c.v, geometry, &u_right, &v_right);
+    if (ok && any_further_check) ok = further_checks(c, match, &u_right, &v_right);
     if (!ok) {
       if (refine_unmatched || grow) unmatched.push_back(c);
       return false;
@@ -451,6 +464,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     p.u_right = u_right;
     p.v_right = v_right;
     p.score = match.score;
+    p.step_px = static_cast<std::uint8_t>(step);
     return true;
   };
   const double threshold = options_.correlation_threshold();
@@ -499,46 +513,53 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
       const int max_union = radius > 0.0 ? (own <= 8 ? 8 : std::max(16, own)) : 1 << 20;
       constexpr int kMaxGap = 4;
       constexpr int kMaxRunColumns = 128;  // keeps a run's table of column sums in cache
-      // Row by row (runs never cross a row): each point's column and integer disparity range
-      // side by side, so a run is a slice of these arrays. A row's arrays are a few kilobytes,
-      // where a whole level's took 1.2 MB at Level 1 on the cones.
-      const std::size_t count = interesting.size();
-      for (std::size_t row_begin = 0; row_begin < count;) {
-        std::size_t row_end = row_begin + 1;
-        while (row_end < count && interesting[row_end].v == interesting[row_begin].v) ++row_end;
-        const std::size_t row_count = row_end - row_begin;
-        if (run_u.size() < row_count) {
-          run_u.resize(row_count);
-          run_lo.resize(row_count);
-          run_hi.resize(row_count);
-        }
-        const Candidate* row = interesting.data() + row_begin;
-        for (std::size_t k = 0; k < row_count; ++k) {
-          double lo, hi;
-          disparity_range(row[k], &lo, &hi);
-          run_u[k] = row[k].u;
-          run_lo[k] = CeilToInt(lo);
-          run_hi[k] = FloorToInt(hi);
-        }
-        for (std::size_t i = 0; i < row_count;) {
-          int run_d_lo = run_lo[i], run_d_hi = run_hi[i];
-          std::size_t j = i;
-          while (j + 1 < row_count && run_u[j + 1] - run_u[j] <= kMaxGap && run_u[j + 1] - run_u[i] < kMaxRunColumns) {
-            const int a = run_lo[j + 1], b = run_hi[j + 1];
-            if (std::max(run_d_hi, b) - std::min(run_d_lo, a) + 1 > max_union) break;
-            run_d_lo = std::min(run_d_lo, a);
-            run_d_hi = std::max(run_d_hi, b);
-            ++j;
-          }
-          if (run_matches.size() < j - i + 1) run_matches.resize(j - i + 1);  // grows only: see MatchRowRun
-          matcher.MatchRowRun(row[i].v, run_u.data() + i, static_cast<int>(j - i + 1), run_d_lo, run_d_hi,
-                              run_lo.data() + i, run_hi.data() + i, options_.subpixel(), want_runner_up,
-                              run_matches.data());
-          for (std::size_t k = i; k <= j; ++k) accept(row[k], run_matches[k - i], threshold);
-          i = j + 1;
-        }
-        row_begin = row_end;
+      // A run is formed as its points are read, in raster order: its columns and integer
+      // disparity ranges side by side in arrays of kMaxRunColumns (a run's columns are distinct
+      // and span fewer than that), and it ends at the first point that cannot join it.
+      if (run_u.size() < static_cast<std::size_t>(kMaxRunColumns)) {
+        run_u.resize(kMaxRunColumns);
+        run_lo.resize(kMaxRunColumns);
+        run_hi.resize(kMaxRunColumns);
       }
+      if (run_matches.size() < static_cast<std::size_t>(kMaxRunColumns)) run_matches.resize(kMaxRunColumns);
+      const bool subpixel = options_.subpixel();
+      const Candidate* const candidates = interesting.data();
+      const std::size_t count = interesting.size();
+      int n = 0;  // the run so far: candidates[k - n, k)
+      int run_d_lo = 0, run_d_hi = 0;
+      auto match_run = [&](std::size_t end) {
+        const Candidate* run = candidates + (end - n);
+        matcher.MatchRowRun(run[0].v, run_u.data(), n, run_d_lo, run_d_hi, run_lo.data(), run_hi.data(), subpixel,
+                            want_runner_up, run_matches.data());
+        for (int q = 0; q < n; ++q) accept(run[q], run_matches[q], threshold);
+      };
+      for (std::size_t k = 0; k < count; ++k) {
+        const Candidate& c = candidates[k];
+        double lo_d, hi_d;
+        disparity_range(c, &lo_d, &hi_d);
+        const int lo = CeilToInt(lo_d), hi = FloorToInt(hi_d);
+        if (n > 0) {
+          const Candidate& previous = candidates[k - 1];
+          const bool joins = c.v == previous.v && c.u - previous.u <= kMaxGap && c.u - run_u[0] < kMaxRunColumns &&
+                             std::max(run_d_hi, hi) - std::min(run_d_lo, lo) + 1 <= max_union;
+          if (joins) {
+            run_d_lo = std::min(run_d_lo, lo);
+            run_d_hi = std::max(run_d_hi, hi);
+          } else {
+            match_run(k);
+            n = 0;
+          }
+        }
+        if (n == 0) {
+          run_d_lo = lo;
+          run_d_hi = hi;
+        }
+        run_u[n] = c.u;
+        run_lo[n] = lo;
+        run_hi[n] = hi;
+        ++n;
+      }
+      if (n > 0) match_run(count);
     } else {
       for (const Candidate& c : interesting) {
         // Near the parent's match when refine_disparity_radius_px asks: its column offset, +- the
@@ -557,9 +578,13 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
     // +- step (the pseudo-code).
     const int reach = options_.refine_full_step_reach() ? step : half;
-    for (std::size_t k = level_begin; k < map.points.size(); ++k) {
+    // Without metric scale nothing is triangulated, and when every point is dangerous the last
+    // level schedules nothing: the pass would only reread the level's points (2.7 MB at Level 1
+    // on the cones) to count them.
+    const bool nothing_to_do = !metric && last && !metric_danger && !(danger.min_disparity_px > 0.0);
+    if (nothing_to_do) stats.dangerous = stats.matched;
+    for (std::size_t k = nothing_to_do ? map.points.size() : level_begin; k < map.points.size(); ++k) {
       TerrainPoint& p = map.points[k];
-      p.step_px = static_cast<std::uint8_t>(step);
       triangulate(p);
       const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
                              : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
