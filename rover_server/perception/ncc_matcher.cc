@@ -654,120 +654,183 @@ void ColumnProductPrefix8Avx2(const std::int32_t* left, const std::int32_t* righ
   }
 }
 
-// Horizontal maximum of eight floats, in every lane.
-__attribute__((target("avx2"))) inline __m256 MaxAllLanes(__m256 x) {
-  x = _mm256_max_ps(x, _mm256_permute2f128_ps(x, x, 1));
-  x = _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(1, 0, 3, 2)));
-  return _mm256_max_ps(x, _mm256_shuffle_ps(x, x, _MM_SHUFFLE(2, 3, 0, 1)));
-}
-
-// One window against the eight table offsets j = 0..7 (disparities d_hi - j), its cross terms
-// upper - lower: writes the eight scores (the scalar loop's arithmetic lane by lane: int32
-// covariance, then float(covariance) * il * inv_r, so the same values) and returns the best offset
-// in [j_lo, j_hi] with its score and the runner-up more than one offset away (-2 if none). Ties go
-// to the largest j (smallest disparity), as the scalar loop's first strict maximum over rising
-// disparities does. Branch-free: which lane wins is data, and the scalar loop's compares were
-// mispredicted about once a point. sum_r and inv_r point at offset 0's column.
-__attribute__((target("avx2")))
-inline int BestOfEightAvx2(const std::int32_t* upper, const std::int32_t* lower, std::int32_t n, std::int32_t sl,
-                    const std::int32_t* sum_r, float il, const float* inv_r, int j_lo, int j_hi, float* eight,
-                    float* best_score, float* second) {
-  const __m256i cross = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(upper)),
-                                         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lower)));
-  const __m256i sums = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sum_r));
-  const __m256i covariance = _mm256_sub_epi32(_mm256_mullo_epi32(cross, _mm256_set1_epi32(n)),
-                                              _mm256_mullo_epi32(sums, _mm256_set1_epi32(sl)));
-  const __m256 scores =
-      _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(covariance), _mm256_set1_ps(il)), _mm256_loadu_ps(inv_r));
-  _mm256_storeu_ps(eight, scores);
-  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i in_range = _mm256_andnot_si256(_mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_hi)),
-                                               _mm256_cmpgt_epi32(lane, _mm256_set1_epi32(j_lo - 1)));
-  const __m256 low = _mm256_set1_ps(-3.0f);
-  const __m256 own = _mm256_blendv_ps(low, scores, _mm256_castsi256_ps(in_range));
-  const __m256 top = MaxAllLanes(own);
-  const int ties = _mm256_movemask_ps(_mm256_and_ps(_mm256_cmp_ps(own, top, _CMP_EQ_OQ), _mm256_castsi256_ps(in_range)));
-  const int j = 31 - __builtin_clz(static_cast<unsigned>(ties));
-  *best_score = _mm256_cvtss_f32(top);
-  const __m256i far = _mm256_and_si256(
-      in_range, _mm256_cmpgt_epi32(_mm256_abs_epi32(_mm256_sub_epi32(lane, _mm256_set1_epi32(j))), _mm256_set1_epi32(1)));
-  const float rest = _mm256_cvtss_f32(MaxAllLanes(_mm256_blendv_ps(low, scores, _mm256_castsi256_ps(far))));
-  *second = rest < -2.5f ? -2.0f : rest;
-  return j;
-}
-
-// MatchRowRun's points for a table of depth 8, in one AVX2 function so that nothing crosses a call
-// per point (every XMM register is caller-saved). The same arithmetic, best, runner-up and
-// parabola as the scalar path; the points it cannot finish (a window within eight columns of the
-// image edge, or a parabola neighbour outside the table) are listed in `leftover` for the scalar
-// path, and their `out` entries are left untouched; every other entry is written. Returns how
-// many.
+// MatchRowRun's points for a table of depth 8, eight points at a time, in one AVX2 function so that
+// nothing crosses a call per point (every XMM register is caller-saved). Each point's eight scores
+// (offsets j = 0..7 of the table, disparities d_hi - j) are computed along a vector as the scalar
+// loop computes them (int32 covariance, then float(covariance) * il * inv_r: the same values);
+// a transpose then puts the eight points side by side, so the best, its offset, the runner-up and
+// the parabola's neighbours are found for all eight with vertical compares and blends. Reducing
+// each point's own vector instead (two horizontal maxima, a movemask and a bit scan, then the
+// neighbours' branches) was one long dependency chain a point. The same results as the scalar
+// path: ties go to the largest offset (the smallest disparity), as its first strict maximum over
+// rising disparities does; the runner-up is the best more than one offset away (-2 if none). The
+// points it cannot finish (a window within eight columns of the image edge, or a parabola
+// neighbour outside the table) are listed in `leftover` for the scalar path, and their `out`
+// entries are left untouched; every other entry is written. Returns how many.
 __attribute__((target("avx2")))
 int MatchRunEightAvx2(int v, const int* us, int count, int d_lo, int d_hi, const int* d_lo_each, const int* d_hi_each,
                       bool subpixel, bool runner_up, int half, int width, int x0, const std::int32_t* table,
                       const std::int32_t* sum_l, const float* inv_l, const std::int32_t* sum_r, const float* inv_r,
                       NccMatch* out, int* leftover) {
-  const std::int32_t n = (2 * half + 1) * (2 * half + 1);
+  const __m256i n = _mm256_set1_epi32((2 * half + 1) * (2 * half + 1));
+  const __m256 low = _mm256_set1_ps(-3.0f), minus_one = _mm256_set1_ps(-1.0f);
+  const __m256i one = _mm256_set1_epi32(1), all = _mm256_set1_epi32(-1);
   int left_over = 0;
-  alignas(32) float eight[8];
-  for (int i = 0; i < count; ++i) {
-    const int u = us[i];
-    const float il = inv_l[u];
-    const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width - 1 - half)));
-    const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half));
-    if (il == 0.0f || lo > hi) {
-      out[i] = NccMatch();
-      continue;
-    }
-    if (u - d_hi < 0 || u - d_hi + 8 > width) {
-      leftover[left_over++] = i;
-      continue;
-    }
-    const std::int32_t* upper = table + static_cast<std::size_t>(u + half + 1 - x0) * 8;
-    const std::int32_t* lower = table + static_cast<std::size_t>(u - half - x0) * 8;
-    float best_score, second;
-    const int j = BestOfEightAvx2(upper, lower, n, sum_l[u], sum_r + (u - d_hi), il, inv_r + (u - d_hi), d_hi - hi,
-                                  d_hi - lo, eight, &best_score, &second);
-    const int d_best = d_hi - j;
-    float minus = 0.0f, plus = 0.0f;
-    if (subpixel) {
-      // The parabola's neighbours: disparity d_best + 1 is lane j - 1, d_best - 1 lane j + 1.
-      // Outside the point's own range the scalar path scores them as Score() does: -1 off the
-      // image or without variance, from the table when it holds them.
-      auto neighbour = [&](int lane, int d, bool own, float* s) {
-        if (own) {
-          *s = eight[lane];
-          return true;
-        }
-        const int u2 = u - d;
-        if (u2 < half || u2 > width - 1 - half) {
-          *s = -1.0f;
-          return true;
-        }
-        if (lane < 0 || lane >= 8) return false;
-        *s = inv_r[u2] == 0.0f ? -1.0f : eight[lane];
-        return true;
-      };
-      if (!neighbour(j - 1, d_best + 1, d_best + 1 <= hi, &minus) || !neighbour(j + 1, d_best - 1, d_best - 1 >= lo, &plus)) {
+  for (int base = 0; base < count; base += 8) {
+    // Per point c of the group: its scores at the eight offsets, its own offsets [j_lo, j_hi]
+    // (empty when it is not scored here), its column, and which offsets' right windows are flat.
+    alignas(32) float block[8][8];
+    alignas(32) std::int32_t j_lo[8], j_hi[8], column[8], flat[8];
+    const int group = std::min(8, count - base);
+    int left_bits = 0;  // the group's points listed in `leftover`
+    for (int c = 0; c < 8; ++c) {
+      j_lo[c] = 8;
+      j_hi[c] = -1;
+      column[c] = 0;
+      flat[c] = 0;
+      _mm256_store_ps(block[c], low);
+      if (c >= group) continue;
+      const int i = base + c;
+      const int u = us[i];
+      const float il = inv_l[u];
+      if (il == 0.0f) continue;
+      const int lo = std::max(d_lo_each ? d_lo_each[i] : d_lo, std::max(d_lo, u - (width - 1 - half)));
+      const int hi = std::min(d_hi_each ? d_hi_each[i] : d_hi, std::min(d_hi, u - half));
+      if (lo > hi) continue;
+      if (u - d_hi < 0 || u - d_hi + 8 > width) {
         leftover[left_over++] = i;
+        left_bits |= 1 << c;
         continue;
       }
+      const std::int32_t* upper = table + static_cast<std::size_t>(u + half + 1 - x0) * 8;
+      const std::int32_t* lower = table + static_cast<std::size_t>(u - half - x0) * 8;
+      const __m256i cross = _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(upper)),
+                                             _mm256_loadu_si256(reinterpret_cast<const __m256i*>(lower)));
+      const __m256i sums = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(sum_r + (u - d_hi)));
+      const __m256i covariance =
+          _mm256_sub_epi32(_mm256_mullo_epi32(cross, n), _mm256_mullo_epi32(sums, _mm256_set1_epi32(sum_l[u])));
+      const __m256 inv = _mm256_loadu_ps(inv_r + (u - d_hi));
+      _mm256_store_ps(block[c], _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(covariance), _mm256_set1_ps(il)), inv));
+      flat[c] = _mm256_movemask_ps(_mm256_cmp_ps(inv, _mm256_setzero_ps(), _CMP_EQ_OQ));
+      j_lo[c] = d_hi - hi;
+      j_hi[c] = d_hi - lo;
+      column[c] = u;
     }
-    // Built whole and stored once: every field, so that `out` needs no clearing beforehand.
-    NccMatch m;
-    m.found = true;
-    m.u = u - d_best;
-    m.v = v;
-    m.score = best_score;
-    if (runner_up) m.runner_up = second;
-    m.candidates = hi - lo + 1;
-    m.u_sub = static_cast<float>(m.u);
-    m.v_sub = static_cast<float>(v);
-    if (subpixel && minus > -1.0f && plus > -1.0f) {
-      m.u_sub += ParabolaOffset(minus, best_score, plus);
-      m.sharpness = 2.0f * best_score - minus - plus;
+    __m256i s[8];  // s[k]: the eight points' scores at offset k
+    for (int c = 0; c < 8; ++c) s[c] = _mm256_castps_si256(_mm256_load_ps(block[c]));
+    Transpose8x8(s);
+    const __m256i lo_v = _mm256_load_si256(reinterpret_cast<const __m256i*>(j_lo));
+    const __m256i hi_v = _mm256_load_si256(reinterpret_cast<const __m256i*>(j_hi));
+    const __m256i active = _mm256_cmpgt_epi32(_mm256_add_epi32(hi_v, one), lo_v);
+    if (_mm256_testz_si256(active, active)) {
+      for (int c = 0; c < group; ++c) {
+        if (!(left_bits >> c & 1)) out[base + c] = NccMatch();
+      }
+      continue;
     }
-    out[i] = m;
+    __m256i own[8];  // offset k within the point's own range
+    __m256 top = low;
+    for (int k = 0; k < 8; ++k) {
+      const __m256i kv = _mm256_set1_epi32(k);
+      own[k] = _mm256_andnot_si256(_mm256_cmpgt_epi32(kv, hi_v), _mm256_cmpgt_epi32(_mm256_add_epi32(kv, one), lo_v));
+      top = _mm256_max_ps(top, _mm256_blendv_ps(low, _mm256_castsi256_ps(s[k]), _mm256_castsi256_ps(own[k])));
+    }
+    __m256i j = all;  // the best's offset: the last of the ties
+    for (int k = 0; k < 8; ++k) {
+      const __m256 tie = _mm256_and_ps(_mm256_cmp_ps(_mm256_castsi256_ps(s[k]), top, _CMP_EQ_OQ), _mm256_castsi256_ps(own[k]));
+      j = _mm256_blendv_epi8(j, _mm256_set1_epi32(k), _mm256_castps_si256(tie));
+    }
+    __m256 second = low;
+    for (int k = 0; k < 8; ++k) {
+      // Near the best: j - k + 1 in [0, 2].
+      const __m256i t = _mm256_add_epi32(_mm256_sub_epi32(j, _mm256_set1_epi32(k)), one);
+      const __m256i near = _mm256_and_si256(_mm256_cmpgt_epi32(t, all), _mm256_cmpgt_epi32(_mm256_set1_epi32(3), t));
+      const __m256i far = _mm256_andnot_si256(near, own[k]);
+      second = _mm256_max_ps(second, _mm256_blendv_ps(low, _mm256_castsi256_ps(s[k]), _mm256_castsi256_ps(far)));
+    }
+    second = _mm256_blendv_ps(second, _mm256_set1_ps(-2.0f), _mm256_cmp_ps(second, _mm256_set1_ps(-2.5f), _CMP_LT_OQ));
+
+    __m256i finished = active;
+    __m256 u_sub = _mm256_cvtepi32_ps(
+        _mm256_sub_epi32(_mm256_load_si256(reinterpret_cast<const __m256i*>(column)),
+                         _mm256_sub_epi32(_mm256_set1_epi32(d_hi), j)));  // u - d_best, d_best = d_hi - j
+    __m256 sharpness = _mm256_setzero_ps();
+    if (subpixel) {
+      // Eq. 3.5's neighbours: disparity d_best + 1 is offset j - 1, d_best - 1 offset j + 1. Inside
+      // the point's own range they are its scores. Outside it the scalar path scores them as
+      // Score() does: -1 off the image or without variance, else the table's value when it holds
+      // that offset (the point is left over when it does not).
+      const __m256i u_v = _mm256_load_si256(reinterpret_cast<const __m256i*>(column));
+      const __m256i flat_v = _mm256_load_si256(reinterpret_cast<const __m256i*>(flat));
+      const __m256i edge_lo = _mm256_set1_epi32(half), edge_hi = _mm256_set1_epi32(width - 1 - half);
+      auto neighbour = [&](__m256i lane, __m256i is_own, __m256* value, __m256i* unfinished)
+                           __attribute__((target("avx2"), always_inline)) {
+        __m256 raw = low;
+        for (int k = 0; k < 8; ++k) {
+          raw = _mm256_blendv_ps(raw, _mm256_castsi256_ps(s[k]),
+                                 _mm256_castsi256_ps(_mm256_cmpeq_epi32(lane, _mm256_set1_epi32(k))));
+        }
+        const __m256i u2 = _mm256_add_epi32(_mm256_sub_epi32(u_v, _mm256_set1_epi32(d_hi)), lane);
+        const __m256i off_image = _mm256_or_si256(_mm256_cmpgt_epi32(edge_lo, u2), _mm256_cmpgt_epi32(u2, edge_hi));
+        const __m256i outside_table =
+            _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), lane), _mm256_cmpgt_epi32(lane, _mm256_set1_epi32(7)));
+        // Lanes past the mask's eight bits shift it to zero.
+        const __m256i flat_lane = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_srlv_epi32(flat_v, lane), one), one);
+        const __m256i minus_one_here = _mm256_andnot_si256(is_own, _mm256_or_si256(off_image, flat_lane));
+        *value = _mm256_blendv_ps(raw, minus_one, _mm256_castsi256_ps(minus_one_here));
+        *unfinished = _mm256_andnot_si256(_mm256_or_si256(is_own, off_image), outside_table);
+      };
+      const __m256i j_minus = _mm256_sub_epi32(j, one), j_plus = _mm256_add_epi32(j, one);
+      __m256 minus, plus;
+      __m256i unfinished_minus, unfinished_plus;
+      neighbour(j_minus, _mm256_cmpgt_epi32(j_minus, _mm256_sub_epi32(lo_v, one)), &minus, &unfinished_minus);
+      neighbour(j_plus, _mm256_cmpgt_epi32(_mm256_add_epi32(hi_v, one), j_plus), &plus, &unfinished_plus);
+      const __m256i unfinished = _mm256_and_si256(active, _mm256_or_si256(unfinished_minus, unfinished_plus));
+      finished = _mm256_andnot_si256(unfinished, active);
+      const int unfinished_bits = _mm256_movemask_ps(_mm256_castsi256_ps(unfinished));
+      for (int c = 0; c < group; ++c) {
+        if (unfinished_bits >> c & 1) leftover[left_over++] = base + c;
+      }
+      left_bits |= unfinished_bits;
+      const __m256 fit = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(minus, minus_one, _CMP_GT_OQ),
+                                                     _mm256_cmp_ps(plus, minus_one, _CMP_GT_OQ)),
+                                       _mm256_castsi256_ps(finished));
+      // ParabolaOffset and the sharpness, in the scalar forms' order of operations.
+      const __m256 two = _mm256_set1_ps(2.0f);
+      const __m256 denominator =
+          _mm256_mul_ps(two, _mm256_sub_ps(_mm256_add_ps(minus, plus), _mm256_mul_ps(two, top)));
+      const __m256 offset = _mm256_min_ps(
+          _mm256_max_ps(_mm256_div_ps(_mm256_sub_ps(minus, plus), denominator), _mm256_set1_ps(-0.5f)),
+          _mm256_set1_ps(0.5f));
+      const __m256 maximum = _mm256_cmp_ps(denominator, _mm256_setzero_ps(), _CMP_LT_OQ);
+      u_sub = _mm256_add_ps(u_sub, _mm256_and_ps(_mm256_and_ps(offset, maximum), fit));
+      sharpness = _mm256_and_ps(_mm256_sub_ps(_mm256_sub_ps(_mm256_mul_ps(two, top), minus), plus), fit);
+    }
+    alignas(32) float best_out[8], second_out[8], u_sub_out[8], sharpness_out[8];
+    alignas(32) std::int32_t j_out[8];
+    _mm256_store_ps(best_out, top);
+    _mm256_store_ps(second_out, second);
+    _mm256_store_ps(u_sub_out, u_sub);
+    _mm256_store_ps(sharpness_out, sharpness);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(j_out), j);
+    const int finished_bits = _mm256_movemask_ps(_mm256_castsi256_ps(finished));
+    for (int c = 0; c < group; ++c) {
+      if (!(finished_bits >> c & 1)) {
+        if (!(left_bits >> c & 1)) out[base + c] = NccMatch();
+        continue;
+      }
+      NccMatch m;
+      m.found = true;
+      m.u = column[c] - (d_hi - j_out[c]);
+      m.v = v;
+      m.score = best_out[c];
+      if (runner_up) m.runner_up = second_out[c];
+      m.candidates = j_hi[c] - j_lo[c] + 1;
+      m.u_sub = u_sub_out[c];
+      m.v_sub = static_cast<float>(v);
+      m.sharpness = sharpness_out[c];
+      out[base + c] = m;
+    }
   }
   return left_over;
 }

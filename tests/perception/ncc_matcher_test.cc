@@ -246,23 +246,41 @@ TEST(NccMatcherTest, RowRunsGiveTheSameMatchesAsPointByPointSearch) {
         u += std::uniform_int_distribution<int>(1, 3)(gen);
       }
       const bool per_point = trial % 2 == 1;
-      std::vector<NccMatch> run(us.size());
+      // Without subpixel or without the runner-up now and then (the runner-up is then not
+      // tracked, and not compared).
+      const bool subpixel = trial % 5 != 3, runner_up = trial % 7 != 5;
+      // Every entry is written, none merely left as it was: a stale one must not survive.
+      NccMatch stale;
+      stale.found = true;
+      stale.u = stale.v = -7;
+      stale.u_sub = stale.v_sub = -7.5f;
+      stale.score = stale.runner_up = stale.sharpness = 9.0f;
+      stale.candidates = 99;
+      std::vector<NccMatch> run(us.size(), stale);
       matcher.MatchRowRun(v, us.data(), static_cast<int>(us.size()), d_lo, d_hi, per_point ? lo_each.data() : nullptr,
-                          per_point ? hi_each.data() : nullptr, true, true, run.data());
+                          per_point ? hi_each.data() : nullptr, subpixel, runner_up, run.data());
       for (std::size_t k = 0; k < us.size(); ++k) {
         SearchBand band;
         band.line = {0.0, 1.0, -static_cast<double>(v)};
         band.u_min = us[k] - (per_point ? hi_each[k] : d_hi);
         band.u_max = us[k] - (per_point ? lo_each[k] : d_lo);
         band.max_row_offset = 0;
-        const NccMatch one = matcher.Match(NccMatcher::kLeft, us[k], v, band, true, true);
+        const NccMatch one = matcher.Match(NccMatcher::kLeft, us[k], v, band, subpixel, runner_up);
         ASSERT_EQ(run[k].found, one.found) << "window " << window << " u " << us[k] << " v " << v;
-        if (!one.found) continue;
+        if (!one.found) {
+          EXPECT_EQ(run[k].candidates, 0);
+          EXPECT_EQ(run[k].score, -1.0f);
+          continue;
+        }
         ++compared;
         EXPECT_EQ(run[k].u, one.u) << "window " << window << " u " << us[k] << " v " << v << " depth " << depth;
+        EXPECT_EQ(run[k].v, v);
+        EXPECT_EQ(run[k].v_sub, static_cast<float>(v));
+        EXPECT_EQ(run[k].candidates, one.candidates);
         EXPECT_NEAR(run[k].score, one.score, 1e-5f);
         EXPECT_NEAR(run[k].u_sub, one.u_sub, 1e-3f);
-        EXPECT_NEAR(run[k].runner_up, one.runner_up, 1e-5f);
+        if (runner_up) EXPECT_NEAR(run[k].runner_up, one.runner_up, 1e-5f);
+        EXPECT_NEAR(run[k].sharpness, one.sharpness, 1e-4f);
       }
     }
   }
