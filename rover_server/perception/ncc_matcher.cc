@@ -196,6 +196,21 @@ inline __attribute__((always_inline)) void HorizontalSums(const std::int32_t* __
   }
 }
 
+// out[i] = 1 / sqrt(var[i]) where var[i] > floor, else 0, eight at a time, for the first multiple
+// of eight of `count`; returns how many. vsqrtps and vdivps round exactly as the SSE loop's
+// forms do, so the same values, at twice the width (the loop was about 40% of WindowStats).
+__attribute__((target("avx2")))
+int InverseSqrtEightAvx2(const float* var, int count, float floor, float* out) {
+  const __m256 floor_var = _mm256_set1_ps(floor), one = _mm256_set1_ps(1.0f);
+  int i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const __m256 v = _mm256_loadu_ps(var + i);
+    const __m256 inv = _mm256_div_ps(one, _mm256_sqrt_ps(v));
+    _mm256_storeu_ps(out + i, _mm256_and_ps(inv, _mm256_cmp_ps(v, floor_var, _CMP_GT_OQ)));
+  }
+  return i;
+}
+
 // Window sums and 1 / sqrt(n * sum(I^2) - sum(I)^2) of every pixel whose window fits the image;
 // the rest of each output row is left alone. Vertical window sums per column, slid down the
 // image, then horizontal sums of those added directly (independent per output, so they
@@ -245,7 +260,8 @@ void WindowStats(const unsigned char* image, std::size_t step, int w, int h, int
     // Windows flatter than about one grey level of standard deviation carry no signal. Four at a
     // time by hand: std::sqrt's errno path keeps the compiler from vectorizing, and sqrtps and
     // divps round exactly as their scalar forms do.
-    int i = 0;
+    static const bool have_avx2 = __builtin_cpu_supports("avx2");
+    int i = have_avx2 ? InverseSqrtEightAvx2(var, count, n * n, inv_row + half) : 0;
     const __m128 floor_var = _mm_set1_ps(n * n), one = _mm_set1_ps(1.0f);
     for (; i + 4 <= count; i += 4) {
       const __m128 v = _mm_loadu_ps(var + i);
