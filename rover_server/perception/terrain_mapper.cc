@@ -83,6 +83,26 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
   }
 }
 
+// Appends every pixel of the box marked `mark` as a candidate {u, v, parent disparity}, in raster
+// order, and its packed u | v << 16 to `uv`: the inheriting levels' tens of thousands. A function
+// of its own, not inlined, so that its loop keeps its pointers and counters in registers; inside
+// Compute they were spilled to the stack and reloaded for every candidate.
+template <typename Candidate>
+__attribute__((noinline)) void AppendMarked(const unsigned char* marks, const float* parents, int cols,
+                                            const PixelBox& box, unsigned char mark, std::vector<Candidate>* out,
+                                            std::vector<std::uint32_t>* uv) {
+  for (int v = box.y0; v < box.y1; ++v) {
+    const std::size_t row = static_cast<std::size_t>(v) * cols;
+    ForEachMarked(marks + row, box.x0, box.x1, mark, [&](int u) {
+      Candidate& c = out->emplace_back();
+      c.u = u;
+      c.v = v;
+      c.parent_disparity = parents[row + static_cast<std::size_t>(u)];
+      uv->push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+    });
+  }
+}
+
 }  // namespace
 
 proto::TerrainMapOptions DefaultTerrainMapOptions() {
@@ -640,20 +660,20 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     examined = 0;
     interesting.clear();
     const unsigned char mark = static_cast<unsigned char>(level_index);
-    for (int v = area.y0; v < area.y1; ++v) {
-      const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
-      const float* parents = parent_disparity_.data() + row_start;
-      if (test_interest) {
+    if (test_interest) {
+      for (int v = area.y0; v < area.y1; ++v) {
+        const std::size_t row_start = static_cast<std::size_t>(v) * left.cols;
+        const float* parents = parent_disparity_.data() + row_start;
         ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
                       [&](int u) { consider(u, v, parents[u]); });
-      } else {
-        // Levels that inherit interest take every candidate (the dense levels' tens of
-        // thousands): straight in, without consider()'s call.
-        ForEachMarked(level_of_.data() + row_start, area.x0, area.x1, mark,
-                      [&](int u) { add_candidate(u, v, parents[u]); });
       }
+    } else {
+      // Levels that inherit interest take every candidate (add_candidate's work, without
+      // consider()'s call).
+      AppendMarked(level_of_.data(), parent_disparity_.data(), left.cols, area, mark, &interesting,
+                   &map.interesting_uv);
+      examined = static_cast<int>(interesting.size());
     }
-    if (!test_interest) examined = static_cast<int>(interesting.size());
     if (examined == 0) break;
   }
   if (grow && !unmatched.empty()) {
