@@ -212,7 +212,8 @@ void BM_TerrainMapperSimPair(benchmark::State& state) {
     // pixels is the thesis's step of 8 at 256x243, so levels are counted from 32.
     options.set_initial_step_px(32);
   }
-  const rover::CalibratedGeometry geometry(*rig);
+  rover::CalibratedGeometry geometry(*rig);
+  geometry.CacheWholePixelRays();  // as the rover's perception does
   if (state.range(2) == 1) {
     const rover::Status s =
         rover::MergeTextProtoFile(std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_sim.textproto", &options);

@@ -74,6 +74,7 @@ StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const pro
 PerceptionService::PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper)
     : options_(options), rig_(rig), geometry_(rig, options.near_m(), options.far_m()), mapper_(std::move(mapper)),
       world_(options.world_map_voxel_m(), options.world_map_max_voxels()) {
+  geometry_.CacheWholePixelRays();  // one geometry for every frame of the run
   if (options_.measured_epipolar_band()) {
     proto::TerrainMapOptions map_options = mapper_.options();
     map_options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(geometry_.MaxCurveDeviationPx() + 0.5)));

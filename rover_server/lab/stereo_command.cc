@@ -165,6 +165,9 @@ int Run(const StereoArgs& args) {
       return kExitUsage;
     }
     auto calibrated = std::make_unique<CalibratedGeometry>(*rig);
+    // Repeats time the steady state, with the ray table the rover's perception builds once; a
+    // single map would spend more on the table than it saves.
+    if (args.repeat > 1) calibrated->CacheWholePixelRays();
     if (args.measured_band) {
       // Size the band from the lens's real curve instead of the thesis's +-10 rows / +-8 columns.
       options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(calibrated->MaxCurveDeviationPx() + 0.5)));

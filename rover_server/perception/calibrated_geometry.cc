@@ -38,8 +38,41 @@ CalibratedGeometry::CalibratedGeometry(const StereoRig& rig, double near_m, doub
   }
 }
 
+CalibratedGeometry::RayTable CalibratedGeometry::Tabulate(const CameraModel& camera) {
+  RayTable table;
+  table.width = camera.width();
+  table.height = camera.height();
+  table.xy.resize(2 * static_cast<std::size_t>(table.width) * table.height);
+  double* xy = table.xy.data();
+  for (int v = 0; v < table.height; ++v) {
+    for (int u = 0; u < table.width; ++u, xy += 2) {
+      const Eigen::Vector3d ray = camera.Unproject({static_cast<double>(u), static_cast<double>(v)});
+      xy[0] = ray.x();
+      xy[1] = ray.y();
+    }
+  }
+  return table;
+}
+
+void CalibratedGeometry::CacheWholePixelRays() {
+  left_rays_ = Tabulate(rig_.left);
+  right_rays_ = Tabulate(rig_.right);
+}
+
+Eigen::Vector3d CalibratedGeometry::Ray(const CameraModel& camera, const RayTable& table, double u, double v) {
+  // The range tests first: they fail for NaN, which must not reach the casts.
+  if (u >= 0.0 && v >= 0.0 && u < table.width && v < table.height) {
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    if (iu == u && iv == v) {
+      const double* xy = table.xy.data() + 2 * (static_cast<std::size_t>(iv) * table.width + iu);
+      return {xy[0], xy[1], 1.0};
+    }
+  }
+  return camera.Unproject({u, v});
+}
+
 Eigen::Vector2d CalibratedGeometry::RightPixelAtDepth(double u1, double v1, double z) const {
-  return RightPixelOnRay(rig_.left.Unproject({u1, v1}), z);
+  return RightPixelOnRay(Ray(rig_.left, left_rays_, u1, v1), z);
 }
 
 Eigen::Vector2d CalibratedGeometry::RightPixelOnRay(const Eigen::Vector3d& ray, double z) const {
@@ -51,7 +84,7 @@ Eigen::Vector2d CalibratedGeometry::RightPixelOnRay(const Eigen::Vector3d& ray, 
 
 void CalibratedGeometry::RightSearchFor(double u1, double v1, double, double, EpipolarLine* line, double* u_min,
                                         double* u_max) const {
-  const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});
+  const Eigen::Vector3d ray = Ray(rig_.left, left_rays_, u1, v1);
   const Eigen::Vector2d far = RightPixelOnRay(ray, far_m_), near = RightPixelOnRay(ray, near_m_);
   *line = LineThrough(far, near);
   *u_min = std::min(far.x(), near.x());
@@ -66,7 +99,7 @@ EpipolarLine CalibratedGeometry::RightLineFor(double u1, double v1) const {
 }
 
 EpipolarLine CalibratedGeometry::LeftLineFor(double u2, double v2) const {
-  const Eigen::Vector3d ray = rig_.right.Unproject({u2, v2});
+  const Eigen::Vector3d ray = Ray(rig_.right, right_rays_, u2, v2);
   auto left_at = [&](double z) {
     const Eigen::Vector3d p_left = T_left_right_ * (ray * z);
     return p_left.z() > 1e-6 ? rig_.left.Project(p_left) : Eigen::Vector2d(std::nan(""), std::nan(""));
@@ -82,7 +115,7 @@ void CalibratedGeometry::RightColumnRange(double u1, double v1, double d_lo, dou
 
 bool CalibratedGeometry::RightCurveNear(double u1, double v1, double u2, double v2, Eigen::Vector2d* point,
                                         Eigen::Vector2d* tangent) const {
-  const Eigen::Vector3d ray = rig_.left.Unproject({u1, v1});
+  const Eigen::Vector3d ray = Ray(rig_.left, left_rays_, u1, v1);
   if (!ray.allFinite()) return false;
   auto at = [&](double inverse_depth) { return RightPixelOnRay(ray, 1.0 / inverse_depth); };
   const double w_near = 1.0 / near_m_, w_far = 1.0 / far_m_;
@@ -139,8 +172,8 @@ Eigen::Matrix<double, 3, 2> CalibratedGeometry::RayJacobian(const CameraModel& c
 std::optional<TriangulatedPoint> CalibratedGeometry::TriangulateWithCovariance(double u1, double v1, double u2,
                                                                                double v2, double left_sigma_px,
                                                                                double right_sigma_px) const {
-  const Eigen::Vector3d d1 = rig_.left.Unproject({u1, v1});
-  const Eigen::Vector3d r2 = rig_.right.Unproject({u2, v2});
+  const Eigen::Vector3d d1 = Ray(rig_.left, left_rays_, u1, v1);
+  const Eigen::Vector3d r2 = Ray(rig_.right, right_rays_, u2, v2);
   const Eigen::Matrix3d R_left_right = T_left_right_.linear();
   const Eigen::Vector3d d2 = R_left_right * r2;
   TriangulatedPoint out;

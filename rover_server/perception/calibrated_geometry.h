@@ -1,6 +1,7 @@
 #pragma once
 
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -56,6 +57,12 @@ class CalibratedGeometry : public StereoGeometry {
   // The largest distance, over a grid of left pixels, between the true epipolar curve and its
   // chord: the band half-height the lens demands (in right-image rows).
   double MaxCurveDeviationPx() const { return max_curve_deviation_px_; }
+  // Tabulates both cameras' rays at every whole pixel. From then on the searches, lines, curves
+  // and triangulations above look a whole pixel's ray up (the same doubles the lens model's
+  // Unproject gives) instead of inverting the distortion, about a thousand instructions a call
+  // and most of the pixels they are asked about. 16 bytes a pixel a camera (2 MB at 256x243);
+  // for a geometry that serves many frames, built once before it is shared.
+  void CacheWholePixelRays();
   const StereoRig& rig() const { return rig_; }
   bool LeftCameraMount(Eigen::Isometry3d* T_rover_left) const override {
     if (rig_.T_rover_leftcam.isApprox(Eigen::Isometry3d::Identity())) return false;
@@ -73,7 +80,17 @@ class CalibratedGeometry : public StereoGeometry {
   // Jacobian, so no extra Newton solves.
   static Eigen::Matrix<double, 3, 2> RayJacobian(const CameraModel& camera, const Eigen::Vector3d& ray);
 
+  // A camera's rays (x, y; z = 1) at its whole pixels, row-major; empty until cached.
+  struct RayTable {
+    int width = 0, height = 0;
+    std::vector<double> xy;
+  };
+  // The ray through pixel (u, v): the table's for a whole pixel inside it, else Unproject's.
+  static Eigen::Vector3d Ray(const CameraModel& camera, const RayTable& table, double u, double v);
+  static RayTable Tabulate(const CameraModel& camera);
+
   StereoRig rig_;
+  RayTable left_rays_, right_rays_;
   double near_m_, far_m_, pixel_sigma_px_;
   Eigen::Isometry3d T_left_right_;  // right camera pose in the left frame
   double max_curve_deviation_px_ = 0.0;
