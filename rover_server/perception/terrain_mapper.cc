@@ -103,6 +103,78 @@ __attribute__((noinline)) void AppendMarked(const unsigned char* marks, const fl
   }
 }
 
+// The refinement's scheduling (3.1.6): a pixel becomes a candidate of level `mark` with its
+// parent's disparity, unless a level (this one included) has it already.
+struct LevelScheduler {
+  unsigned char* level_of;  // per pixel: the level that examines it, 0 if none yet
+  float* parent_of;         // per pixel: its parent's disparity, read only where level_of is set
+  int cols;
+  PixelBox area;            // pixels outside it are never scheduled
+  unsigned char mark;       // the level being scheduled
+
+  // Without a branch (the compiler kept one for the plain form): neighbourhoods overlap
+  // irregularly, so "already scheduled" is data-dependent (cachegrind's branch model counted
+  // about one misprediction a point).
+  void AtIndex(std::size_t i, float parent) const {
+    const unsigned char old = level_of[i];
+    const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
+    level_of[i] = static_cast<unsigned char>(old | (mark & ~keep));
+    std::uint32_t was, now;
+    std::memcpy(&was, &parent_of[i], 4);
+    std::memcpy(&now, &parent, 4);
+    now = (was & keep) | (now & ~keep);
+    std::memcpy(&parent_of[i], &now, 4);
+  }
+  void At(int u, int v, float parent) const {
+    if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
+    AtIndex(static_cast<std::size_t>(v) * cols + u, parent);
+  }
+  // The pixels at multiples of `half` out to +-reach around (u, v), a pixel already examined.
+  void Around(int u, int v, int reach, int half, float parent) const {
+    if (u - reach >= area.x0 && v - reach >= area.y0 && u + reach < area.x1 && v + reach < area.y1) {
+      // The whole neighbourhood inside the area (nearly every point): At() without its bounds
+      // tests, a few percent of a dense map.
+      const std::size_t centre = static_cast<std::size_t>(v) * cols + static_cast<std::size_t>(u);
+      if (reach == half) {
+        // The prose's (step)^2: the eight neighbours at +-half, unrolled (the centre is examined
+        // already).
+        const std::ptrdiff_t dy = static_cast<std::ptrdiff_t>(half) * cols, dx = half;
+        for (const std::ptrdiff_t o : {-dy - dx, -dy, -dy + dx, -dx, dx, dy - dx, dy, dy + dx}) AtIndex(centre + o, parent);
+      } else {
+        for (int dy = -reach; dy <= reach; dy += half) {
+          const std::size_t row = static_cast<std::size_t>(v + dy) * cols;
+          for (int dx = -reach; dx <= reach; dx += half) AtIndex(row + static_cast<std::size_t>(u + dx), parent);
+        }
+      }
+      return;
+    }
+    for (int dy = -reach; dy <= reach; dy += half) {
+      for (int dx = -reach; dx <= reach; dx += half) At(u + dx, v + dy, parent);
+    }
+  }
+};
+
+// The pass after a level's correlation over its new points: each triangulated (with metric
+// scale), counted when dangerous and, below the last level, its neighbourhood scheduled for the
+// next. Returns how many were dangerous. A function of its own, not inlined: inside Compute its
+// loop's values were spilled to the stack.
+__attribute__((noinline)) int TriangulateAndSchedule(TerrainPoint* begin, TerrainPoint* end, const StereoGeometry& geometry,
+                                                     bool metric, const DangerRule& danger, bool last, int reach,
+                                                     int half, const LevelScheduler& scheduler) {
+  const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
+  int dangerous_count = 0;
+  for (TerrainPoint* p = begin; p != end; ++p) {
+    p->has_xyz = metric && geometry.Triangulate(p->u, p->v, p->u_right, p->v_right, &p->p_left_m, &p->range_sigma_m);
+    const bool dangerous = metric_danger ? (p->has_xyz && p->p_left_m.norm() < danger.max_range_m)
+                           : danger.min_disparity_px > 0.0 ? p->disparity() >= danger.min_disparity_px
+                                                          : true;
+    if (!dangerous) continue;
+    ++dangerous_count;
+    if (!last) scheduler.Around(static_cast<int>(p->u), static_cast<int>(p->v), reach, half, p->disparity());
+  }
+  return dangerous_count;
+}
+
 }  // namespace
 
 proto::TerrainMapOptions DefaultTerrainMapOptions() {
@@ -334,28 +406,10 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   // Read only where level_of_ marks a pixel scheduled, which writes it too: no clearing needed.
   parent_disparity_.resize(pixels);
   int level_index = 1;  // the level being scheduled: candidates of level k carry level_of_ == k
-  // Pixel i becomes a candidate of the level being scheduled with this parent disparity, unless
-  // a level (this one included) has it already. Without a branch (the compiler kept one for the
-  // plain form): neighbourhoods overlap irregularly, so "already scheduled" is data-dependent
-  // (cachegrind's branch model counted about one misprediction a point).
-  // The arrays by value: a byte store may alias anything, so through the members every call
-  // reloaded both vectors' data pointers.
-  unsigned char* const level_of = level_of_.data();
-  float* const parent_of = parent_disparity_.data();
-  auto schedule_index = [&, level_of, parent_of](std::size_t i, float parent) __attribute__((always_inline)) {
-    const unsigned char old = level_of[i];
-    const std::uint32_t keep = 0u - static_cast<std::uint32_t>(old != 0);  // all ones if scheduled
-    level_of[i] = static_cast<unsigned char>(old | (static_cast<unsigned char>(level_index) & ~keep));
-    std::uint32_t was, now;
-    std::memcpy(&was, &parent_of[i], 4);
-    std::memcpy(&now, &parent, 4);
-    now = (was & keep) | (now & ~keep);
-    std::memcpy(&parent_of[i], &now, 4);
-  };
-  auto schedule = [&](int u, int v, float parent) {
-    if (u < area.x0 || v < area.y0 || u >= area.x1 || v >= area.y1) return;
-    schedule_index(static_cast<std::size_t>(v) * left.cols + u, parent);
-  };
+  // The arrays through raw pointers: a byte store may alias anything, so through the members
+  // every scheduled pixel reloaded both vectors' data pointers.
+  LevelScheduler scheduler{level_of_.data(), parent_disparity_.data(), left.cols, area,
+                           static_cast<unsigned char>(level_index)};
 
   const int cache_width = (left.cols + 1) / 2;
   const std::size_t cache_cells = static_cast<std::size_t>(cache_width) * ((left.rows + 1) / 2);
@@ -594,6 +648,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     const auto tt = Clock::now();
 
     ++level_index;
+    scheduler.mark = static_cast<unsigned char>(level_index);
     const int half = step / 2;
     // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
     // +- step (the pseudo-code).
@@ -602,50 +657,15 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     // level schedules nothing: the pass would only reread the level's points (2.7 MB at Level 1
     // on the cones) to count them.
     const bool nothing_to_do = !metric && last && !metric_danger && !(danger.min_disparity_px > 0.0);
-    if (nothing_to_do) stats.dangerous = stats.matched;
-    for (std::size_t k = nothing_to_do ? map.points.size() : level_begin; k < map.points.size(); ++k) {
-      TerrainPoint& p = map.points[k];
-      triangulate(p);
-      const bool dangerous = metric_danger ? (p.has_xyz && p.p_left_m.norm() < danger.max_range_m)
-                             : danger.min_disparity_px > 0.0 ? p.disparity() >= danger.min_disparity_px
-                                                            : true;
-      if (!dangerous) continue;
-      ++stats.dangerous;
-      if (last) continue;
-      const int u = static_cast<int>(p.u), v = static_cast<int>(p.v);
-      const float parent = p.disparity();
-      if (u - reach >= area.x0 && v - reach >= area.y0 && u + reach < area.x1 && v + reach < area.y1) {
-        // The whole neighbourhood inside the area (nearly every point): schedule() without its
-        // bounds tests, a few percent of a dense map.
-        const std::size_t centre = static_cast<std::size_t>(v) * left.cols + static_cast<std::size_t>(u);
-        if (reach == half) {
-          // The prose's (step)^2: the eight neighbours at +-half, unrolled (the centre is this
-          // point, examined already).
-          const std::ptrdiff_t dy = static_cast<std::ptrdiff_t>(half) * left.cols, dx = half;
-          for (const std::ptrdiff_t o : {-dy - dx, -dy, -dy + dx, -dx, dx, dy - dx, dy, dy + dx}) {
-            schedule_index(centre + o, parent);
-          }
-        } else {
-          for (int dy = -reach; dy <= reach; dy += half) {
-            const std::size_t row = static_cast<std::size_t>(v + dy) * left.cols;
-            for (int dx = -reach; dx <= reach; dx += half) schedule_index(row + static_cast<std::size_t>(u + dx), parent);
-          }
-        }
-      } else {
-        for (int dy = -reach; dy <= reach; dy += half) {
-          for (int dx = -reach; dx <= reach; dx += half) schedule(u + dx, v + dy, parent);
-        }
-      }
-    }
+    stats.dangerous = nothing_to_do ? stats.matched
+                                    : TriangulateAndSchedule(map.points.data() + level_begin,
+                                                             map.points.data() + map.points.size(), geometry, metric,
+                                                             danger, last, reach, half, scheduler);
     // Interesting points without a match have no depth to call them safe: with the option they
     // are refined as if dangerous, their children searching the whole range.
     const bool refine_blind = refine_unmatched && !last && !unmatched.empty();
     if (refine_blind) {
-      for (const Candidate& c : unmatched) {
-        for (int dy = -reach; dy <= reach; dy += half) {
-          for (int dx = -reach; dx <= reach; dx += half) schedule(c.u + dx, c.v + dy, std::nanf(""));
-        }
-      }
+      for (const Candidate& c : unmatched) scheduler.Around(c.u, c.v, reach, half, std::nanf(""));
     }
     const auto te = Clock::now();
     map.times.interest_ms += Ms(ti, tc);
