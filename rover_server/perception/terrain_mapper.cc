@@ -87,19 +87,27 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
 // order, and its packed u | v << 16 to `uv`: the inheriting levels' tens of thousands. A function
 // of its own, not inlined, so that its loop keeps its pointers and counters in registers; inside
 // Compute they were spilled to the stack and reloaded for every candidate.
+// Appends candidate {u, v, parent disparity} and its packed u | v << 16. Member by member: a
+// braced temporary went through the stack and its two 4-byte stores were reloaded as one 8-byte
+// word, a store-forwarding stall per candidate.
+template <typename Candidate>
+inline __attribute__((always_inline)) void AppendCandidate(int u, int v, float parent, std::vector<Candidate>* out,
+                                                           std::vector<std::uint32_t>* uv) {
+  Candidate& c = out->emplace_back();
+  c.u = u;
+  c.v = v;
+  c.parent_disparity = parent;
+  uv->push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+}
+
 template <typename Candidate>
 __attribute__((noinline)) void AppendMarked(const unsigned char* marks, const float* parents, int cols,
                                             const PixelBox& box, unsigned char mark, std::vector<Candidate>* out,
                                             std::vector<std::uint32_t>* uv) {
   for (int v = box.y0; v < box.y1; ++v) {
     const std::size_t row = static_cast<std::size_t>(v) * cols;
-    ForEachMarked(marks + row, box.x0, box.x1, mark, [&](int u) {
-      Candidate& c = out->emplace_back();
-      c.u = u;
-      c.v = v;
-      c.parent_disparity = parents[row + static_cast<std::size_t>(u)];
-      uv->push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
-    });
+    ForEachMarked(marks + row, box.x0, box.x1, mark,
+                  [&](int u) { AppendCandidate(u, v, parents[row + static_cast<std::size_t>(u)], out, uv); });
   }
 }
 
@@ -162,6 +170,10 @@ __attribute__((noinline)) int TriangulateAndSchedule(TerrainPoint* begin, Terrai
                                                      bool metric, const DangerRule& danger, bool last, int reach,
                                                      int half, const LevelScheduler& scheduler) {
   const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
+  // Without metric scale nothing is triangulated, and when every point is dangerous the last
+  // level schedules nothing: the loop would only reread the level's points (2.7 MB at Level 1 on
+  // the cones) to count them.
+  if (!metric && last && !metric_danger && !(danger.min_disparity_px > 0.0)) return static_cast<int>(end - begin);
   int dangerous_count = 0;
   for (TerrainPoint* p = begin; p != end; ++p) {
     p->has_xyz = metric && geometry.Triangulate(p->u, p->v, p->u_right, p->v_right, &p->p_left_m, &p->range_sigma_m);
@@ -424,14 +436,9 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   std::vector<Candidate>& interesting = interesting_;
   int examined = 0;
   bool test_interest = true;  // false at levels the option inherit_interest_below_step_px covers
-  // A candidate for correlation. Member by member: a braced temporary went through the stack and
-  // its two 4-byte stores were reloaded as one 8-byte word, a store-forwarding stall per candidate.
+  // A candidate for correlation.
   auto add_candidate = [&](int u, int v, float parent) __attribute__((always_inline)) {
-    Candidate& c = interesting.emplace_back();
-    c.u = u;
-    c.v = v;
-    c.parent_disparity = parent;
-    map.interesting_uv.push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
+    AppendCandidate(u, v, parent, &interesting, &map.interesting_uv);
   };
   auto consider = [&](int u, int v, float parent) {
     ++examined;
@@ -469,7 +476,6 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     p.u_right += dx;
     p.v_right += dy;
   };
-  const bool metric_danger = danger.min_disparity_px <= 0.0 && danger.max_range_m > 0.0;
   const bool rows_only = geometry.RowsAreEpipolar() && options_.epipolar_band_rows() == 0 &&
                          options_.max_row_offset_px() == 0 && options_.epipolar_slack_cols() == 0;
   const bool want_runner_up = options_.uniqueness_margin() > 0.0;
@@ -653,14 +659,8 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
     // 3.1.6: search around the point at half the step, over (step)^2 (the prose) or out to
     // +- step (the pseudo-code).
     const int reach = options_.refine_full_step_reach() ? step : half;
-    // Without metric scale nothing is triangulated, and when every point is dangerous the last
-    // level schedules nothing: the pass would only reread the level's points (2.7 MB at Level 1
-    // on the cones) to count them.
-    const bool nothing_to_do = !metric && last && !metric_danger && !(danger.min_disparity_px > 0.0);
-    stats.dangerous = nothing_to_do ? stats.matched
-                                    : TriangulateAndSchedule(map.points.data() + level_begin,
-                                                             map.points.data() + map.points.size(), geometry, metric,
-                                                             danger, last, reach, half, scheduler);
+    stats.dangerous = TriangulateAndSchedule(map.points.data() + level_begin, map.points.data() + map.points.size(),
+                                             geometry, metric, danger, last, reach, half, scheduler);
     // Interesting points without a match have no depth to call them safe: with the option they
     // are refined as if dangerous, their children searching the whole range.
     const bool refine_blind = refine_unmatched && !last && !unmatched.empty();
