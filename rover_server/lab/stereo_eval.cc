@@ -192,7 +192,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   proto::TerrainMapOptions map_options = options.terrain_map();
   CalibratedGeometry geometry(calibration, options.near_m() > 0 ? options.near_m() : 0.2,
                               options.far_m() > 0 ? options.far_m() : 6.0);
-  geometry.CacheWholePixelRays();  // as the rover's perception does: the maps' times are its
+  geometry.CacheWholePixelRays();  // as the rover's perception does, so the maps' times are the rover's
   if (options.measured_epipolar_band()) {
     map_options.set_epipolar_band_rows(static_cast<std::uint32_t>(std::ceil(geometry.MaxCurveDeviationPx() + 0.5)));
     map_options.set_epipolar_slack_cols(1);
