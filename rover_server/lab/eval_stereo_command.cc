@@ -29,18 +29,17 @@ struct EvalStereoArgs {
   StereoEvalOptions eval;
 };
 
-// One row a map: its pose (to grade it alone with --pose), its points and bad points, and its
+// One row a map: its number (to grade it alone with --map) and pose, its points and bad points, and its
 // rock pixels inside the look-ahead, covered and uncovered by why (the summary's four classes).
 void PrintPerMapTable(const StereoEvalResult& r) {
   std::printf("  map  pose (x m, y m, yaw deg)   points  <1.5m  bad   rock px  covered  seen-covered  unseen  "
               "outside  unmatched  never  ms\n");
-  for (std::size_t i = 0; i < r.per_map.size(); ++i) {
-    const StereoEvalMap& m = r.per_map[i];
+  for (const StereoEvalMap& m : r.per_map) {
     const std::size_t seen = m.rock_pixels - m.unseen;
     char covered[16] = "-", seen_covered[16] = "-";
     if (m.rock_pixels) std::snprintf(covered, sizeof(covered), "%.1f%%", 100.0 * m.rock_mesh_covered / m.rock_pixels);
     if (seen) std::snprintf(seen_covered, sizeof(seen_covered), "%.1f%%", 100.0 * m.rock_mesh_covered / seen);
-    std::printf("  %3zu  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %7zu  %9zu  %5zu  %.2f\n", i,
+    std::printf("  %3d  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %7zu  %9zu  %5zu  %.2f\n", m.index,
                 m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead, m.bad_in_lookahead,
                 m.rock_pixels, covered, seen_covered, m.unseen, m.outside_area, m.unmatched, m.not_interesting,
                 m.time_ms);
@@ -99,11 +98,11 @@ int Run(const EvalStereoArgs& args) {
       std::printf(", \"per_map\": [");
       for (std::size_t i = 0; i < r.per_map.size(); ++i) {
         const StereoEvalMap& m = r.per_map[i];
-        std::printf("%s{\"pose\": [%.3f, %.3f, %.1f], \"points\": %zu, \"points_in_lookahead\": %zu, "
+        std::printf("%s{\"map\": %d, \"pose\": [%.3f, %.3f, %.1f], \"points\": %zu, \"points_in_lookahead\": %zu, "
                     "\"bad_in_lookahead\": %zu, \"rock_pixels\": %zu, \"rock_mesh_covered\": %zu, "
                     "\"uncovered\": {\"unseen\": %zu, \"outside_area\": %zu, \"unmatched\": %zu, "
                     "\"not_interesting\": %zu}, \"time_ms\": %.3f}",
-                    i ? ", " : "", m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead,
+                    i ? ", " : "", m.index, m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead,
                     m.bad_in_lookahead, m.rock_pixels, m.rock_mesh_covered, m.unseen, m.outside_area, m.unmatched,
                     m.not_interesting, m.time_ms);
       }
@@ -146,7 +145,13 @@ void AddEvalStereoCommand(CLI::App& eval) {
   cmd->add_option("--world", args->world, "World text file")->check(CLI::ExistingFile)->capture_default_str();
   cmd->add_option("--poses", args->eval.poses, "rendered poses (rock-facing, clear of rocks)")->check(CLI::PositiveNumber);
   cmd->add_option("--pose", args->pose_texts,
-                  "grade this rover pose x_m,y_m,yaw_deg instead of random ones (repeatable; --poses is then ignored)");
+                  "grade this rover pose x_m,y_m,yaw_deg instead of random ones (repeatable; --poses is then ignored; "
+                  "the sensor noise differs from a random pose's: use --map to grade one of those again)");
+  cmd->add_option("--map", args->eval.only_map,
+                  "grade only map K (from 0) of the random draw, with the same pose and sensor noise as its --per-map "
+                  "row")
+      ->check(CLI::Range(0, 100000))
+      ->excludes("--pose");
   cmd->add_option("--seed", args->eval.seed, "seed of the poses and the sensor noise");
   cmd->add_option("--calib", args->calib, "the calibration the rover uses (default: deploy/calibration's)");
   cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the thesis defaults");

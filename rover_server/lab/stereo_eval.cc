@@ -189,6 +189,13 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
                          std::to_string(calibration.left.height()) + " images, the renders are " +
                          std::to_string(true_rig.left.width()) + "x" + std::to_string(true_rig.left.height()));
   }
+  if (eval.only_map >= 0 && !eval.given_poses.empty()) {
+    return Status::Error("a map of the random draw (--map) and given poses (--pose) exclude each other");
+  }
+  if (eval.only_map >= eval.poses) {
+    return Status::Error("map " + std::to_string(eval.only_map) + " is not among the " + std::to_string(eval.poses) +
+                         " poses drawn (the maps are numbered from 0)");
+  }
   proto::TerrainMapOptions map_options = options.terrain_map();
   CalibratedGeometry geometry(calibration, options.near_m() > 0 ? options.near_m() : 0.2,
                               options.far_m() > 0 ? options.far_m() : 6.0);
@@ -217,7 +224,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   const int half_window = static_cast<int>(map_options.correlation_window()) / 2;
   const Eigen::Isometry3d T_right_left = true_rig.T_rightcam_leftcam();
   StereoRender render;
-  const int poses = eval.given_poses.empty() ? eval.poses : static_cast<int>(eval.given_poses.size());
+  // A single map of the draw needs the poses up to it: each pose's draw depends on those before.
+  const int poses = !eval.given_poses.empty() ? static_cast<int>(eval.given_poses.size())
+                    : eval.only_map >= 0      ? eval.only_map + 1
+                                              : eval.poses;
   for (int i = 0; i < poses; ++i) {
     Pose2 pose;
     if (!eval.given_poses.empty()) {
@@ -225,6 +235,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     } else if (!DrawPose(world, rng, &pose)) {
       return Status::Error("the world has no rock-facing pose clear of rocks");
     }
+    if (eval.only_map >= 0 && i != eval.only_map) continue;
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
     const Status mapped = peer ? peer->Compute(render.left.image, render.right.image, &map_storage)
                                : mapper->Compute(render.left.image, render.right.image, geometry, danger, &map_storage);
@@ -233,6 +244,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     ++result.maps;
     // This map's counts; the totals are their sums.
     StereoEvalMap& row = result.per_map.emplace_back();
+    row.index = i;
     row.pose = pose;
     row.time_ms = map->times.total_ms;
     row.map_points = map->points.size();

@@ -23,6 +23,11 @@ struct StereoEvalOptions {
   // When not empty: grade these rover poses (world frame), in order, instead of `poses` drawn at
   // random (a view the console showed, say).
   std::vector<Pose2> given_poses;
+  // When >= 0 (and no poses are given): of the `poses` drawn at random, grade only this one, with
+  // the same pose and sensor noise as in the whole draw, so a map that the per-map rows single out
+  // is graded again exactly. (A given pose renders with another noise, and its row prints the pose
+  // rounded.)
+  int only_map = -1;
   std::uint64_t seed = 1;
   bool full_resolution = false;
   double lookahead_m = 1.5;      // thesis 3.2: obstacles matter within 1.5 m
@@ -36,6 +41,7 @@ struct StereoEvalOptions {
 // One map's share of the figures, so that the pose behind a low coverage or a bad point can be
 // found and graded alone (`--pose`).
 struct StereoEvalMap {
+  int index = 0;                         // its number among the poses (the sensor noise's seed)
   Pose2 pose;                            // the rover's pose in the world
   std::size_t map_points = 0;            // every point the map returned
   std::size_t points = 0;                // ... of them, those graded (a 3-D point and a truth)

@@ -34,7 +34,8 @@ const Bench& TheBench() {
 }
 
 StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& given_poses = {},
-                          bool ground_mean = false, std::optional<PeerStereo> peer = std::nullopt) {
+                          bool ground_mean = false, std::optional<PeerStereo> peer = std::nullopt,
+                          int only_map = -1) {
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   if (!preset.empty()) {
@@ -46,6 +47,7 @@ StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& g
   eval.poses = 20;
   eval.given_poses = given_poses;
   eval.peer = peer;
+  eval.only_map = only_map;
   const Bench& b = TheBench();
   auto result = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
   EXPECT_TRUE(result.ok()) << result.status().message();
@@ -138,6 +140,48 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   // it, measured 99.2% covered (96.1% with the strip).
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, 0.97);
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, sim.rock_mesh_coverage_seen);
+}
+
+TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
+  // What --map is for: a map that --per-map singles out, graded again on its own with the same
+  // pose and the same sensor noise, gives exactly its row (a given --pose renders other noise).
+  const StereoEvalResult all = Evaluate("stereo_sim.textproto");
+  ASSERT_EQ(all.per_map.size(), 20u);
+  for (const int k : {0, 6, 19}) {
+    const StereoEvalResult one = Evaluate("stereo_sim.textproto", {}, false, std::nullopt, k);
+    ASSERT_EQ(one.per_map.size(), 1u) << "map " << k;
+    const StereoEvalMap& alone = one.per_map[0];
+    const StereoEvalMap& row = all.per_map[static_cast<std::size_t>(k)];
+    EXPECT_EQ(row.index, k);
+    EXPECT_EQ(alone.index, k);
+    EXPECT_EQ(alone.pose.x_m, row.pose.x_m) << "map " << k;
+    EXPECT_EQ(alone.pose.yaw_rad, row.pose.yaw_rad) << "map " << k;
+    EXPECT_EQ(alone.map_points, row.map_points) << "map " << k;
+    EXPECT_EQ(alone.points_in_lookahead, row.points_in_lookahead) << "map " << k;
+    EXPECT_EQ(alone.bad_in_lookahead, row.bad_in_lookahead) << "map " << k;
+    EXPECT_EQ(alone.rock_pixels, row.rock_pixels) << "map " << k;
+    EXPECT_EQ(alone.rock_mesh_covered, row.rock_mesh_covered) << "map " << k;
+    EXPECT_EQ(one.points, row.points) << "map " << k;
+  }
+  // The same pose given by value is the same view with other sensor noise, and another map
+  // (measured on map 6: 387 points, 3 of 383 over 10 cm inside 1.5 m, against 388 and 0 of 386).
+  const StereoEvalResult given = Evaluate("stereo_sim.textproto", {all.per_map[6].pose});
+  ASSERT_EQ(given.per_map.size(), 1u);
+  EXPECT_EQ(given.per_map[0].rock_pixels, all.per_map[6].rock_pixels);
+  EXPECT_NE(given.per_map[0].map_points, all.per_map[6].map_points);
+  // Out of the draw, or with given poses too: an error, not a silent empty result.
+  proto::PerceptionOptions options = DefaultPerceptionOptions();
+  StereoEvalOptions beyond;
+  beyond.poses = 20;
+  beyond.only_map = 20;
+  const Bench& b = TheBench();
+  auto r = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, beyond);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("not among the 20 poses"), std::string::npos) << r.status().message();
+  StereoEvalOptions both = beyond;
+  both.only_map = 1;
+  both.given_poses = {all.per_map[6].pose};
+  EXPECT_FALSE(EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, both).ok());
 }
 
 TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) {
