@@ -83,13 +83,14 @@ int Run(const EvalStereoArgs& args) {
   if (args.json) {
     std::printf("{\"maps\": %d, \"points\": %zu, \"median_points_per_map\": %.0f, \"median_time_ms\": %.3f, "
                 "\"median_error_m\": %.4f, \"median_error_at_0_5m_m\": %.4f, \"max_error_in_lookahead_m\": %.4f, "
-                "\"bad_in_lookahead\": %zu, \"bad_at_outline_in_lookahead\": %zu, \"points_in_lookahead\": %zu, "
+                "\"bad_in_lookahead\": %zu, \"maps_with_bad\": %zu, \"bad_at_outline_in_lookahead\": %zu, \"points_in_lookahead\": %zu, "
                 "\"mesh_pixels_in_lookahead\": %zu, \"mesh_pixels_off_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
                 "\"rock_mesh_coverage_seen\": %.4f, \"rock_mesh_coverage_seen_interior\": %.4f, \"seen_interior_fraction\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
                 "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
                 "\"calibration\": \"%s\"",
                 r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
-                r.max_error_in_lookahead_m, r.bad_in_lookahead, r.bad_at_outline_in_lookahead, r.points_in_lookahead,
+                r.max_error_in_lookahead_m, r.bad_in_lookahead, r.maps_with_bad, r.bad_at_outline_in_lookahead,
+                r.points_in_lookahead,
                 r.mesh_pixels_in_lookahead, r.mesh_pixels_off_in_lookahead, r.rock_coverage, r.rock_mesh_coverage,
                 r.rock_mesh_coverage_seen, r.rock_mesh_coverage_seen_interior, r.seen_interior_fraction, r.uncovered_unseen,
                 r.uncovered_outside_area, r.uncovered_unmatched, r.uncovered_not_interesting, r.soil_fraction,
@@ -116,10 +117,15 @@ int Run(const EvalStereoArgs& args) {
                 r.median_time_ms);
     std::printf("  3-D error: median %.1f mm overall, %.1f mm at 0.4-0.6 m\n", 1000 * r.median_error_m,
                 1000 * r.median_error_at_half_m);
-    std::printf("  inside %.1f m: %zu points, worst error %.1f mm, %zu over %.0f mm (%zu of them on a surface within a "
-                "pixel: an outline placed beside itself)\n", eval.lookahead_m, r.points_in_lookahead,
-                1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m,
+    std::printf("  inside %.1f m: %zu points, worst error %.1f mm, %zu over %.0f mm in %zu of the %d maps (%zu of them "
+                "on a surface within a pixel: an outline placed beside itself)\n", eval.lookahead_m, r.points_in_lookahead,
+                1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
                 r.bad_at_outline_in_lookahead);
+    // A count of a few in twenty maps says little: the preset's seeds 1-3 have 1, 2 and 5 such
+    // points in their first 20 maps and 74, 62 and 72 in their first 200.
+    if (r.maps < 200 && r.bad_in_lookahead > 0) {
+      std::printf("  (counts this small vary by chance: compare options on --poses 200 or more)\n");
+    }
     std::printf("  mesh inside %.1f m: %zu pixels, %.1f%% of them more than %.0f mm off the truth\n", eval.lookahead_m,
                 r.mesh_pixels_in_lookahead,
                 r.mesh_pixels_in_lookahead ? 100.0 * r.mesh_pixels_off_in_lookahead / r.mesh_pixels_in_lookahead : 0.0,

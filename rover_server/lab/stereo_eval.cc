@@ -296,10 +296,10 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
         }
         std::fprintf(stderr, "epi %.3f map %d u %.2f v %.2f id %d step %d has %d est %.3f %.3f %.3f truth %.3f %.3f %.3f score %.2f "
                      "rock_px %.1f ur %.3f vr %.3f ul_true %.3f vl_true %.3f ur_true %.3f vr_true %.3f err %.4f calib_err %.4f "
-                     "range %.3f\n", epipolar_px, i, p.u,
+                     "range %.3f sigma %.4f\n", epipolar_px, i, p.u,
                      p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(),
                      p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u), p.u_right,
-                     p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm());
+                     p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm(), p.range_sigma_m);
       }
       Eigen::Vector3f t;
       if (!p.has_xyz || !TruthFor(render.left, p, &t)) continue;
@@ -396,6 +396,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     result.points += m.points;
     result.points_in_lookahead += m.points_in_lookahead;
     result.bad_in_lookahead += m.bad_in_lookahead;
+    result.maps_with_bad += m.bad_in_lookahead > 0;
     rock_pixels += m.rock_pixels;
     rock_mesh_covered += m.rock_mesh_covered;
     unseen += m.unseen;

@@ -64,6 +64,7 @@ struct StereoEvalResult {
   double median_error_m = 0.0;
   double max_error_in_lookahead_m = 0.0;
   std::size_t bad_in_lookahead = 0;     // points inside the look-ahead with error > bad_error_m
+  std::size_t maps_with_bad = 0;        // maps with at least one of them
   std::size_t points_in_lookahead = 0;
   // Of bad_in_lookahead, those whose estimate is on a true surface within a pixel of where the
   // point is (a rock's outline measured, the point placed beside it), the rest being mismatches.

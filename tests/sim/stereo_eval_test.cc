@@ -95,7 +95,7 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
   const std::vector<Pose2> poses = {{1.31, 1.31, DegToRad(45.0)}, {4.44, 2.53, DegToRad(-30.2)}};
   const StereoEvalResult r = Evaluate("stereo_sim.textproto", poses);
   ASSERT_EQ(r.per_map.size(), poses.size());
-  std::size_t points = 0, in_lookahead = 0, bad = 0, rock = 0, covered = 0, unseen = 0, rest = 0;
+  std::size_t points = 0, in_lookahead = 0, bad = 0, maps_with_bad = 0, rock = 0, covered = 0, unseen = 0, rest = 0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     const StereoEvalMap& m = r.per_map[i];
     EXPECT_DOUBLE_EQ(m.pose.x_m, poses[i].x_m);
@@ -107,6 +107,7 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
     points += m.points;
     in_lookahead += m.points_in_lookahead;
     bad += m.bad_in_lookahead;
+    maps_with_bad += m.bad_in_lookahead > 0;
     rock += m.rock_pixels;
     covered += m.rock_mesh_covered;
     unseen += m.unseen;
@@ -115,6 +116,7 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
   EXPECT_EQ(points, r.points);
   EXPECT_EQ(in_lookahead, r.points_in_lookahead);
   EXPECT_EQ(bad, r.bad_in_lookahead);
+  EXPECT_EQ(maps_with_bad, r.maps_with_bad);
   EXPECT_NEAR(static_cast<double>(covered) / rock, r.rock_mesh_coverage, 1e-9);
   EXPECT_NEAR(static_cast<double>(unseen) / rock, r.uncovered_unseen, 1e-9);
   // The second view has a near rock mostly outside the right image (measured 2,730 of its 5,538
