@@ -2,10 +2,13 @@
 """The terrain maps' trade between bad points and rock coverage, as an SVG scatter.
 
 Each configuration is the sim preset (or the thesis's defaults) with a few options changed; each
-is graded by `rover_lab eval stereo --poses 20 --measured-band --seed S` on seeds 1-6 (1-3 chose
-the preset's options, 4-6 are held out). A point is one configuration: its bad points (over 10 cm
-off inside 1.5 m) summed over the six seeds against the mean share of the rock both cameras see
-that its maps cover. Standard library only; run from the repository after a build:
+is graded by `rover_lab eval stereo --poses 200 --measured-band --seed S --per-map` on seeds 1-5,
+1,000 maps in all (20 maps a seed, as the figures were first taken, vary by chance far more than
+the options move them: the preset's 20-map seeds 1-3 have 1 / 2 / 5 bad points, its 200-map seeds
+74 / 62 / 72). A point is one configuration: its points over 10 cm off inside 1.5 m per map, with
+a bar of twice the count's Poisson spread, against the share of the rock both cameras see that
+its maps cover (the pixels pooled over the maps). Standard library only; run from the repository
+after a build (about three minutes on two cores):
 
     docs/plots/stereo_trade_off.py [--out docs/images/stereo_trade_off.svg] [--lab build/bin/rover_lab]
 
@@ -24,7 +27,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PRESET = os.path.join(ROOT, "deploy", "presets", "stereo_sim.textproto")
-SEEDS = (1, 2, 3, 4, 5, 6)
+SEEDS = (1, 2, 3, 4, 5)
+POSES = 200
 
 # (label, base, changes): base "thesis" is the code's defaults, "preset" the sim preset; changes
 # are "field: value" pairs of TerrainMapOptions, each replacing the base's line for that field (a
@@ -32,23 +36,27 @@ SEEDS = (1, 2, 3, 4, 5, 6)
 CONFIGS = [
     ("thesis defaults", "thesis", ""),
     ("stereo_sim preset", "preset", ""),
+    ("thesis's search area and step 16", "preset", "search_area_fractions: [0.05,0.4,0.95,1.0] initial_step_px: 16"),
+    ("no refining unmatched points", "preset", "refine_unmatched_interesting: false"),
     ("wavelet_threshold 3", "preset", "wavelet_threshold: 3"),
-    ("wavelet_threshold 2", "preset", "wavelet_threshold: 2"),
-    ("wavelet 2, interest 0.6", "preset", "wavelet_threshold: 2 interest_threshold: 0.6"),
-    ("wavelet 2, interest 0.5", "preset", "wavelet_threshold: 2 interest_threshold: 0.5"),
-    ("interest_threshold 0.6", "preset", "interest_threshold: 0.6"),
-    ("interest_threshold 0.5", "preset", "interest_threshold: 0.5"),
-    ("correlation_threshold 0.65", "preset", "correlation_threshold: 0.65"),
-    ("correlation_threshold 0.75", "preset", "correlation_threshold: 0.75"),
+    ("correlation_threshold 0.8", "preset", "correlation_threshold: 0.8"),
     ("no growth", "preset", "grow_disparity_radius_px: 0 grow_shifted_window_px: 0"),
+    ("left_right_tolerance_px 1", "preset", "left_right_tolerance_px: 1"),
+    ("left_right_tolerance_px 3", "preset", "left_right_tolerance_px: 3"),
+    ("min_peak_sharpness 0.03", "preset", "min_peak_sharpness: 0.03"),
+    ("min_peak_sharpness 0.12", "preset", "min_peak_sharpness: 0.12"),
+    ("consistency deviation 3%", "preset", "consistency_max_range_deviation: 0.03"),
+    ("consistency deviation 7%", "preset", "consistency_max_range_deviation: 0.07"),
     ("no isolated-point ring", "preset", "consistency_isolated_radius_px: 0"),
-    ("mesh cut 0.15 m", "preset", "mesh_max_edge_m: 0.15"),
+    ("texture along the curve 0.2", "preset", "epipolar_refine_min_texture_along: 0.2"),
     ("half_window_min_score 0.3", "preset", "half_window_min_score: 0.3"),
+    ("uniqueness_margin 0.02", "preset", "uniqueness_margin: 0.02"),
 ]
 
 
 def grade(lab, options_file, seed):
-    command = [lab, "eval", "stereo", "--poses", "20", "--measured-band", "--seed", str(seed), "--json"]
+    command = [lab, "eval", "stereo", "--poses", str(POSES), "--measured-band", "--seed", str(seed), "--json",
+               "--per-map"]
     if options_file:
         command += ["--options", options_file]
     run = subprocess.run(command, capture_output=True, text=True)
@@ -82,19 +90,23 @@ def measure(lab, base, changes, workers):
         if options_file:
             os.unlink(options_file)
     bad = sum(r["bad_in_lookahead"] for r in results)
-    seen = sum(r["rock_mesh_coverage_seen"] for r in results) / len(results)
-    return bad, seen, [r["bad_in_lookahead"] for r in results]
+    maps = sum(r["maps"] for r in results)
+    seen = sum(m["rock_pixels"] - m["uncovered"]["unseen"] for r in results for m in r["per_map"])
+    covered = sum(m["rock_mesh_covered"] for r in results for m in r["per_map"])
+    return bad, maps, covered / seen, [r["bad_in_lookahead"] for r in results]
 
 
-def svg(points, path):
-    width, height, left, right, top, bottom = 900, 520, 70, 300, 30, 60
-    xs = [max(b, 1) for _, b, _ in points]
-    x_lo, x_hi = 10.0, 10 ** math.ceil(math.log10(max(xs) * 1.2))
-    y_lo = math.floor(min(s for _, _, s in points) * 100 / 5) * 5
+def svg(rows, path):
+    """rows: (label, bad, maps, seen covered); x is bad points a map on a log scale."""
+    width, height, left, right, top, bottom = 980, 560, 70, 380, 30, 60
+    rates = [max(bad, 1) / maps for _, bad, maps, _ in rows]
+    x_lo = 10 ** math.floor(math.log10(min(rates) / 1.5))
+    x_hi = 10 ** math.ceil(math.log10(max(rates) * 1.5))
+    y_lo = math.floor(min(s for *_, s in rows) * 100 / 5) * 5
     y_hi = 100.0
 
-    def px(b):
-        return left + (math.log10(max(b, 1)) - math.log10(x_lo)) / (math.log10(x_hi) - math.log10(x_lo)) * (
+    def px(rate):
+        return left + (math.log10(max(rate, x_lo)) - math.log10(x_lo)) / (math.log10(x_hi) - math.log10(x_lo)) * (
             width - left - right)
 
     def py(s):
@@ -104,7 +116,7 @@ def svg(points, path):
              f'font-family="sans-serif" font-size="12">',
              f'<rect width="{width}" height="{height}" fill="white"/>']
     decade = x_lo
-    while decade <= x_hi:
+    while decade <= x_hi * 1.0001:
         x = px(decade)
         parts.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{height - bottom}" stroke="#ddd"/>')
         parts.append(f'<text x="{x:.1f}" y="{height - bottom + 16}" text-anchor="middle">{decade:g}</text>')
@@ -117,20 +129,25 @@ def svg(points, path):
     parts.append(f'<line x1="{left}" y1="{target_y:.1f}" x2="{width - right}" y2="{target_y:.1f}" '
                  f'stroke="#2a2" stroke-dasharray="6,4"/>')
     parts.append(f'<text x="{left + 6}" y="{target_y - 5:.1f}" fill="#2a2">'
-                 f'coverage target 95% (bad-point target: 0)</text>')
-    parts.append(f'<text x="{(left + width - right) / 2:.0f}" y="{height - 18}" text-anchor="middle">'
-                 f'points over 10 cm off inside 1.5 m, seeds 1-6 summed (log scale)</text>')
+                 f'coverage target 95% (bad-point target: 0, off this scale to the left)</text>')
+    maps = rows[0][2]
+    parts.append(f'<text x="{left}" y="{height - 18}">'
+                 f'points over 10 cm off inside 1.5 m, a map ({maps} maps of seeds 1-5; log scale; '
+                 f'bars: twice the Poisson spread)</text>')
     parts.append(f'<text transform="translate(18,{(top + height - bottom) / 2:.0f}) rotate(-90)" '
-                 f'text-anchor="middle">seen rock covered, mean of seeds 1-6</text>')
+                 f'text-anchor="middle">seen rock covered (pixels pooled over the maps)</text>')
     # Legend rows in the order of the points' heights, so that the leader lines barely cross.
-    for i, (label, bad, seen) in enumerate(sorted(points, key=lambda p: -p[2])):
+    for i, (label, bad, maps, seen) in enumerate(sorted(rows, key=lambda r: -r[3])):
         colour = "#c00" if label == "stereo_sim preset" else "#555" if label == "thesis defaults" else "#36c"
-        x, y = px(bad), py(seen)
-        parts.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="5" fill="{colour}"/>')
+        rate, spread = bad / maps, 2 * math.sqrt(bad) / maps
+        x, y = px(rate), py(seen)
+        parts.append(f'<line x1="{px(max(rate - spread, x_lo)):.1f}" y1="{y:.1f}" x2="{px(rate + spread):.1f}" '
+                     f'y2="{y:.1f}" stroke="{colour}" stroke-width="1.5"/>')
+        parts.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="4" fill="{colour}"/>')
         parts.append(f'<line x1="{x:.1f}" y1="{y:.1f}" x2="{width - right + 10}" y2="{top + 14 + 17 * i:.1f}" '
                      f'stroke="{colour}" stroke-width="0.5"/>')
         parts.append(f'<text x="{width - right + 14}" y="{top + 18 + 17 * i:.1f}" fill="{colour}">'
-                     f'{label}: {bad}, {100 * seen:.1f}%</text>')
+                     f'{label}: {rate:.3f}, {100 * seen:.1f}%</text>')
     parts.append("</svg>")
     with open(path, "w") as f:
         f.write("\n".join(parts) + "\n")
@@ -152,15 +169,15 @@ def main():
             sys.exit(f"stereo_trade_off: no rover_lab at {args.lab} (build first: ./deploy/build.sh)")
         rows = []
         for label, base, changes in CONFIGS:
-            bad, seen, per_seed = measure(args.lab, base, changes, args.jobs)
-            print(f"{label}: bad {bad} ({' / '.join(map(str, per_seed))}), seen rock covered {100 * seen:.1f}%",
-                  flush=True)
-            rows.append({"label": label, "base": base, "changes": changes, "bad": bad, "bad_per_seed": per_seed,
-                         "seen_covered": seen})
+            bad, maps, seen, per_seed = measure(args.lab, base, changes, args.jobs)
+            print(f"{label}: bad {bad} in {maps} maps ({' / '.join(map(str, per_seed))}), "
+                  f"seen rock covered {100 * seen:.2f}%", flush=True)
+            rows.append({"label": label, "base": base, "changes": changes, "bad": bad, "maps": maps,
+                         "bad_per_seed": per_seed, "seen_covered": seen})
         with open(data_path, "w") as f:
             json.dump(rows, f, indent=1)
             f.write("\n")
-    svg([(r["label"], r["bad"], r["seen_covered"]) for r in rows], args.out)
+    svg([(r["label"], r["bad"], r["maps"], r["seen_covered"]) for r in rows], args.out)
     print(f"wrote {args.out}")
 
 
