@@ -36,6 +36,10 @@ POSES = 200
 CONFIGS = [
     ("thesis defaults", "thesis", ""),
     ("stereo_sim preset", "preset", ""),
+    ("stop 13's preset", "preset", "correlation_threshold: 0.7 grow_correlation_threshold: 0.55 consistency_radius_px: 6 "
+     "consistency_max_range_deviation: 0.05 consistency_min_support: 2 consistency_isolated_max_range_deviation: 0.1 "
+     "epipolar_refine_max_shift_px: 1.5 epipolar_refine_min_texture_along: 0.05"),
+    ("wavelet 3, interest 0.65", "preset", "wavelet_threshold: 3 interest_threshold: 0.65"),
     ("thesis's search area and step 16", "preset", "search_area_fractions: [0.05,0.4,0.95,1.0] initial_step_px: 16"),
     ("no refining unmatched points", "preset", "refine_unmatched_interesting: false"),
     ("wavelet_threshold 3", "preset", "wavelet_threshold: 3"),
@@ -45,10 +49,11 @@ CONFIGS = [
     ("left_right_tolerance_px 3", "preset", "left_right_tolerance_px: 3"),
     ("min_peak_sharpness 0.03", "preset", "min_peak_sharpness: 0.03"),
     ("min_peak_sharpness 0.12", "preset", "min_peak_sharpness: 0.12"),
-    ("consistency deviation 3%", "preset", "consistency_max_range_deviation: 0.03"),
+    ("consistency deviation 4%", "preset", "consistency_max_range_deviation: 0.04"),
     ("consistency deviation 7%", "preset", "consistency_max_range_deviation: 0.07"),
     ("no isolated-point ring", "preset", "consistency_isolated_radius_px: 0"),
     ("texture along the curve 0.2", "preset", "epipolar_refine_min_texture_along: 0.2"),
+    ("consistency support 4", "preset", "consistency_min_support: 4"),
     ("half_window_min_score 0.3", "preset", "half_window_min_score: 0.3"),
     ("uniqueness_margin 0.02", "preset", "uniqueness_margin: 0.02"),
 ]
@@ -138,7 +143,7 @@ def svg(rows, path):
                  f'text-anchor="middle">seen rock covered (pixels pooled over the maps)</text>')
     # Legend rows in the order of the points' heights, so that the leader lines barely cross.
     for i, (label, bad, maps, seen) in enumerate(sorted(rows, key=lambda r: -r[3])):
-        colour = "#c00" if label == "stereo_sim preset" else "#555" if label == "thesis defaults" else "#36c"
+        colour = {"stereo_sim preset": "#c00", "stop 13's preset": "#e80", "thesis defaults": "#555"}.get(label, "#36c")
         rate, spread = bad / maps, 2 * math.sqrt(bad) / maps
         x, y = px(rate), py(seen)
         parts.append(f'<line x1="{px(max(rate - spread, x_lo)):.1f}" y1="{y:.1f}" x2="{px(rate + spread):.1f}" '

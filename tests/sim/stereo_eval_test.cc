@@ -128,8 +128,9 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
 TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
-  // Measured 1 vs 115 of 1349 and 1013, 91.9% vs 74.9% (96.1% of what both cameras see), mesh
-  // pixels more than 10 cm off 44 of 19,391 vs 523 of 16,899.
+  // Measured 1 vs 115 of 1375 and 1013, 91.6% vs 74.9% (95.8% of what both cameras see), mesh
+  // pixels more than 10 cm off 49 of 19,012 vs 523 of 16,899. (These are 20 maps; on 1,000 the
+  // preset has 0.27-0.29 bad points a map and the thesis 5.3-5.8: docs/terrain_maps.md.)
   EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
   EXPECT_LT(3 * sim.mesh_pixels_off_in_lookahead * thesis.mesh_pixels_in_lookahead,
             thesis.mesh_pixels_off_in_lookahead * sim.mesh_pixels_in_lookahead);
@@ -139,7 +140,7 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   EXPECT_GT(sim.rock_mesh_coverage, thesis.rock_mesh_coverage + 0.1);
   EXPECT_GT(sim.rock_mesh_coverage_seen, 0.9);
   // What the preset misses of the seen rock is mostly the two-pixel strip along outlines: inside
-  // it, measured 99.2% covered (96.1% with the strip).
+  // it, measured 99.0% covered (95.8% with the strip).
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, 0.97);
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, sim.rock_mesh_coverage_seen);
 }
@@ -166,7 +167,8 @@ TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
     EXPECT_EQ(one.points, row.points) << "map " << k;
   }
   // The same pose given by value is the same view with other sensor noise, and another map
-  // (measured on map 6: 387 points, 3 of 383 over 10 cm inside 1.5 m, against 388 and 0 of 386).
+  // (measured on map 6: 412 points, 0 of 403 inside 1.5 m over 10 cm, against 399 and 0 of 397;
+  // with stop 13's preset 3 of 383 against 0 of 386).
   const StereoEvalResult given = Evaluate("stereo_sim.textproto", {all.per_map[6].pose});
   ASSERT_EQ(given.per_map.size(), 1u);
   EXPECT_EQ(given.per_map[0].rock_pixels, all.per_map[6].rock_pixels);
@@ -189,8 +191,8 @@ TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
 TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) {
   // The console test's view after its drive: a rock right ahead lies in the ground patches, so
   // their mean signature looks textured and the soil everywhere turns interesting. Measured on
-  // the soil: 87% of the points with the mean, 38% with the preset's median; over 10 cm inside
-  // 1.5 m 11 and 5.
+  // the soil: 84% of the points with the mean, 41% with the preset's median; over 10 cm inside
+  // 1.5 m 12 and 6.
   const std::vector<Pose2> approach = {{1.31, 1.31, DegToRad(45.0)}};
   const StereoEvalResult mean = Evaluate("stereo_sim.textproto", approach, true);
   const StereoEvalResult median = Evaluate("stereo_sim.textproto", approach);
