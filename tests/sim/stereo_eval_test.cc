@@ -145,6 +145,44 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, sim.rock_mesh_coverage_seen);
 }
 
+TEST(StereoEvalTest, SimPresetHoldsItsRatesOnAThousandMaps) {
+  // Twenty maps hold a handful of bad points, too few to see a change of a fifth in their rate;
+  // 200 poses of each of seeds 1-5 hold about 270 (measured 0.269 a map, in 18.8% of the maps, at
+  // 93.9% of the seen rock covered and 2.3% of the points on plain soil; stop 13's preset had
+  // 0.336, 22.6%, 94.0% and 2.4%: docs/terrain_maps.md, "On 1,000 maps").
+  proto::PerceptionOptions options = DefaultPerceptionOptions();
+  options.set_measured_epipolar_band(true);
+  ASSERT_TRUE(
+      MergeTextProtoFile(DefaultDeployDir() + "/presets/stereo_sim.textproto", options.mutable_terrain_map()).ok());
+  const Bench& b = TheBench();
+  std::size_t maps = 0, bad = 0, maps_with_bad = 0, seen = 0, covered = 0, points = 0;
+  double soil_points = 0.0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    StereoEvalOptions eval;
+    eval.poses = 200;
+    eval.seed = seed;
+    auto r = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
+    ASSERT_TRUE(r.ok()) << r.status().message();
+    maps += static_cast<std::size_t>(r->maps);
+    bad += r->bad_in_lookahead;
+    maps_with_bad += r->maps_with_bad;
+    points += r->points;
+    soil_points += r->soil_fraction * static_cast<double>(r->points);
+    for (const StereoEvalMap& m : r->per_map) {
+      seen += m.rock_pixels - m.unseen;
+      covered += m.rock_mesh_covered;
+    }
+  }
+  ASSERT_EQ(maps, 1000u);
+  ASSERT_GT(seen, 0u);
+  std::printf("1,000 maps: %zu bad (%.3f a map) in %zu maps, seen rock covered %.2f%%, plain soil %.2f%%\n", bad,
+              static_cast<double>(bad) / maps, maps_with_bad, 100.0 * covered / seen, 100.0 * soil_points / points);
+  EXPECT_LE(bad, 300u);            // stop 13's preset: 336
+  EXPECT_LE(maps_with_bad, 210u);  // 226
+  EXPECT_GE(static_cast<double>(covered) / seen, 0.935);
+  EXPECT_LE(soil_points / points, 0.026);
+}
+
 TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
   // What --map is for: a map that --per-map singles out, graded again on its own with the same
   // pose and the same sensor noise, gives exactly its row (a given --pose renders other noise).
