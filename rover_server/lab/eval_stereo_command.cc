@@ -29,8 +29,9 @@ struct EvalStereoArgs {
   StereoEvalOptions eval;
 };
 
-// One row a map: its number (to grade it alone with --map) and pose, its points and bad points, and its
-// rock pixels inside the look-ahead, covered and uncovered by why (the summary's four classes).
+// One row a map: its number (to grade it alone with --map) and pose, its points and bad points,
+// and its rock pixels inside the look-ahead, covered and uncovered by why (the summary's four
+// classes).
 void PrintPerMapTable(const StereoEvalResult& r) {
   std::printf("  map  pose (x m, y m, yaw deg)   points  <1.5m  bad   rock px  covered  seen-covered  unseen  "
               "outside  unmatched  never  ms\n");
@@ -121,8 +122,8 @@ int Run(const EvalStereoArgs& args) {
                 "on a surface within a pixel: an outline placed beside itself)\n", eval.lookahead_m, r.points_in_lookahead,
                 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
                 r.bad_at_outline_in_lookahead);
-    // A count of a few in twenty maps says little: the preset's seeds 1-3 have 1, 2 and 5 such
-    // points in their first 20 maps and 74, 62 and 72 in their first 200.
+    // A count of a few in twenty maps says little: the sim preset's seeds 1-3 hold 1, 2 and 5
+    // such points in their first 20 maps and 57, 51 and 51 in their first 200.
     if (r.maps < 200 && r.bad_in_lookahead > 0) {
       std::printf("  (counts this small vary by chance: compare options on --poses 200 or more)\n");
     }

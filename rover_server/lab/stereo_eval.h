@@ -38,8 +38,8 @@ struct StereoEvalOptions {
   std::optional<PeerStereo> peer;
 };
 
-// One map's share of the figures, so that the pose behind a low coverage or a bad point can be
-// found and graded alone (`--pose`).
+// One map's share of the figures, so that the map behind a low coverage or a bad point can be
+// found and graded alone (`--map`, or its pose with `--pose`).
 struct StereoEvalMap {
   int index = 0;                         // its number among the poses (the sensor noise's seed)
   Pose2 pose;                            // the rover's pose in the world
