@@ -38,8 +38,9 @@ CONFIGS = [
     ("stereo_sim preset", "preset", ""),
     ("stop 13's preset", "preset", "correlation_threshold: 0.7 grow_correlation_threshold: 0.55 consistency_radius_px: 6 "
      "consistency_max_range_deviation: 0.05 consistency_min_support: 2 consistency_isolated_max_range_deviation: 0.1 "
-     "epipolar_refine_max_shift_px: 1.5 epipolar_refine_min_texture_along: 0.05"),
+     "epipolar_refine_max_shift_px: 1.5 epipolar_refine_min_texture_along: 0.05 ground_max_texture: 0"),
     ("wavelet 3, interest 0.65", "preset", "wavelet_threshold: 3 interest_threshold: 0.65"),
+    ("no ground cap", "preset", "ground_max_texture: 0"),
     ("thesis's search area and step 16", "preset", "search_area_fractions: [0.05,0.4,0.95,1.0] initial_step_px: 16"),
     ("no refining unmatched points", "preset", "refine_unmatched_interesting: false"),
     ("wavelet_threshold 3", "preset", "wavelet_threshold: 3"),

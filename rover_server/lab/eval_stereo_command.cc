@@ -1,5 +1,6 @@
 #include "rover_server/lab/eval_stereo_command.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -47,6 +48,15 @@ void PrintPerMapTable(const StereoEvalResult& r) {
   }
 }
 
+// A median in metres for --json: null where there was nothing to take it of (no point at 0.4-0.6 m,
+// say), since JSON has no NaN.
+std::string JsonMetres(double value) {
+  if (!std::isfinite(value)) return "null";
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.4f", value);
+  return text;
+}
+
 int Run(const EvalStereoArgs& args) {
   auto world = SimWorld::LoadFile(args.world);
   if (!world.ok()) return std::cerr << "rover_lab eval stereo: " << world.status().message() << "\n", 2;
@@ -83,13 +93,14 @@ int Run(const EvalStereoArgs& args) {
   const StereoEvalResult& r = *result;
   if (args.json) {
     std::printf("{\"maps\": %d, \"points\": %zu, \"median_points_per_map\": %.0f, \"median_time_ms\": %.3f, "
-                "\"median_error_m\": %.4f, \"median_error_at_0_5m_m\": %.4f, \"max_error_in_lookahead_m\": %.4f, "
+                "\"median_error_m\": %s, \"median_error_at_0_5m_m\": %s, \"max_error_in_lookahead_m\": %.4f, "
                 "\"bad_in_lookahead\": %zu, \"maps_with_bad\": %zu, \"bad_at_outline_in_lookahead\": %zu, \"points_in_lookahead\": %zu, "
                 "\"mesh_pixels_in_lookahead\": %zu, \"mesh_pixels_off_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
                 "\"rock_mesh_coverage_seen\": %.4f, \"rock_mesh_coverage_seen_interior\": %.4f, \"seen_interior_fraction\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
                 "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
                 "\"calibration\": \"%s\"",
-                r.maps, r.points, r.median_points_per_map, r.median_time_ms, r.median_error_m, r.median_error_at_half_m,
+                r.maps, r.points, r.median_points_per_map, r.median_time_ms, JsonMetres(r.median_error_m).c_str(),
+                JsonMetres(r.median_error_at_half_m).c_str(),
                 r.max_error_in_lookahead_m, r.bad_in_lookahead, r.maps_with_bad, r.bad_at_outline_in_lookahead,
                 r.points_in_lookahead,
                 r.mesh_pixels_in_lookahead, r.mesh_pixels_off_in_lookahead, r.rock_coverage, r.rock_mesh_coverage,
@@ -116,8 +127,13 @@ int Run(const EvalStereoArgs& args) {
                 args.peer.empty() ? "" : (", mapped by OpenCV's " + PeerStereoName(*eval.peer)).c_str());
     std::printf("  %zu points (median %.0f a map), median pipeline time %.2f ms\n", r.points, r.median_points_per_map,
                 r.median_time_ms);
-    std::printf("  3-D error: median %.1f mm overall, %.1f mm at 0.4-0.6 m\n", 1000 * r.median_error_m,
-                1000 * r.median_error_at_half_m);
+    auto millimetres = [](double metres) {
+      char text[32] = "no points";
+      if (std::isfinite(metres)) std::snprintf(text, sizeof(text), "%.1f mm", 1000 * metres);
+      return std::string(text);
+    };
+    std::printf("  3-D error: median %s overall, %s at 0.4-0.6 m\n", millimetres(r.median_error_m).c_str(),
+                millimetres(r.median_error_at_half_m).c_str());
     std::printf("  inside %.1f m: %zu points, worst error %.1f mm, %zu over %.0f mm in %zu of the %d maps (%zu of them "
                 "on a surface within a pixel: an outline placed beside itself)\n", eval.lookahead_m, r.points_in_lookahead,
                 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
@@ -159,6 +175,9 @@ void AddEvalStereoCommand(CLI::App& eval) {
                   "row")
       ->check(CLI::Range(0, 100000))
       ->excludes("--pose");
+  cmd->add_flag("--approach", args->eval.approach,
+                "draw poses coming up to a rock (its edge within 0.45 m ahead, in the ground patches between the "
+                "wheels), as when the rover comes to sample it");
   cmd->add_option("--seed", args->eval.seed, "seed of the poses and the sensor noise");
   cmd->add_option("--calib", args->calib, "the calibration the rover uses (default: deploy/calibration's)");
   cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the thesis defaults");

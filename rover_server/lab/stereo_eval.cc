@@ -43,6 +43,26 @@ bool DrawPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
   return false;
 }
 
+// A pose coming up to a rock, as the rover does to sample it: the rover's centre clear of rocks
+// by 0.2 m, a rock's edge within 0.45 m, faced within 10 degrees. The rock and its shadow then lie
+// in the ground patches between the wheels, which the texture operator takes for soil, a view
+// DrawPose never gives.
+bool DrawApproachPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
+  std::uniform_real_distribution<double> ux(0.5, world.size_x_m() - 0.5), uy(0.5, world.size_y_m() - 0.5);
+  std::uniform_real_distribution<double> offset(-DegToRad(10.0), DegToRad(10.0));
+  for (int tries = 0; tries < 2000; ++tries) {
+    const double x = ux(rng), y = uy(rng);
+    if (!world.RocksNear(x, y, 0.2).empty()) continue;
+    const auto nearby = world.RocksNear(x, y, 0.45);
+    if (nearby.empty()) continue;
+    const RockModel* target = nearby[std::uniform_int_distribution<std::size_t>(0, nearby.size() - 1)(rng)];
+    const double bearing = std::atan2(target->center_m.y() - y, target->center_m.x() - x);
+    *pose = {x, y, WrapAngleRad(bearing + offset(rng))};
+    return true;
+  }
+  return false;
+}
+
 // The surface point nearest a map point's estimate among the pixels whose centres lie in the box
 // floor(u) - grow .. ceil(u) + grow (the same in v) and within max_px of (u, v): its error in
 // metres, and the point in *truth. Infinity where all of them see sky.
@@ -232,8 +252,9 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     Pose2 pose;
     if (!eval.given_poses.empty()) {
       pose = eval.given_poses[static_cast<std::size_t>(i)];
-    } else if (!DrawPose(world, rng, &pose)) {
-      return Status::Error("the world has no rock-facing pose clear of rocks");
+    } else if (!(eval.approach ? DrawApproachPose(world, rng, &pose) : DrawPose(world, rng, &pose))) {
+      return Status::Error(eval.approach ? "the world has no pose coming up to a rock clear of rocks"
+                                         : "the world has no rock-facing pose clear of rocks");
     }
     if (eval.only_map >= 0 && i != eval.only_map) continue;
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);

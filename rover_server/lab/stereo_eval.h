@@ -28,6 +28,9 @@ struct StereoEvalOptions {
   // is graded again exactly. (A given pose renders with another noise, and its row prints the pose
   // rounded.)
   int only_map = -1;
+  // Draw poses coming up to a rock (a rock's edge within 0.45 m ahead, in the ground patches
+  // between the wheels) instead of poses 0.4-1.6 m from one.
+  bool approach = false;
   std::uint64_t seed = 1;
   bool full_resolution = false;
   double lookahead_m = 1.5;      // thesis 3.2: obstacles matter within 1.5 m

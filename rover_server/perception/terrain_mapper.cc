@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include <immintrin.h>
 
@@ -306,7 +307,7 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
       !(o.consistency_isolated_radius_px() >= 0.0) || !(o.consistency_isolated_radius_px() <= 64.0) ||
       !(o.consistency_isolated_max_range_deviation() >= 0.0) || !(o.mesh_max_edge_m() >= 0.0) ||
       !(o.max_below_wheel_plane_m() >= 0.0) || !(o.max_below_wheel_plane_range_m() >= 0.0) ||
-      !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
+      !(o.ground_max_texture() >= 0.0) || !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
     return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
                          "consistency_radius_px and consistency_isolated_radius_px <= 64)");
   }
@@ -388,7 +389,10 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
   for (int i = 0; i + 3 < options_.ground_patch_fractions_size(); i += 4) {
     ground_boxes.push_back(BoxFromFractions(options_.ground_patch_fractions().data() + i, left.cols, left.rows));
   }
-  map.ground = options_.ground_median() ? MedianSignature(field, ground_boxes, 4) : MeanSignature(field, ground_boxes, 4);
+  const double max_texture =
+      options_.ground_max_texture() > 0.0 ? options_.ground_max_texture() : std::numeric_limits<double>::infinity();
+  map.ground = options_.ground_median() ? MedianSignature(field, ground_boxes, 4, max_texture)
+                                        : MeanSignature(field, ground_boxes, 4, max_texture);
   // The ground each row is compared with: the thesis's one signature for every row, or the row
   // median when asked for.
   std::vector<std::array<float, kHaarChannels>> ground_by_row(

@@ -116,10 +116,22 @@ void TextureField::AtFloat(int x_px, int y_px, float out[kHaarChannels]) const {
   for (int c = 0; c < kHaarChannels; ++c) out[c] = lanes[c];
 }
 
-TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
+namespace {
+
+double TextureSum(const TextureSignature& s) {
+  double sum = 0.0;
+  for (double c : s.channel) sum += c;
+  return sum;
+}
+
+}  // namespace
+
+TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px,
+                               double max_texture) {
   TextureSignature mean;
   int count = 0;
   ForEachBoxSample(field, boxes, step_px, [&](const TextureSignature& s) {
+    if (TextureSum(s) > max_texture) return;
     for (int c = 0; c < kHaarChannels; ++c) mean.channel[c] += s.channel[c];
     ++count;
   });
@@ -129,9 +141,11 @@ TextureSignature MeanSignature(const TextureField& field, const std::vector<Pixe
   return mean;
 }
 
-TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px) {
+TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px,
+                                 double max_texture) {
   std::array<std::vector<double>, kHaarChannels> samples;
   ForEachBoxSample(field, boxes, step_px, [&](const TextureSignature& s) {
+    if (TextureSum(s) > max_texture) return;
     for (int c = 0; c < kHaarChannels; ++c) samples[c].push_back(s.channel[c]);
   });
   TextureSignature median;

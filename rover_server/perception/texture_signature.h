@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <limits>
 #include <vector>
 
 #include "rover_server/perception/haar_wavelet.h"
@@ -49,9 +50,13 @@ class TextureField {
 struct PixelBox {
   int x0, y0, x1, y1;  // half-open
 };
-TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px);
+// Points whose signature sums over its channels to more than `max_texture` are left out (a rock
+// in the patches); with none left the result is zero, a perfectly smooth ground.
+TextureSignature MeanSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px,
+                               double max_texture = std::numeric_limits<double>::infinity());
 // The channel-wise median over the same points: a rock or its shadow covering less than half of
 // the patches does not move it, where it drags the mean towards itself.
-TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px);
+TextureSignature MedianSignature(const TextureField& field, const std::vector<PixelBox>& boxes, int step_px,
+                                 double max_texture = std::numeric_limits<double>::infinity());
 
 }  // namespace rover

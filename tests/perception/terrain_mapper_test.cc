@@ -201,6 +201,9 @@ TEST(TerrainMapperTest, OptionsAreValidated) {
   EXPECT_TRUE(TerrainMapper::Create(o).ok());
   o.set_epipolar_refine_iterations(1000000);
   EXPECT_FALSE(TerrainMapper::Create(o).ok());
+  o = DefaultTerrainMapOptions();
+  o.set_ground_max_texture(-0.1);
+  EXPECT_FALSE(TerrainMapper::Create(o).ok());
 }
 
 // Points on the soil just outside the rock whose disparity is the rock's: "fattening", a window

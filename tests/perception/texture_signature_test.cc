@@ -70,5 +70,27 @@ TEST(TextureSignatureTest, MedianSignatureIgnoresARockCoveringLessThanHalfThePat
   EXPECT_DOUBLE_EQ(MedianSignature(field, {}, 4).channel[kHaarD], 0.0);  // no samples: zero, as the mean
 }
 
+TEST(TextureSignatureTest, AGroundTextureCapLeavesARockFillingThePatchesOut) {
+  // A textured "rock" over two thirds of the patch: even the median takes it for the ground. With
+  // a cap between the soil's signature (0) and the rock's, the rock's samples are left out and the
+  // ground is the soil's; with every sample over the cap the ground is smooth (zero).
+  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
+  const TextureField field = Field(image);
+  const std::vector<PixelBox> patch = {{0, 0, 96, 64}};
+  ASSERT_GT(MedianSignature(field, patch, 4).channel[kHaarD], 0.4);
+  EXPECT_DOUBLE_EQ(MedianSignature(field, patch, 4, 0.3).channel[kHaarD], 0.0);
+  // The mean keeps the samples that straddle the rock's edge below the cap (measured 0.047).
+  EXPECT_LT(MeanSignature(field, patch, 4, 0.3).channel[kHaarD], 0.1);
+  EXPECT_GT(MeanSignature(field, patch, 4).channel[kHaarD], 0.3);
+  const std::vector<PixelBox> rock_only = {{0, 0, 40, 64}};
+  EXPECT_DOUBLE_EQ(MedianSignature(field, rock_only, 4, 0.3).channel[kHaarD], 0.0);
+  EXPECT_DOUBLE_EQ(MeanSignature(field, rock_only, 4, 0.3).channel[kHaarD], 0.0);
+  // A cap above the rock's texture changes nothing.
+  EXPECT_DOUBLE_EQ(MedianSignature(field, patch, 4, 3.0).channel[kHaarD],
+                   MedianSignature(field, patch, 4).channel[kHaarD]);
+}
+
 }  // namespace
 }  // namespace rover

@@ -35,7 +35,7 @@ const Bench& TheBench() {
 
 StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& given_poses = {},
                           bool ground_mean = false, std::optional<PeerStereo> peer = std::nullopt,
-                          int only_map = -1) {
+                          int only_map = -1, bool ground_uncapped = false) {
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   if (!preset.empty()) {
@@ -43,6 +43,7 @@ StereoEvalResult Evaluate(const std::string& preset, const std::vector<Pose2>& g
     EXPECT_TRUE(s.ok()) << s.message();
   }
   if (ground_mean) options.mutable_terrain_map()->set_ground_median(false);
+  if (ground_uncapped) options.mutable_terrain_map()->set_ground_max_texture(0.0);
   StereoEvalOptions eval;
   eval.poses = 20;
   eval.given_poses = given_poses;
@@ -129,7 +130,7 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
   // Measured 1 vs 115 of 1375 and 1013, 91.6% vs 74.9% (95.8% of what both cameras see), mesh
-  // pixels more than 10 cm off 49 of 19,012 vs 523 of 16,899. (These are 20 maps; on 1,000 the
+  // pixels more than 10 cm off 49 of 19,018 vs 523 of 16,899. (These are 20 maps; on 1,000 the
   // preset has 0.27-0.29 bad points a map and the thesis 5.3-5.8: docs/terrain_maps.md.)
   EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
   EXPECT_LT(3 * sim.mesh_pixels_off_in_lookahead * thesis.mesh_pixels_in_lookahead,
@@ -147,8 +148,8 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
 
 TEST(StereoEvalTest, SimPresetHoldsItsRatesOnAThousandMaps) {
   // Twenty maps hold a handful of bad points, too few to see a change of a fifth in their rate;
-  // 200 poses of each of seeds 1-5 hold about 270 (measured 0.269 a map, in 18.8% of the maps, at
-  // 93.9% of the seen rock covered and 2.3% of the points on plain soil; stop 13's preset had
+  // 200 poses of each of seeds 1-5 hold about 270 (measured 0.271 a map, in 18.9% of the maps, at
+  // 94.0% of the seen rock covered and 2.3% of the points on plain soil; stop 13's preset had
   // 0.336, 22.6%, 94.0% and 2.4%: docs/terrain_maps.md, "On 1,000 maps").
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
@@ -177,10 +178,36 @@ TEST(StereoEvalTest, SimPresetHoldsItsRatesOnAThousandMaps) {
   ASSERT_GT(seen, 0u);
   std::printf("1,000 maps: %zu bad (%.3f a map) in %zu maps, seen rock covered %.2f%%, plain soil %.2f%%\n", bad,
               static_cast<double>(bad) / maps, maps_with_bad, 100.0 * covered / seen, 100.0 * soil_points / points);
-  EXPECT_LE(bad, 300u);            // stop 13's preset: 336
-  EXPECT_LE(maps_with_bad, 210u);  // 226
+  EXPECT_LE(bad, 300u);            // measured 271; stop 13's preset: 336
+  EXPECT_LE(maps_with_bad, 210u);  // 189; 226
   EXPECT_GE(static_cast<double>(covered) / seen, 0.935);
   EXPECT_LE(soil_points / points, 0.026);
+}
+
+TEST(StereoEvalTest, TheGroundCapKeepsTheSoilQuietComingUpToARock) {
+  // Poses coming up to a rock put it in the ground patches between the wheels; the median ground
+  // then takes the rock's texture for the soil's, and the soil around it turns interesting. The
+  // preset's ground_max_texture leaves the rock's samples out. Measured on 100 such maps of seed
+  // 1: 0.9% of the points on plain soil, 202 over 10 cm inside 1.5 m and 58.2% of the seen rock
+  // covered, against 54.7%, 488 and 38.3% without the cap.
+  proto::PerceptionOptions options = DefaultPerceptionOptions();
+  options.set_measured_epipolar_band(true);
+  ASSERT_TRUE(
+      MergeTextProtoFile(DefaultDeployDir() + "/presets/stereo_sim.textproto", options.mutable_terrain_map()).ok());
+  ASSERT_GT(options.terrain_map().ground_max_texture(), 0.0);
+  proto::PerceptionOptions uncapped = options;
+  uncapped.mutable_terrain_map()->set_ground_max_texture(0.0);
+  StereoEvalOptions eval;
+  eval.poses = 100;
+  eval.approach = true;
+  const Bench& b = TheBench();
+  auto capped = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, options, eval);
+  auto plain = EvaluateStereoOnSim(b.world, *b.renderer, b.rig, uncapped, eval);
+  ASSERT_TRUE(capped.ok() && plain.ok());
+  EXPECT_LT(capped->soil_fraction, 0.05);
+  EXPECT_GT(plain->soil_fraction, 0.3);
+  EXPECT_LT(2 * capped->bad_in_lookahead, plain->bad_in_lookahead + plain->bad_in_lookahead / 5);
+  EXPECT_GT(capped->rock_mesh_coverage_seen, plain->rock_mesh_coverage_seen + 0.1);
 }
 
 TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
@@ -205,7 +232,7 @@ TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
     EXPECT_EQ(one.points, row.points) << "map " << k;
   }
   // The same pose given by value is the same view with other sensor noise, and another map
-  // (measured on map 6: 412 points, 0 of 403 inside 1.5 m over 10 cm, against 399 and 0 of 397;
+  // (measured on map 6: 414 points, 0 of 405 inside 1.5 m over 10 cm, against 400 and 0 of 398;
   // with stop 13's preset 3 of 383 against 0 of 386).
   const StereoEvalResult given = Evaluate("stereo_sim.textproto", {all.per_map[6].pose});
   ASSERT_EQ(given.per_map.size(), 1u);
@@ -228,16 +255,19 @@ TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
 
 TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) {
   // The console test's view after its drive: a rock right ahead lies in the ground patches, so
-  // their mean signature looks textured and the soil everywhere turns interesting. Measured on
-  // the soil: 84% of the points with the mean, 41% with the preset's median; over 10 cm inside
-  // 1.5 m 12 and 6.
+  // their mean signature looks textured and the soil everywhere turns interesting. Without the
+  // ground cap, measured on the soil: 84% of the points with the mean, 41% with the median; over
+  // 10 cm inside 1.5 m 12 and 6. With the preset's cap, 0% and 0 with either.
   const std::vector<Pose2> approach = {{1.31, 1.31, DegToRad(45.0)}};
-  const StereoEvalResult mean = Evaluate("stereo_sim.textproto", approach, true);
-  const StereoEvalResult median = Evaluate("stereo_sim.textproto", approach);
+  const StereoEvalResult mean = Evaluate("stereo_sim.textproto", approach, true, std::nullopt, -1, true);
+  const StereoEvalResult median = Evaluate("stereo_sim.textproto", approach, false, std::nullopt, -1, true);
+  const StereoEvalResult capped = Evaluate("stereo_sim.textproto", approach);
   EXPECT_EQ(median.maps, 1);
   EXPECT_GT(mean.soil_fraction, 0.7);
   EXPECT_LT(median.soil_fraction, 0.5);
   EXPECT_LT(median.bad_in_lookahead, mean.bad_in_lookahead);
+  EXPECT_LT(capped.soil_fraction, 0.05);
+  EXPECT_LE(capped.bad_in_lookahead, median.bad_in_lookahead);
 }
 
 TEST(StereoEvalTest, OpenCvBlockMatchingOnTheSameRendersIsGradedThroughTheCalibration) {
