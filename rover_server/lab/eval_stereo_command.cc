@@ -41,8 +41,8 @@ void PrintPerMapTable(const StereoEvalResult& r) {
     char covered[16] = "-", seen_covered[16] = "-";
     if (m.rock_pixels) std::snprintf(covered, sizeof(covered), "%.1f%%", 100.0 * m.rock_mesh_covered / m.rock_pixels);
     if (seen) std::snprintf(seen_covered, sizeof(seen_covered), "%.1f%%", 100.0 * m.rock_mesh_covered / seen);
-    std::printf("  %3d  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %7zu  %9zu  %5zu  %.2f\n", m.index,
-                m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead, m.bad_in_lookahead,
+    std::printf("  %3d  %6.3f,%6.3f,%7.1f     %6zu %6zu %4zu   %7zu  %7s  %12s  %6zu  %7zu  %9zu  %5zu  %.2f\n",
+                m.index, m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead, m.bad_in_lookahead,
                 m.rock_pixels, covered, seen_covered, m.unseen, m.outside_area, m.unmatched, m.not_interesting,
                 m.time_ms);
   }
@@ -94,7 +94,8 @@ int Run(const EvalStereoArgs& args) {
   if (args.json) {
     std::printf("{\"maps\": %d, \"points\": %zu, \"median_points_per_map\": %.0f, \"median_time_ms\": %.3f, "
                 "\"median_error_m\": %s, \"median_error_at_0_5m_m\": %s, \"max_error_in_lookahead_m\": %.4f, "
-                "\"bad_in_lookahead\": %zu, \"maps_with_bad\": %zu, \"bad_at_outline_in_lookahead\": %zu, \"points_in_lookahead\": %zu, "
+                "\"bad_in_lookahead\": %zu, \"maps_with_bad\": %zu, \"bad_at_outline_in_lookahead\": %zu, "
+                "\"points_in_lookahead\": %zu, "
                 "\"mesh_pixels_in_lookahead\": %zu, \"mesh_pixels_off_in_lookahead\": %zu, \"rock_coverage\": %.4f, \"rock_mesh_coverage\": %.4f, "
                 "\"rock_mesh_coverage_seen\": %.4f, \"rock_mesh_coverage_seen_interior\": %.4f, \"seen_interior_fraction\": %.4f, \"uncovered\": {\"unseen\": %.4f, \"outside_area\": %.4f, "
                 "\"unmatched\": %.4f, \"not_interesting\": %.4f}, \"soil_fraction\": %.4f, "
@@ -115,7 +116,8 @@ int Run(const EvalStereoArgs& args) {
                     "\"bad_in_lookahead\": %zu, \"rock_pixels\": %zu, \"rock_mesh_covered\": %zu, "
                     "\"uncovered\": {\"unseen\": %zu, \"outside_area\": %zu, \"unmatched\": %zu, "
                     "\"not_interesting\": %zu}, \"time_ms\": %.3f}",
-                    i ? ", " : "", m.index, m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points, m.points_in_lookahead,
+                    i ? ", " : "", m.index, m.pose.x_m, m.pose.y_m, RadToDeg(m.pose.yaw_rad), m.points,
+                    m.points_in_lookahead,
                     m.bad_in_lookahead, m.rock_pixels, m.rock_mesh_covered, m.unseen, m.outside_area, m.unmatched,
                     m.not_interesting, m.time_ms);
       }
@@ -135,8 +137,8 @@ int Run(const EvalStereoArgs& args) {
     std::printf("  3-D error: median %s overall, %s at 0.4-0.6 m\n", millimetres(r.median_error_m).c_str(),
                 millimetres(r.median_error_at_half_m).c_str());
     std::printf("  inside %.1f m: %zu points, worst error %.1f mm, %zu over %.0f mm in %zu of the %d maps (%zu of them "
-                "on a surface within a pixel: an outline placed beside itself)\n", eval.lookahead_m, r.points_in_lookahead,
-                1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
+                "on a surface within a pixel: an outline placed beside itself)\n",
+                eval.lookahead_m, r.points_in_lookahead, 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
                 r.bad_at_outline_in_lookahead);
     // A count of a few in twenty maps says little: the sim preset's seeds 1-3 hold 1, 2 and 5
     // such points in their first 20 maps and 57, 51 and 51 in their first 200.

@@ -320,7 +320,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
                      "range %.3f sigma %.4f\n", epipolar_px, i, p.u,
                      p.v, render.left.id.at<int>(v, u), p.step_px, p.has_xyz, p.p_left_m.x(), p.p_left_m.y(),
                      p.p_left_m.z(), truth.x(), truth.y(), truth.z(), p.score, rock_distance.at<float>(v, u), p.u_right,
-                     p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm(), p.range_sigma_m);
+                     p.v_right, ul_true, vl_true, ur_true, vr_true, (p.p_left_m - truth).norm(), calib_error, truth.norm(),
+                     p.range_sigma_m);
       }
       Eigen::Vector3f t;
       if (!p.has_xyz || !TruthFor(render.left, p, &t)) continue;

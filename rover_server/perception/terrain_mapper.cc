@@ -307,7 +307,8 @@ Status ValidateTerrainMapOptions(const proto::TerrainMapOptions& o) {
       !(o.consistency_isolated_radius_px() >= 0.0) || !(o.consistency_isolated_radius_px() <= 64.0) ||
       !(o.consistency_isolated_max_range_deviation() >= 0.0) || !(o.mesh_max_edge_m() >= 0.0) ||
       !(o.max_below_wheel_plane_m() >= 0.0) || !(o.max_below_wheel_plane_range_m() >= 0.0) ||
-      !(o.ground_max_texture() >= 0.0) || !(o.grow_disparity_radius_px() >= 0.0) || !(o.grow_disparity_radius_px() <= 64.0)) {
+      !(o.ground_max_texture() >= 0.0) || !(o.grow_disparity_radius_px() >= 0.0) ||
+      !(o.grow_disparity_radius_px() <= 64.0)) {
     return Status::Error("tolerances, radii, margins, scores and distances must be >= 0 (half_window_min_score <= 1, "
                          "consistency_radius_px and consistency_isolated_radius_px <= 64)");
   }
