@@ -84,10 +84,6 @@ void ForEachMarked(const unsigned char* row, int x0, int x1, unsigned char mark,
   }
 }
 
-// Appends every pixel of the box marked `mark` as a candidate {u, v, parent disparity}, in raster
-// order, and its packed u | v << 16 to `uv`: the inheriting levels' tens of thousands. A function
-// of its own, not inlined, so that its loop keeps its pointers and counters in registers; inside
-// Compute they were spilled to the stack and reloaded for every candidate.
 // Appends candidate {u, v, parent disparity} and its packed u | v << 16. Member by member: a
 // braced temporary went through the stack and its two 4-byte stores were reloaded as one 8-byte
 // word, a store-forwarding stall per candidate.
@@ -101,6 +97,10 @@ inline __attribute__((always_inline)) void AppendCandidate(int u, int v, float p
   uv->push_back(static_cast<std::uint32_t>(u) | (static_cast<std::uint32_t>(v) << 16));
 }
 
+// Appends every pixel of the box marked `mark` as a candidate {u, v, parent disparity}, in raster
+// order, and its packed u | v << 16 to `uv`: the inheriting levels' tens of thousands. A function
+// of its own, not inlined, so that its loop keeps its pointers and counters in registers; inside
+// Compute they were spilled to the stack and reloaded for every candidate.
 template <typename Candidate>
 __attribute__((noinline)) void AppendMarked(const unsigned char* marks, const float* parents, int cols,
                                             const PixelBox& box, unsigned char mark, std::vector<Candidate>* out,
@@ -163,6 +163,12 @@ struct LevelScheduler {
   }
 };
 
+// A point's 3-D position and range sigma from its match; nothing without metric scale.
+inline __attribute__((always_inline)) void TriangulatePoint(const StereoGeometry& geometry, bool metric,
+                                                            TerrainPoint* p) {
+  p->has_xyz = metric && geometry.Triangulate(p->u, p->v, p->u_right, p->v_right, &p->p_left_m, &p->range_sigma_m);
+}
+
 // The pass after a level's correlation over its new points: each triangulated (with metric
 // scale), counted when dangerous and, below the last level, its neighbourhood scheduled for the
 // next. Returns how many were dangerous. A function of its own, not inlined: inside Compute its
@@ -177,7 +183,7 @@ __attribute__((noinline)) int TriangulateAndSchedule(TerrainPoint* begin, Terrai
   if (!metric && last && !metric_danger && !(danger.min_disparity_px > 0.0)) return static_cast<int>(end - begin);
   int dangerous_count = 0;
   for (TerrainPoint* p = begin; p != end; ++p) {
-    p->has_xyz = metric && geometry.Triangulate(p->u, p->v, p->u_right, p->v_right, &p->p_left_m, &p->range_sigma_m);
+    TriangulatePoint(geometry, metric, p);
     const bool dangerous = metric_danger ? (p->has_xyz && p->p_left_m.norm() < danger.max_range_m)
                            : danger.min_disparity_px > 0.0 ? p->disparity() >= danger.min_disparity_px
                                                           : true;
@@ -471,9 +477,7 @@ Status TerrainMapper::Compute(const cv::Mat& left, const cv::Mat& right, const S
 
   // A geometry without metric scale triangulates nothing: no call per point to learn that.
   const bool metric = geometry.HasMetricScale();
-  auto triangulate = [&](TerrainPoint& p) {
-    p.has_xyz = metric && geometry.Triangulate(p.u, p.v, p.u_right, p.v_right, &p.p_left_m, &p.range_sigma_m);
-  };
+  auto triangulate = [&](TerrainPoint& p) { TriangulatePoint(geometry, metric, &p); };
   // Moves a point by (dx, dy) in both images, its disparity kept (its 3-D point is then stale).
   auto move_point = [](TerrainPoint& p, float dx, float dy) {
     p.u += dx;
