@@ -25,35 +25,28 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// A pose clear of rocks that looks towards one from 0.4-1.6 m away: maps of empty soil would
-// say little about accuracy or coverage.
-bool DrawPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
-  std::uniform_real_distribution<double> ux(0.5, world.size_x_m() - 0.5), uy(0.5, world.size_y_m() - 0.5);
-  std::uniform_real_distribution<double> offset(-DegToRad(25.0), DegToRad(25.0));
-  for (int tries = 0; tries < 500; ++tries) {
-    const double x = ux(rng), y = uy(rng);
-    if (!world.RocksNear(x, y, 0.45).empty()) continue;
-    const auto nearby = world.RocksNear(x, y, 1.6);
-    if (nearby.empty()) continue;
-    const RockModel* target = nearby[std::uniform_int_distribution<std::size_t>(0, nearby.size() - 1)(rng)];
-    const double bearing = std::atan2(target->center_m.y() - y, target->center_m.x() - x);
-    *pose = {x, y, WrapAngleRad(bearing + offset(rng))};
-    return true;
-  }
-  return false;
-}
+// How the eval's poses are drawn: the rover's centre at least `clear_m` from every rock, facing
+// (within +-yaw_spread_deg) a rock whose edge lies within `reach_m`.
+struct PoseDraw {
+  double clear_m, reach_m, yaw_spread_deg;
+  int tries;
+  const char* what;  // for the error when the world has none
+};
+// Looking towards a rock 0.4-1.6 m away: maps of empty soil would say little about accuracy or
+// coverage.
+constexpr PoseDraw kFacingARock{0.45, 1.6, 25.0, 500, "rock-facing pose clear of rocks"};
+// Coming up to a rock, as the rover does to sample it: the rock and its shadow then lie in the
+// ground patches between the wheels, which the texture operator takes for soil, a view the other
+// draw never gives.
+constexpr PoseDraw kComingUpToARock{0.2, 0.45, 10.0, 2000, "pose coming up to a rock clear of rocks"};
 
-// A pose coming up to a rock, as the rover does to sample it: the rover's centre clear of rocks
-// by 0.2 m, a rock's edge within 0.45 m, faced within 10 degrees. The rock and its shadow then lie
-// in the ground patches between the wheels, which the texture operator takes for soil, a view
-// DrawPose never gives.
-bool DrawApproachPose(const SimWorld& world, std::mt19937_64& rng, Pose2* pose) {
+bool DrawPose(const SimWorld& world, const PoseDraw& draw, std::mt19937_64& rng, Pose2* pose) {
   std::uniform_real_distribution<double> ux(0.5, world.size_x_m() - 0.5), uy(0.5, world.size_y_m() - 0.5);
-  std::uniform_real_distribution<double> offset(-DegToRad(10.0), DegToRad(10.0));
-  for (int tries = 0; tries < 2000; ++tries) {
+  std::uniform_real_distribution<double> offset(-DegToRad(draw.yaw_spread_deg), DegToRad(draw.yaw_spread_deg));
+  for (int tries = 0; tries < draw.tries; ++tries) {
     const double x = ux(rng), y = uy(rng);
-    if (!world.RocksNear(x, y, 0.2).empty()) continue;
-    const auto nearby = world.RocksNear(x, y, 0.45);
+    if (!world.RocksNear(x, y, draw.clear_m).empty()) continue;
+    const auto nearby = world.RocksNear(x, y, draw.reach_m);
     if (nearby.empty()) continue;
     const RockModel* target = nearby[std::uniform_int_distribution<std::size_t>(0, nearby.size() - 1)(rng)];
     const double bearing = std::atan2(target->center_m.y() - y, target->center_m.x() - x);
@@ -237,6 +230,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
   danger.max_range_m = map_options.danger_distance_m();
 
   std::mt19937_64 rng(eval.seed);
+  const PoseDraw& draw = eval.approach ? kComingUpToARock : kFacingARock;
   StereoEvalResult result;
   std::vector<double> errors, errors_half;
   std::size_t rock_covered = 0, soil_points = 0;
@@ -252,9 +246,8 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
     Pose2 pose;
     if (!eval.given_poses.empty()) {
       pose = eval.given_poses[static_cast<std::size_t>(i)];
-    } else if (!(eval.approach ? DrawApproachPose(world, rng, &pose) : DrawPose(world, rng, &pose))) {
-      return Status::Error(eval.approach ? "the world has no pose coming up to a rock clear of rocks"
-                                         : "the world has no rock-facing pose clear of rocks");
+    } else if (!DrawPose(world, draw, rng, &pose)) {
+      return Status::Error(std::string("the world has no ") + draw.what);
     }
     if (eval.only_map >= 0 && i != eval.only_map) continue;
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
