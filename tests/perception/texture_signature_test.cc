@@ -10,6 +10,15 @@ TextureField Field(const cv::Mat& image) {
   return TextureField(ComputeHaarPyramid(image, 2, 4.0), {8, 4});
 }
 
+// Plain soil (grey 100), 64 rows by `cols`, with a textured "rock" (a one-pixel checkerboard of
+// 220 / 20) over the columns [x0, x1).
+cv::Mat SoilWithRock(int cols, int x0, int x1) {
+  cv::Mat image(64, cols, CV_8UC1, cv::Scalar(100));
+  for (int y = 0; y < 64; ++y)
+    for (int x = x0; x < x1; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
+  return image;
+}
+
 TEST(TextureSignatureTest, FlatImageHasZeroSignature) {
   const cv::Mat flat(64, 64, CV_8UC1, cv::Scalar(120));
   const TextureSignature s = Field(flat).At(32, 32);
@@ -38,19 +47,13 @@ TEST(TextureSignatureTest, HorizontalStripesFireTheHorizontalChannel) {
 
 TEST(TextureSignatureTest, WindowsSpanSixteenPixelsAtBothLevels) {
   // Texture only in x in [40, 56): a point 9 px left of it sees none of it, 8 px left sees some.
-  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
-  for (int y = 0; y < 64; ++y)
-    for (int x = 40; x < 56; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
-  const TextureField field = Field(image);
+  const TextureField field = Field(SoilWithRock(96, 40, 56));
   EXPECT_DOUBLE_EQ(field.At(24, 32).channel[kHaarD], 0.0);  // window [16, 32) pixels
   EXPECT_GT(field.At(34, 32).channel[kHaarD], 0.0);         // window [26, 42)
 }
 
 TEST(TextureSignatureTest, MeanSignatureAveragesThePatches) {
-  cv::Mat image(64, 64, CV_8UC1, cv::Scalar(100));
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 32; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
-  const TextureField field = Field(image);
+  const TextureField field = Field(SoilWithRock(64, 0, 32));
   const TextureSignature textured = MeanSignature(field, {{0, 0, 16, 64}}, 4);
   const TextureSignature plain = MeanSignature(field, {{48, 0, 64, 64}}, 4);
   EXPECT_GT(textured.channel[kHaarD], 0.4);
@@ -60,10 +63,7 @@ TEST(TextureSignatureTest, MeanSignatureAveragesThePatches) {
 TEST(TextureSignatureTest, MedianSignatureIgnoresARockCoveringLessThanHalfThePatches) {
   // Plain soil with a textured "rock" over a third of the patch's columns: the mean takes a third
   // of the rock's texture, the median stays the soil's.
-  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 32; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
-  const TextureField field = Field(image);
+  const TextureField field = Field(SoilWithRock(96, 0, 32));
   const std::vector<PixelBox> patch = {{0, 0, 96, 64}};
   EXPECT_GT(MeanSignature(field, patch, 4).channel[kHaarD], 0.1);
   EXPECT_DOUBLE_EQ(MedianSignature(field, patch, 4).channel[kHaarD], 0.0);
@@ -74,10 +74,7 @@ TEST(TextureSignatureTest, AGroundTextureCapLeavesARockFillingThePatchesOut) {
   // A textured "rock" over two thirds of the patch: even the median takes it for the ground. With
   // a cap between the soil's signature (0) and the rock's, the rock's samples are left out and the
   // ground is the soil's; with every sample over the cap the ground is smooth (zero).
-  cv::Mat image(64, 96, CV_8UC1, cv::Scalar(100));
-  for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 64; ++x) image.at<unsigned char>(y, x) = ((x + y) % 2) ? 220 : 20;
-  const TextureField field = Field(image);
+  const TextureField field = Field(SoilWithRock(96, 0, 64));
   const std::vector<PixelBox> patch = {{0, 0, 96, 64}};
   ASSERT_GT(MedianSignature(field, patch, 4).channel[kHaarD], 0.4);
   EXPECT_DOUBLE_EQ(MedianSignature(field, patch, 4, 0.3).channel[kHaarD], 0.0);
