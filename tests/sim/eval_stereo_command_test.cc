@@ -1,7 +1,6 @@
 // rover_lab eval stereo's command line: what it prints for a view and what it refuses.
 #include "rover_server/lab/eval_stereo_command.h"
 
-#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -9,27 +8,19 @@
 #include <gtest/gtest.h>
 
 #include "common/options/options_loader.h"
+#include "tests/support/lab_command.h"
 
 namespace rover {
 namespace {
 
-// Runs `rover_lab eval stereo ARGS...` in-process; returns the exit code rover_lab would: the
-// command's own, or 2 for a usage error (as rover_lab's main maps CLI11's codes).
+// Runs `rover_lab eval stereo ARGS...` in-process; returns the exit code rover_lab would.
 int RunEvalStereo(std::vector<std::string> args) {
   CLI::App app;
   CLI::App* eval = app.add_subcommand("eval");
   eval->require_subcommand(1);
   AddEvalStereoCommand(*eval);
   args.insert(args.begin(), {"eval", "stereo"});
-  std::reverse(args.begin(), args.end());  // CLI11 parses a reversed vector
-  try {
-    app.parse(args);
-  } catch (const CLI::RuntimeError& e) {
-    return e.get_exit_code();
-  } catch (const CLI::ParseError& e) {
-    return e.get_exit_code() == 0 ? 0 : 2;
-  }
-  return 0;
+  return rover::testing::RunLabCommand(app, std::move(args));
 }
 
 TEST(EvalStereoCommandTest, JsonSaysNullWhereAViewHasNoPointToTakeAMedianOf) {

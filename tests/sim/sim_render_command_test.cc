@@ -10,23 +10,18 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/options/options_loader.h"
+#include "tests/support/lab_command.h"
 
 namespace rover {
 namespace {
 
-// Runs `rover_lab sim render ARGS...` in-process; returns the exit code the command asks for.
+// Runs `rover_lab sim render ARGS...` in-process; returns the exit code rover_lab would.
 int RunSimRender(std::vector<std::string> args) {
   CLI::App app;
   app.require_subcommand(1);
   AddSimRenderCommand(app);
   args.insert(args.begin(), {"sim", "render"});
-  std::reverse(args.begin(), args.end());  // CLI11 parses a reversed vector
-  try {
-    app.parse(args);
-  } catch (const CLI::Error& e) {
-    return e.get_exit_code();
-  }
-  return 0;
+  return rover::testing::RunLabCommand(app, std::move(args));
 }
 
 std::string World() { return DefaultDeployDir() + "/worlds/roaming_yard.textproto"; }
