@@ -141,7 +141,7 @@ int Run(const EvalStereoArgs& args) {
                 eval.lookahead_m, r.points_in_lookahead, 1000 * r.max_error_in_lookahead_m, r.bad_in_lookahead, 1000 * eval.bad_error_m, r.maps_with_bad, r.maps,
                 r.bad_at_outline_in_lookahead);
     // A count of a few in twenty maps says little: the sim preset's seeds 1-3 hold 1, 2 and 5
-    // such points in their first 20 maps and 57, 51 and 51 in their first 200.
+    // such points in their first 20 maps and 58, 51 and 51 in their first 200.
     if (r.maps < 200 && r.bad_in_lookahead > 0) {
       std::printf("  (counts this small vary by chance: compare options on --poses 200 or more)\n");
     }
