@@ -1,6 +1,7 @@
 # The rover: autonomy, hardware seams, the simulated Mars yard and the server, one library a folder.
 add_subdirectory(hardware)
 add_subdirectory(perception)
+add_subdirectory(estimation)
 add_subdirectory(manipulation)
 add_subdirectory(calibration)
 add_subdirectory(ground_truth)
@@ -10,5 +11,5 @@ add_subdirectory(server)
 add_subdirectory(lab)
 
 add_executable(rover_server main.cpp)
-target_link_libraries(rover_server PRIVATE rover_server_core rover_sim_rover rover_behaviors rover_ground_truth common_options
+target_link_libraries(rover_server PRIVATE rover_server_core rover_sim_rover rover_behaviors rover_estimation rover_ground_truth common_options
                       CLI11::CLI11 spdlog::spdlog)

@@ -23,6 +23,7 @@
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/ground_truth/sky_image_source.h"
 #include "rover_server/behaviors/rover_state.h"
+#include "rover_server/estimation/estimation_options.h"
 #include "rover_server/manipulation/manipulation_options.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
@@ -38,6 +39,7 @@ constexpr int kExitListen = 3;
 rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
   if (auto s = rover::ValidateDriveOptions(config.drive()); !s.ok()) return s;
+  if (auto s = rover::ValidateEstimationOptions(config.estimation()); !s.ok()) return s;
   if (auto s = rover::ValidateManipulationOptions(rover::ResolveManipulationOptions(config.manipulation())); !s.ok()) {
     return s;
   }
@@ -92,6 +94,7 @@ int main(int argc, char** argv) {
   // Every part's documented defaults first; the text files merge over them field by field.
   rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
   *config.mutable_perception() = rover::DefaultPerceptionOptions();
+  *config.mutable_estimation() = rover::DefaultEstimationOptions();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;
@@ -132,7 +135,7 @@ int main(int argc, char** argv) {
     }
     (*perception)->SetSkySource(*sky);
   }
-  rover::RoverStateStore state(start);
+  rover::RoverStateStore state(start, config.estimation());
   boost::asio::io_context io;
   rover::RoverServer server(io, config, &hardware, &state, perception->get());
   if (auto s = server.Listen(bind_address, static_cast<std::uint16_t>(port)); !s.ok()) {

@@ -11,7 +11,7 @@ Outcome LookBehavior::Run(BehaviorContext& context) {
     return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "no calibrated stereo cameras: perception is not configured");
   }
   context.report_progress(0.0);
-  auto result = context.perception->Look(*context.hardware, context.state->Snapshot(), context.publisher);
+  auto result = context.perception->Look(*context.hardware, *context.state, context.publisher);
   if (!result.ok()) return Outcome::Failed(proto::REASON_HARDWARE_FAULT, result.status().message());
   char text[160];
   std::snprintf(text, sizeof(text), "frame %llu: %zu points in %.1f ms",
@@ -22,7 +22,7 @@ Outcome LookBehavior::Run(BehaviorContext& context) {
 
 std::string LookAfterMotion(BehaviorContext& context) {
   if (!context.perception || !context.perception->options().look_after_motion()) return "";
-  auto result = context.perception->Look(*context.hardware, context.state->Snapshot(), context.publisher);
+  auto result = context.perception->Look(*context.hardware, *context.state, context.publisher);
   return result.ok() ? "" : " (look failed: " + result.status().message() + ")";
 }
 

@@ -68,7 +68,21 @@ StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const pro
   }
   auto mapper = TerrainMapper::Create(map_options);
   if (!mapper.ok()) return Status::Error("perception terrain map options: " + mapper.status().message());
-  return std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
+  auto service = std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
+  if (!options.registration_map_preset_file().empty()) {
+    proto::TerrainMapOptions registration_options = service->mapper_.options();
+    std::filesystem::path preset(options.registration_map_preset_file());
+    if (preset.is_relative()) preset = std::filesystem::path(deploy_dir) / preset;
+    if (Status s = MergeTextProtoFile(preset.string(), &registration_options); !s.ok()) {
+      return Status::Error("perception.registration_map_preset_file: " + s.message());
+    }
+    auto registration_mapper = TerrainMapper::Create(registration_options);
+    if (!registration_mapper.ok()) {
+      return Status::Error("perception registration map options: " + registration_mapper.status().message());
+    }
+    service->registration_mapper_ = std::make_unique<TerrainMapper>(std::move(registration_mapper).value());
+  }
+  return service;
 }
 
 PerceptionService::PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper)
@@ -88,7 +102,7 @@ std::size_t PerceptionService::world_map_size() const {
   return world_.size();
 }
 
-StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& hardware, const RoverStateSnapshot& state,
+StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& hardware, RoverStateStore& state_store,
                                                                 PublisherInterface* publisher) {
   if (!hardware.stereo) return Status::Error("this rover has no stereo camera");
   StatusOr<StereoFrame> frame = hardware.stereo->Capture();
@@ -106,6 +120,42 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   LookResult result;
   result.map = &map_;
   result.frame_id = next_frame_id_++;
+  // The map in the rover frame, registered against the previous one and fused into the estimate
+  // (thesis fig. 3.31: terrain map -> registration -> EKF) before anything is placed by the pose.
+  std::vector<Eigen::Vector3f> rover_points;
+  std::vector<float> range_sigma_m;
+  std::vector<int> published_index(result.map->points.size(), -1);
+  const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
+  for (std::size_t i = 0; i < result.map->points.size(); ++i) {
+    const TerrainPoint& p = result.map->points[i];
+    if (!p.has_xyz) continue;
+    published_index[i] = static_cast<int>(rover_points.size());
+    rover_points.push_back(T_rover_left * p.p_left_m);
+    range_sigma_m.push_back(p.range_sigma_m);
+  }
+  if (registration_mapper_) {
+    if (Status s = registration_mapper_->Compute(frame->left, frame->right, geometry_, danger, &registration_map_);
+        !s.ok()) {
+      return s;
+    }
+    std::vector<Eigen::Vector3f> dense_points;
+    std::vector<float> dense_sigma_m;
+    for (const TerrainPoint& p : registration_map_.points) {
+      if (!p.has_xyz) continue;
+      dense_points.push_back(T_rover_left * p.p_left_m);
+      dense_sigma_m.push_back(p.range_sigma_m);
+    }
+    result.registration_map_ms = registration_map_.times.total_ms;
+    result.registration = state_store.ApplyTerrainMap(dense_points, dense_sigma_m);
+  } else {
+    result.registration = state_store.ApplyTerrainMap(rover_points, range_sigma_m);
+  }
+  if (publisher && result.registration.registered && !result.registration.fused) {
+    publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",
+                            "frame " + std::to_string(result.frame_id) + ": " + result.registration.summary +
+                                "; carrying on by dead reckoning");
+  }
+  const RoverStateSnapshot state = state_store.Snapshot();
   {
     std::lock_guard<std::mutex> lock(latest_mutex_);
     latest_.id = result.frame_id;
@@ -121,16 +171,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   data.mutable_estimate()->set_yaw_rad(state.T_world_rover.yaw_rad);
   data.set_time_ms(result.map->times.total_ms);
   data.set_final_step_px(mapper_.options().final_step_px());
-  // Only metric points travel and mesh; index them as they are published.
-  std::vector<Eigen::Vector3f> rover_points;
-  std::vector<int> published_index(result.map->points.size(), -1);
-  const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
+  // Only metric points travel and mesh, indexed as they were gathered above.
   for (std::size_t i = 0; i < result.map->points.size(); ++i) {
     const TerrainPoint& p = result.map->points[i];
-    if (!p.has_xyz) continue;
-    const Eigen::Vector3f q = T_rover_left * p.p_left_m;
-    published_index[i] = static_cast<int>(rover_points.size());
-    rover_points.push_back(q);
+    if (published_index[i] < 0) continue;
+    const Eigen::Vector3f& q = rover_points[published_index[i]];
     for (int k = 0; k < 3; ++k) data.add_points_xyz_m(q[k]);
     data.add_pixels_uv(p.u);
     data.add_pixels_uv(p.v);
@@ -152,7 +197,7 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     data.add_triangles(c);
   }
 
-  // The world map, placed by the 2-D estimate on level ground (the EKF will refine this).
+  // The world map, placed by the filtered 2-D estimate on level ground.
   Eigen::Isometry3d T_world_rover = Eigen::Isometry3d::Identity();
   T_world_rover.translation() = Eigen::Vector3d(state.T_world_rover.x_m, state.T_world_rover.y_m, 0.0);
   T_world_rover.linear() = Eigen::AngleAxisd(state.T_world_rover.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();

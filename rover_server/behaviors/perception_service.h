@@ -36,6 +36,8 @@ class PerceptionService {
                                       // valid until its next Look
     proto::TerrainMapData data;   // the published form, rover frame
     std::uint64_t frame_id = 0;
+    RegistrationReport registration;  // what the estimator made of the map
+    double registration_map_ms = 0.0;  // the estimator's own map, when it has one
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
@@ -43,9 +45,10 @@ class PerceptionService {
   static StatusOr<std::unique_ptr<PerceptionService>> Create(const proto::PerceptionOptions& options,
                                                              const std::string& deploy_dir);
 
-  // Takes a pair and maps it; publishes when `publisher` is given. Errors name the reason (no
+  // Takes a pair, maps it, hands the map to the state estimator, places it in the world map at
+  // the updated estimate, and publishes when `publisher` is given. Errors name the reason (no
   // camera, a dropout, a calibration for another image size).
-  StatusOr<LookResult> Look(RoverHardware& hardware, const RoverStateSnapshot& state, PublisherInterface* publisher);
+  StatusOr<LookResult> Look(RoverHardware& hardware, RoverStateStore& state, PublisherInterface* publisher);
 
   // A point the operator clicked in the left image of frame `frame_id` (the console's sample
   // designation), found in the right image and triangulated into the rover frame at that frame's
@@ -76,6 +79,8 @@ class PerceptionService {
   CalibratedGeometry geometry_;
   TerrainMapper mapper_;
   TerrainMap map_;  // the latest map, rebuilt in place by each look
+  std::unique_ptr<TerrainMapper> registration_mapper_;  // registration_map_preset_file's, or null
+  TerrainMap registration_map_;
   mutable std::mutex world_mutex_;
   WorldMap world_;
   std::uint64_t next_frame_id_ = 1;

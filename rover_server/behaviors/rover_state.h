@@ -1,30 +1,61 @@
 #pragma once
 
+#include <memory>
 #include <mutex>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "common/geometry/pose2.h"
+#include "proto/estimation.pb.h"
+#include "rover_server/estimation/pose_estimator.h"
 #include "rover_server/hardware/drive.h"
 
 namespace rover {
 
-struct RoverStateSnapshot {
-  Pose2 T_world_rover;     // the rover's best estimate of its pose
-  double odometer_m = 0.0; // |distance| driven, as the drive reports it
+// What the last terrain map's registration came to, for telemetry and events.
+struct RegistrationReport {
+  bool registered = false;  // there was a map to register against
+  bool fused = false;       // accepted and passed the filter's gate
+  int pairs = 0, iterations = 0;
+  double residual_m = 0.0, time_ms = 0.0;
+  std::string summary;      // a sentence: what was found, or why it was refused
 };
 
-// The rover's belief about itself, shared between the behavior that moves the rover and the
-// server that publishes it. Dead reckoning for now; the EKF replaces the update, not this seam.
+struct RoverStateSnapshot {
+  Pose2 T_world_rover;     // the rover's best estimate of its pose (the EKF's, or dead reckoning)
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // of (x, y, yaw); zero without a filter
+  Pose2 dead_reckoned;     // odometry alone, for comparison
+  double odometer_m = 0.0; // |distance| driven, as the drive reports it
+  RegistrationReport registration;
+  int registrations_accepted = 0, registrations_refused = 0;
+};
+
+// The rover's belief about itself, shared between the behaviors that move the rover and look,
+// and the server that publishes it. With estimation options it runs the thesis's estimator
+// (odometry between looks, each terrain map registered and fused in the EKF); without, dead
+// reckoning alone.
 class RoverStateStore {
  public:
-  explicit RoverStateStore(Pose2 start = {}) : state_{start, 0.0} {}
+  explicit RoverStateStore(Pose2 start = {});
+  // `options` must have passed ValidateEstimationOptions().
+  RoverStateStore(Pose2 start, const proto::EstimationOptions& options);
 
   RoverStateSnapshot Snapshot() const;
   // Integrates what the drive believes it did into the estimate.
   void ApplyOdometry(const DriveResult& motion);
+  // A terrain map in the rover frame, taken where the rover now is: registered against the
+  // previous one and fused. Returns what the registration came to (nothing without a filter).
+  RegistrationReport ApplyTerrainMap(const std::vector<Eigen::Vector3f>& points_rover_m,
+                                     const std::vector<float>& range_sigma_m);
 
  private:
+  void CopyEstimate();  // estimator -> state_, under mutex_
+
   mutable std::mutex mutex_;
   RoverStateSnapshot state_;
+  std::unique_ptr<PoseEstimator> estimator_;
 };
 
 }  // namespace rover

@@ -10,6 +10,7 @@
 #include "rover_server/lab/arm_command.h"
 #include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/calibrate_command.h"
+#include "rover_server/lab/estimation_commands.h"
 #include "rover_server/lab/sky_command.h"
 #include "rover_server/lab/stereo_command.h"
 #include "rover_server/lab/sim_calibration_command.h"
@@ -35,6 +36,8 @@ int main(int argc, char** argv) {
   CLI::App* eval = app.add_subcommand("eval", "evaluations of the algorithms in the simulated yard");
   eval->require_subcommand(1);
   rover::AddEvalStereoCommand(*eval);
+  rover::AddEvalLocalizationCommand(*eval);
+  rover::AddRegisterCommand(app);
   rover::AddArmCommands(app);  // ik, fk and eval arm
   rover::AddCalibrateCommand(app);
   rover::AddSkyCommand(app);

@@ -295,6 +295,23 @@ void RoverServer::PublishTelemetry() {
   t->mutable_estimate()->set_y_m(snapshot.T_world_rover.y_m);
   t->mutable_estimate()->set_yaw_rad(snapshot.T_world_rover.yaw_rad);
   t->set_odometer_m(snapshot.odometer_m);
+  if (!snapshot.covariance.isZero()) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) t->add_estimate_covariance(snapshot.covariance(r, c));
+  }
+  t->mutable_dead_reckoned()->set_x_m(snapshot.dead_reckoned.x_m);
+  t->mutable_dead_reckoned()->set_y_m(snapshot.dead_reckoned.y_m);
+  t->mutable_dead_reckoned()->set_yaw_rad(snapshot.dead_reckoned.yaw_rad);
+  proto::RegistrationStatus* registration = t->mutable_registration();
+  registration->set_registered(snapshot.registration.registered);
+  registration->set_fused(snapshot.registration.fused);
+  registration->set_pairs(static_cast<std::uint32_t>(snapshot.registration.pairs));
+  registration->set_iterations(static_cast<std::uint32_t>(snapshot.registration.iterations));
+  registration->set_residual_m(snapshot.registration.residual_m);
+  registration->set_time_ms(snapshot.registration.time_ms);
+  registration->set_summary(snapshot.registration.summary);
+  registration->set_accepted_total(static_cast<std::uint32_t>(snapshot.registrations_accepted));
+  registration->set_refused_total(static_cast<std::uint32_t>(snapshot.registrations_refused));
   if (hardware_->ground_truth) {
     if (auto truth = hardware_->ground_truth->TruePose()) {
       t->mutable_ground_truth()->set_x_m(truth->x_m);

@@ -46,7 +46,7 @@ class RoverServer : public SessionHost, public PublisherInterface {
   void Stop(const std::string& why);
 
   // Publishes an event to every connected client, and logs it.
-  void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text);
+  void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text) override;
 
   std::size_t session_count() const;
 

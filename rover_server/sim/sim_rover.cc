@@ -16,14 +16,19 @@ proto::RoverConfig SimRover::DefaultConfig() {
 }
 
 StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& config, const std::string& deploy_dir) {
+  std::filesystem::path world_path(config.sim().world_file());
+  if (world_path.is_relative()) world_path = std::filesystem::path(deploy_dir) / world_path;
+  StatusOr<SimWorld> world = SimWorld::LoadFile(world_path.string());
+  if (!world.ok()) return world.status();
+  return Create(config, std::move(world).value(), world_path.string());
+}
+
+StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& config, SimWorld world,
+                                                     const std::string& world_name) {
   std::unique_ptr<SimRover> rover(new SimRover());
   const auto& sim = config.sim();
-  std::filesystem::path world_path(sim.world_file());
-  if (world_path.is_relative()) world_path = std::filesystem::path(deploy_dir) / world_path;
-  rover->world_path_ = world_path.string();
-  StatusOr<SimWorld> world = SimWorld::LoadFile(rover->world_path_);
-  if (!world.ok()) return world.status();
-  rover->world_ = std::make_unique<SimWorld>(std::move(world).value());
+  rover->world_path_ = world_name;
+  rover->world_ = std::make_unique<SimWorld>(std::move(world));
   rover->clock_ = std::make_unique<SimClock>(sim.real_time_factor());
 
   proto::SimDriveOptions drive_options = config.sim_drive();

@@ -27,6 +27,9 @@ class SimRover {
 
   // `deploy_dir` resolves a relative sim.world_file. Errors name the file and the problem.
   static StatusOr<std::unique_ptr<SimRover>> Create(const proto::RoverConfig& config, const std::string& deploy_dir);
+  // On a world already built (an evaluation's seeded fill); `world_name` names it in logs.
+  static StatusOr<std::unique_ptr<SimRover>> Create(const proto::RoverConfig& config, SimWorld world,
+                                                    const std::string& world_name);
 
   RoverHardware& hardware() { return hardware_; }
   SimWorld& world() { return *world_; }

@@ -7,12 +7,14 @@
 #include <spdlog/spdlog.h>
 
 #include "common/options/options_loader.h"
+#include "rover_server/estimation/estimation_options.h"
 
 namespace rover::testing {
 
 proto::RoverConfig TestConfig() {
   proto::RoverConfig config = SimRover::DefaultConfig();
   *config.mutable_perception() = DefaultPerceptionOptions();
+  *config.mutable_estimation() = DefaultEstimationOptions();
   const Status loaded = LoadLayeredOptions(std::string(ROVER_SOURCE_DIR) + "/deploy/config", {}, &config);
   if (!loaded.ok()) throw std::runtime_error(loaded.message());
   config.mutable_server()->set_heartbeat_period_s(0.2);
@@ -33,7 +35,7 @@ LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t p
   auto sim = SimRover::Create(config_, std::string(ROVER_SOURCE_DIR) + "/deploy");
   if (!sim.ok()) throw std::runtime_error(sim.status().message());
   sim_ = std::move(sim).value();
-  state_ = std::make_unique<RoverStateStore>(sim_->start_pose());
+  state_ = std::make_unique<RoverStateStore>(sim_->start_pose(), config_.estimation());
   auto perception = PerceptionService::Create(config_.perception(), std::string(ROVER_SOURCE_DIR) + "/deploy");
   if (!perception.ok()) throw std::runtime_error(perception.status().message());
   perception_ = std::move(perception).value();

@@ -1,0 +1,150 @@
+#include "rover_server/estimation/pose_ekf.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/LU>
+
+namespace rover {
+namespace {
+
+Eigen::Matrix3d PlanarRotation(double yaw_rad) {
+  const double c = std::cos(yaw_rad), s = std::sin(yaw_rad);
+  Eigen::Matrix3d r;
+  r << c, -s, 0, s, c, 0, 0, 0, 1;
+  return r;
+}
+
+// Jacobian of x + d (along the heading) with respect to x: eq. 3.10's F integrated over one step.
+Eigen::Matrix3d ForwardJacobian(double yaw_rad, double distance_m) {
+  Eigen::Matrix3d f = Eigen::Matrix3d::Identity();
+  f(0, 2) = -distance_m * std::sin(yaw_rad);
+  f(1, 2) = distance_m * std::cos(yaw_rad);
+  return f;
+}
+
+double Square(double v) { return v * v; }
+
+}  // namespace
+
+Eigen::Matrix3d Symmetrized(const Eigen::Matrix3d& m) { return 0.5 * (m + m.transpose()); }
+
+PoseEkf::PoseEkf(const proto::EkfOptions& options, const Pose2& start) : options_(options) {
+  x_ << start.x_m, start.y_m, start.yaw_rad;
+  P_ = Eigen::Vector3d(Square(options.initial_sigma_m()), Square(options.initial_sigma_m()),
+                       Square(options.initial_sigma_rad()))
+           .asDiagonal();
+  anchor_ = start;
+  anchor_P_ = P_;
+  q_since_anchor_.setZero();
+  increment_cov_.setZero();
+}
+
+Eigen::Vector3d PoseEkf::PredictedIncrement() const {
+  const Pose2 delta = anchor_.Inverse().Compose(pose());
+  return {delta.x_m, delta.y_m, delta.yaw_rad};
+}
+
+void PoseEkf::AddProcessNoise(const Eigen::Matrix3d& q_body) {
+  const Eigen::Matrix3d to_world = PlanarRotation(x_(2));
+  const Eigen::Matrix3d q_world = to_world * q_body * to_world.transpose();
+  P_ = Symmetrized(P_ + q_world);
+  q_since_anchor_ += q_world;
+  const Eigen::Matrix3d to_anchor = PlanarRotation(x_(2) - anchor_.yaw_rad);
+  increment_cov_ = Symmetrized(increment_cov_ + to_anchor * q_body * to_anchor.transpose());
+}
+
+void PoseEkf::PredictForward(double distance_m) {
+  if (!std::isfinite(distance_m)) return;
+  const double d = std::abs(distance_m);
+  const Eigen::Matrix3d f = ForwardJacobian(x_(2), distance_m);
+  P_ = Symmetrized(f * P_ * f.transpose());
+  // The increment's covariance moves the same way, with the heading relative to the anchor.
+  const Eigen::Matrix3d f_inc = ForwardJacobian(x_(2) - anchor_.yaw_rad, distance_m);
+  increment_cov_ = Symmetrized(f_inc * increment_cov_ * f_inc.transpose());
+  x_(0) += distance_m * std::cos(x_(2));
+  x_(1) += distance_m * std::sin(x_(2));
+  const Eigen::Vector3d sigma(options_.sigma_along_per_m() * d + options_.sigma_floor_m(),
+                              options_.sigma_across_per_m() * d + options_.sigma_floor_m(),
+                              options_.sigma_heading_rad_per_m() * d + options_.sigma_floor_rad());
+  AddProcessNoise(sigma.cwiseProduct(sigma).asDiagonal());
+}
+
+void PoseEkf::PredictTurn(double angle_rad) {
+  if (!std::isfinite(angle_rad)) return;
+  x_(2) = WrapAngleRad(x_(2) + angle_rad);
+  const Eigen::Vector3d sigma(options_.sigma_floor_m(), options_.sigma_floor_m(),
+                              options_.sigma_turn_rad_per_rad() * std::abs(angle_rad) + options_.sigma_floor_rad());
+  AddProcessNoise(sigma.cwiseProduct(sigma).asDiagonal());
+}
+
+void PoseEkf::Rebase() {
+  anchor_ = pose();
+  anchor_P_ = P_;
+  q_since_anchor_.setZero();
+  increment_cov_.setZero();
+}
+
+PoseEkf::UpdateOutcome PoseEkf::UpdateVision(const Eigen::Vector3d& motion, const Eigen::Matrix3d& motion_covariance) {
+  UpdateOutcome outcome;
+  if (!motion.allFinite() || !motion_covariance.allFinite()) {
+    Rebase();
+    return outcome;
+  }
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  if (options_.measurement() == proto::VISION_RELATIVE_COVARIANCE) {
+    const Eigen::Vector3d predicted = PredictedIncrement();
+    Eigen::Vector3d y = motion - predicted;
+    y(2) = WrapAngleRad(y(2));
+    const Eigen::Matrix3d R = Symmetrized(motion_covariance);
+    const Eigen::Matrix3d S = increment_cov_ + R;
+    const Eigen::Matrix3d S_inv = S.inverse();
+    outcome.innovation = y;
+    outcome.chi2 = y.dot(S_inv * y);
+    if (!std::isfinite(outcome.chi2) || outcome.chi2 > options_.chi2_gate()) {
+      Rebase();
+      return outcome;
+    }
+    const Eigen::Matrix3d K = increment_cov_ * S_inv;
+    Eigen::Vector3d fused = predicted + K * y;
+    fused(2) = WrapAngleRad(fused(2));
+    const Eigen::Matrix3d fused_cov = Symmetrized((I - K) * increment_cov_ * (I - K).transpose() + K * R * K.transpose());
+    const Pose2 next = anchor_.Compose({fused(0), fused(1), fused(2)});
+    const double c = std::cos(anchor_.yaw_rad), s = std::sin(anchor_.yaw_rad);
+    Eigen::Matrix3d j_anchor = I;
+    j_anchor(0, 2) = -s * fused(0) - c * fused(1);
+    j_anchor(1, 2) = c * fused(0) - s * fused(1);
+    const Eigen::Matrix3d j_increment = PlanarRotation(anchor_.yaw_rad);
+    x_ << next.x_m, next.y_m, next.yaw_rad;
+    P_ = Symmetrized(j_anchor * anchor_P_ * j_anchor.transpose() + j_increment * fused_cov * j_increment.transpose());
+  } else {
+    // Eq. 3.16: z = x(previous update) + the registered motion, carried into the world frame.
+    const Pose2 z_pose = anchor_.Compose({motion(0), motion(1), motion(2)});
+    Eigen::Vector3d y(z_pose.x_m - x_(0), z_pose.y_m - x_(1), WrapAngleRad(z_pose.yaw_rad - x_(2)));
+    // 3.3.4: R = G^2 Q, Q being what the motions since the previous update added (its diagonal,
+    // as the thesis takes both diagonal), with a floor so a look without motion still weighs.
+    const Eigen::Vector3d gains(options_.gain_x(), options_.gain_y(), options_.gain_phi());
+    Eigen::Vector3d q = q_since_anchor_.diagonal();
+    q(0) = std::max(q(0), Square(options_.sigma_floor_m()));
+    q(1) = std::max(q(1), Square(options_.sigma_floor_m()));
+    q(2) = std::max(q(2), Square(options_.sigma_floor_rad()));
+    const Eigen::Matrix3d R = gains.cwiseProduct(gains).cwiseProduct(q).asDiagonal();
+    const Eigen::Matrix3d S = P_ + R;
+    const Eigen::Matrix3d S_inv = S.inverse();
+    outcome.innovation = y;
+    outcome.chi2 = y.dot(S_inv * y);
+    if (!std::isfinite(outcome.chi2) || outcome.chi2 > options_.chi2_gate()) {
+      Rebase();
+      return outcome;
+    }
+    const Eigen::Matrix3d K = P_ * S_inv;  // eq. 3.18 with H = I
+    x_ += K * y;                           // eq. 3.17
+    x_(2) = WrapAngleRad(x_(2));
+    P_ = Symmetrized((I - K) * P_ * (I - K).transpose() + K * R * K.transpose());  // 3.19, Joseph form
+  }
+  outcome.accepted = true;
+  Rebase();
+  return outcome;
+}
+
+}  // namespace rover
