@@ -3,4 +3,4 @@ add_library(rover_behaviors rover_state.cc drive_behaviors.cc command_factory.cc
             command_executor.cc drive_options.cc arm_behaviors.cc perception_service.cc look_behavior.cc)
 target_link_libraries(rover_behaviors PUBLIC rover_hardware rover_proto common_status
                       common_geometry common_camera common_framing rover_perception rover_manipulation
-                      rover_estimation Threads::Threads PRIVATE opencv_imgcodecs common_options)
+                      rover_estimation rover_feature_tracks Threads::Threads PRIVATE opencv_imgcodecs common_options)

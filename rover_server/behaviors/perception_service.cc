@@ -1,5 +1,6 @@
 #include "rover_server/behaviors/perception_service.h"
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 
@@ -23,6 +24,16 @@ proto::PerceptionOptions DefaultPerceptionOptions() {
   o.set_near_m(0.2);
   o.set_far_m(6.0);
   o.set_sky_calibration_file("calibration/sim_sky.textproto");
+  proto::FeatureTrackOptions* tracks = o.mutable_feature_tracks();
+  tracks->set_enabled(false);
+  tracks->set_max_features(150);
+  tracks->set_quality_level(0.01);
+  tracks->set_min_distance_px(8);
+  tracks->set_track_window_px(15);
+  tracks->set_pyramid_levels(3);
+  tracks->set_min_match_score(0.7);
+  tracks->set_max_range_m(3.0);
+  tracks->set_max_track_error(20);
   return o;
 }
 
@@ -69,6 +80,7 @@ StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const pro
   auto mapper = TerrainMapper::Create(map_options);
   if (!mapper.ok()) return Status::Error("perception terrain map options: " + mapper.status().message());
   auto service = std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
+  if (options.feature_tracks().enabled()) service->feature_tracker_ = std::make_unique<FeatureTracker>(options.feature_tracks());
   if (!options.registration_map_preset_file().empty()) {
     proto::TerrainMapOptions registration_options = service->mapper_.options();
     std::filesystem::path preset(options.registration_map_preset_file());
@@ -133,6 +145,18 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     rover_points.push_back(T_rover_left * p.p_left_m);
     range_sigma_m.push_back(p.range_sigma_m);
   }
+  // Texture tracked since the previous pair, in the rover frame, for the estimator.
+  std::vector<Eigen::Vector3f> tracked_previous, tracked_current;
+  if (feature_tracker_) {
+    const auto start = std::chrono::steady_clock::now();
+    for (const FeaturePair& pair : feature_tracker_->Update(frame->left, frame->right, geometry_)) {
+      tracked_previous.push_back(T_rover_left * pair.previous_left_m);
+      tracked_current.push_back(T_rover_left * pair.current_left_m);
+    }
+    result.feature_tracking_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    result.tracked_previous_m = tracked_previous;
+    result.tracked_current_m = tracked_current;
+  }
   if (registration_mapper_) {
     if (Status s = registration_mapper_->Compute(frame->left, frame->right, geometry_, danger, &registration_map_);
         !s.ok()) {
@@ -146,9 +170,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
       dense_sigma_m.push_back(p.range_sigma_m);
     }
     result.registration_map_ms = registration_map_.times.total_ms;
-    result.registration = state_store.ApplyTerrainMap(dense_points, dense_sigma_m);
+    result.registration = state_store.ApplyTerrainMap(dense_points, dense_sigma_m, tracked_previous, tracked_current);
+    result.registered_points_rover_m = std::move(dense_points);
   } else {
-    result.registration = state_store.ApplyTerrainMap(rover_points, range_sigma_m);
+    result.registration = state_store.ApplyTerrainMap(rover_points, range_sigma_m, tracked_previous, tracked_current);
+    result.registered_points_rover_m = rover_points;
   }
   if (publisher && result.registration.registered && !result.registration.fused) {
     publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",

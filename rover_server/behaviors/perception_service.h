@@ -15,6 +15,7 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/perception/calibrated_geometry.h"
+#include "rover_server/perception/feature_tracker.h"
 #include "rover_server/perception/pixel_locator.h"
 #include "rover_server/perception/terrain_mapper.h"
 #include "rover_server/perception/world_map.h"
@@ -38,6 +39,10 @@ class PerceptionService {
     std::uint64_t frame_id = 0;
     RegistrationReport registration;  // what the estimator made of the map
     double registration_map_ms = 0.0;  // the estimator's own map, when it has one
+    std::vector<Eigen::Vector3f> registered_points_rover_m;  // what the estimator registered
+    double feature_tracking_ms = 0.0;
+    // Features tracked since the previous pair, in its rover frame and in this one.
+    std::vector<Eigen::Vector3f> tracked_previous_m, tracked_current_m;
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
@@ -80,6 +85,7 @@ class PerceptionService {
   TerrainMapper mapper_;
   TerrainMap map_;  // the latest map, rebuilt in place by each look
   std::unique_ptr<TerrainMapper> registration_mapper_;  // registration_map_preset_file's, or null
+  std::unique_ptr<FeatureTracker> feature_tracker_;     // when feature_tracks.enabled
   TerrainMap registration_map_;
   mutable std::mutex world_mutex_;
   WorldMap world_;

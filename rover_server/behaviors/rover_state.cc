@@ -45,10 +45,13 @@ void RoverStateStore::ApplyOdometry(const DriveResult& motion) {
 }
 
 RegistrationReport RoverStateStore::ApplyTerrainMap(const std::vector<Eigen::Vector3f>& points_rover_m,
-                                                    const std::vector<float>& range_sigma_m) {
+                                                    const std::vector<float>& range_sigma_m,
+                                                    const std::vector<Eigen::Vector3f>& tracked_previous_m,
+                                                    const std::vector<Eigen::Vector3f>& tracked_current_m) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!estimator_) return {};
-  const PoseEstimator::VisionStep& step = estimator_->ApplyTerrainMap(points_rover_m, range_sigma_m);
+  const PoseEstimator::VisionStep step =
+      estimator_->ApplyTerrainMap(points_rover_m, range_sigma_m, tracked_previous_m, tracked_current_m);
   RegistrationReport report;
   report.registered = step.registered;
   report.fused = step.fused;

@@ -47,8 +47,11 @@ class RoverStateStore {
   void ApplyOdometry(const DriveResult& motion);
   // A terrain map in the rover frame, taken where the rover now is: registered against the
   // previous one and fused. Returns what the registration came to (nothing without a filter).
+  // `tracked_*` are features seen in the previous and this map (PoseEstimator::ApplyTerrainMap).
   RegistrationReport ApplyTerrainMap(const std::vector<Eigen::Vector3f>& points_rover_m,
-                                     const std::vector<float>& range_sigma_m);
+                                     const std::vector<float>& range_sigma_m,
+                                     const std::vector<Eigen::Vector3f>& tracked_previous_m = {},
+                                     const std::vector<Eigen::Vector3f>& tracked_current_m = {});
 
  private:
   void CopyEstimate();  // estimator -> state_, under mutex_

@@ -48,6 +48,8 @@ void DualQuaternionAccumulator::Add(const Eigen::Vector3d& source, const Eigen::
   const Eigen::Vector3d x = 0.5 * source, y = 0.5 * target;
   c1_.noalias() += (-2.0 * weight) * QMatrix(y, 0.0).transpose() * WMatrix(x, 0.0);
   c3_.noalias() += (2.0 * weight) * (WMatrix(x, 0.0) - QMatrix(y, 0.0));
+  weighted_source_ += weight * source;
+  weighted_target_ += weight * target;
   weight_sum_ += weight;
   ++pairs_;
 }
@@ -64,13 +66,13 @@ bool DualQuaternionAccumulator::Solve(RigidMotion* motion) const {
   const double spread = values(3) - values(0);
   if (!(spread > 0.0) || (values(3) - values(2)) < 1e-9 * spread) return false;
   const Eigen::Vector4d r = eigen.eigenvectors().col(3);
-  const Eigen::Vector4d s = -c3_ * r / (2.0 * weight_sum_);
   const Eigen::Vector3d rv = r.head<3>();
   const double r4 = r(3);
-  // R = W(r)^T Q(r), upper-left block; T = 2 W(r)^T s, vector part (scaled back by the 1/2 above).
-  const Eigen::Matrix4d wr = WMatrix(rv, r4);
-  const Eigen::Matrix3d rotation = (wr.transpose() * QMatrix(rv, r4)).topLeftCorner<3, 3>();
-  const Eigen::Vector3d translation = 2.0 * (2.0 * wr.transpose() * s).head<3>();
+  // R = W(r)^T Q(r), upper-left block. The dual part s = -C3 r / 2W gives the translation; in the
+  // frame it is the weighted centroids' offset once rotated, T = (sum w y - R sum w x) / W, which
+  // is the form used here.
+  const Eigen::Matrix3d rotation = (WMatrix(rv, r4).transpose() * QMatrix(rv, r4)).topLeftCorner<3, 3>();
+  const Eigen::Vector3d translation = (weighted_target_ - rotation * weighted_source_) / weight_sum_;
   if (!rotation.allFinite() || !translation.allFinite()) return false;
   motion->R = rotation;
   motion->T = translation;

@@ -34,6 +34,8 @@ class DualQuaternionAccumulator {
  private:
   Eigen::Matrix4d c1_ = Eigen::Matrix4d::Zero();  // -2 sum w Q(y)^T W(x)
   Eigen::Matrix4d c3_ = Eigen::Matrix4d::Zero();  //  2 sum w (W(x) - Q(y))
+  Eigen::Vector3d weighted_source_ = Eigen::Vector3d::Zero();  // sum w x
+  Eigen::Vector3d weighted_target_ = Eigen::Vector3d::Zero();  // sum w y
   double weight_sum_ = 0.0;
   int pairs_ = 0;
 };

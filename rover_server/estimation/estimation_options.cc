@@ -50,6 +50,13 @@ proto::EstimationOptions DefaultEstimationOptions() {
   o.set_vision_covariance_scale(1.0);
   o.set_vision_sigma_floor_m(0.002);
   o.set_vision_sigma_floor_rad(0.001);
+  o.set_source(proto::TERRAIN_MAP_ICP);
+  proto::CorrespondenceOptions* c = o.mutable_correspondences();
+  c->set_ransac_iterations(200);
+  c->set_inlier_distance_m(0.02);
+  c->set_min_inliers(12);
+  c->set_min_inlier_fraction(0.3);
+  c->set_seed(1);
   return o;
 }
 
@@ -69,6 +76,10 @@ Status ValidateEstimationOptions(const proto::EstimationOptions& options) {
            Positive(r.max_correction_deg(), "registration.max_correction_deg"),
            NonNegative(r.max_range_m(), "registration.max_range_m"),
            NonNegative(r.min_information(), "registration.min_information"),
+           r.metric() != proto::ERROR_METRIC_UNSPECIFIED ? Status::Ok() : Status::Error("registration.metric must be set"),
+           r.normal_neighbours() >= 3 && r.normal_neighbours() <= 32
+               ? Status::Ok()
+               : Status::Error("registration.normal_neighbours must be 3-32"),
            NonNegative(e.sigma_along_per_m(), "ekf.sigma_along_per_m"),
            NonNegative(e.sigma_across_per_m(), "ekf.sigma_across_per_m"),
            NonNegative(e.sigma_heading_rad_per_m(), "ekf.sigma_heading_rad_per_m"),
@@ -89,6 +100,13 @@ Status ValidateEstimationOptions(const proto::EstimationOptions& options) {
            Positive(options.vision_covariance_scale(), "vision_covariance_scale"),
            Positive(options.vision_sigma_floor_m(), "vision_sigma_floor_m"),
            Positive(options.vision_sigma_floor_rad(), "vision_sigma_floor_rad"),
+           options.source() != proto::REGISTRATION_SOURCE_UNSPECIFIED ? Status::Ok() : Status::Error("source must be set"),
+           options.correspondences().ransac_iterations() > 0 ? Status::Ok()
+                                                             : Status::Error("correspondences.ransac_iterations must be > 0"),
+           Positive(options.correspondences().inlier_distance_m(), "correspondences.inlier_distance_m"),
+           options.correspondences().min_inliers() >= 3 ? Status::Ok()
+                                                        : Status::Error("correspondences.min_inliers must be at least 3"),
+           NonNegative(options.correspondences().min_inlier_fraction(), "correspondences.min_inlier_fraction"),
        }) {
     if (!s.ok()) return Status::Error("estimation options: " + s.message());
   }

@@ -46,6 +46,11 @@ struct IcpRegistration::Index {
   CloudAdaptor adaptor{&points};
   std::unique_ptr<KdTree> tree;
 
+  int normal_neighbours = 8;
+  // Surface normals, fitted when a point is first paired (most target points never are).
+  mutable std::vector<Eigen::Vector3f> normals;
+  mutable std::vector<std::uint8_t> normal_state;  // 0 not fitted, 1 fitted, 2 no fit
+
   // The closest target point to `p`, and the squared distance.
   bool Closest(const Eigen::Vector3f& p, std::uint32_t* index, float* distance_sq) const {
     if (!tree) return false;
@@ -53,6 +58,42 @@ struct IcpRegistration::Index {
     result.init(index, distance_sq);
     tree->findNeighbors(result, p.data(), nanoflann::SearchParams(10));
     return result.size() == 1;
+  }
+
+  // The unit normal of the plane through point i's neighbours (their scatter's weakest
+  // direction), or nullptr when too few neighbours lie close by.
+  const Eigen::Vector3f* Normal(std::uint32_t i) const {
+    if (normal_state.empty()) {
+      normals.assign(points.size(), Eigen::Vector3f::Zero());
+      normal_state.assign(points.size(), 0);
+    }
+    if (normal_state[i] == 0) {
+      constexpr int kMax = 32;
+      const int k = std::clamp(normal_neighbours, 3, kMax);
+      std::uint32_t idx[kMax];
+      float d2[kMax];
+      nanoflann::KNNResultSet<float, std::uint32_t> knn(k);
+      knn.init(idx, d2);
+      tree->findNeighbors(knn, points[i].data(), nanoflann::SearchParams(10));
+      normal_state[i] = 2;
+      if (knn.size() >= 3) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (std::size_t m = 0; m < knn.size(); ++m) mean += points[idx[m]].cast<double>();
+        mean /= static_cast<double>(knn.size());
+        Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+        for (std::size_t m = 0; m < knn.size(); ++m) {
+          const Eigen::Vector3d d = points[idx[m]].cast<double>() - mean;
+          scatter += d * d.transpose();
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
+        // A line of neighbours (two small eigenvalues) has no plane.
+        if (eigen.eigenvalues()(1) > 1e-3 * eigen.eigenvalues()(2)) {
+          normals[i] = eigen.eigenvectors().col(0).cast<float>();
+          normal_state[i] = 1;
+        }
+      }
+    }
+    return normal_state[i] == 1 ? &normals[i] : nullptr;
   }
 };
 
@@ -71,6 +112,8 @@ proto::RegistrationOptions DefaultRegistrationOptions() {
   o.set_weight_by_range_sigma(false);
   o.set_max_range_m(0.0);
   o.set_min_information(0.0);
+  o.set_metric(proto::POINT_TO_POINT);
+  o.set_normal_neighbours(8);
   return o;
 }
 
@@ -84,6 +127,7 @@ IcpRegistration::IcpRegistration(const proto::RegistrationOptions& options, std:
     index_->points.push_back(target[i]);
     index_->sigma_m.push_back(with_sigma ? range_sigma_m[i] : 0.f);
   }
+  index_->normal_neighbours = static_cast<int>(options_.normal_neighbours() ? options_.normal_neighbours() : 8);
   if (!index_->points.empty()) {
     index_->tree = std::make_unique<KdTree>(3, index_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   }
@@ -174,6 +218,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
   result.resolution_m = resolution;
   double max_distance = options_.initial_max_distance_m() > 0 ? options_.initial_max_distance_m() : 20.0 * resolution;
   const bool weighted = options_.weight_by_range_sigma();
+  const bool point_to_plane = options_.metric() == proto::POINT_TO_PLANE;
 
   Eigen::Isometry3d current = initial;
   std::vector<Pair> pairs;
@@ -214,21 +259,57 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     max_distance = std::max(AdaptiveMaxDistance(mu, sigma, resolution, xi), 1e-6);
     result.max_distance_m = max_distance;
 
-    DualQuaternionAccumulator sums;
-    for (const Pair& p : pairs) {
-      if (p.distance_m >= max_distance) continue;
-      double w = 1.0;
-      if (weighted) {
-        const double s2 = static_cast<double>(source_sigma[p.source]) * source_sigma[p.source] +
-                          static_cast<double>(index_->sigma_m[p.target]) * index_->sigma_m[p.target];
-        w = 1.0 / (s2 + resolution * resolution);
-      }
-      sums.Add(current * source[p.source].cast<double>(), index_->points[p.target].cast<double>(), w);
-    }
+    auto weight = [&](const Pair& p) {
+      if (!weighted) return 1.0;
+      const double s2 = static_cast<double>(source_sigma[p.source]) * source_sigma[p.source] +
+                        static_cast<double>(index_->sigma_m[p.target]) * index_->sigma_m[p.target];
+      return 1.0 / (s2 + resolution * resolution);
+    };
     RigidMotion step;
-    if (static_cast<std::size_t>(sums.pairs()) < min_pairs || !sums.Solve(&step)) {
-      result.pairs = sums.pairs();
-      return finish("the pairs do not determine a motion (" + std::to_string(sums.pairs()) + " pairs)");
+    int used = 0;
+    bool solved = false;
+    if (point_to_plane) {
+      Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+      for (const Pair& p : pairs) {
+        if (p.distance_m >= max_distance) continue;
+        const Eigen::Vector3f* n = index_->Normal(p.target);
+        if (!n) continue;
+        const Eigen::Vector3d nd = n->cast<double>();
+        const Eigen::Vector3d x = current * source[p.source].cast<double>();
+        const double r = nd.dot(x - index_->points[p.target].cast<double>());
+        Eigen::Matrix<double, 6, 1> j;
+        j.head<3>() = nd;
+        j.tail<3>() = x.cross(nd);
+        const double w = weight(p);
+        h.noalias() += w * j * j.transpose();
+        g.noalias() += w * r * j;
+        ++used;
+      }
+      if (static_cast<std::size_t>(used) >= min_pairs) {
+        // A little damping keeps directions the surfaces leave free (a plain's slide) still.
+        h.diagonal().array() += 1e-6 * std::max(1.0, h.trace());
+        const Eigen::Matrix<double, 6, 1> delta = -h.ldlt().solve(g);
+        if (delta.allFinite()) {
+          const Eigen::Vector3d omega = delta.tail<3>();
+          step.R = omega.norm() > 0 ? Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix()
+                                    : Eigen::Matrix3d::Identity();
+          step.T = delta.head<3>();
+          solved = true;
+        }
+      }
+    } else {
+      DualQuaternionAccumulator sums;
+      for (const Pair& p : pairs) {
+        if (p.distance_m >= max_distance) continue;
+        sums.Add(current * source[p.source].cast<double>(), index_->points[p.target].cast<double>(), weight(p));
+      }
+      used = sums.pairs();
+      solved = static_cast<std::size_t>(used) >= min_pairs && sums.Solve(&step);
+    }
+    if (!solved) {
+      result.pairs = used;
+      return finish("the pairs do not determine a motion (" + std::to_string(used) + " pairs)");
     }
     current = step.Isometry() * current;
     if (step.T.norm() < options_.converged_translation_m() &&
@@ -245,8 +326,18 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
   result.pairs = static_cast<int>(pairs.size());
   if (pairs.size() < min_pairs) return finish("too few pairs at the solution (" + std::to_string(pairs.size()) + ")");
   double sum_sq = 0.0;
-  for (const Pair& p : pairs) sum_sq += p.distance_m * p.distance_m;
-  result.residual_m = std::sqrt(sum_sq / pairs.size());
+  int residual_pairs = 0;
+  for (const Pair& p : pairs) {
+    double d = p.distance_m;
+    if (point_to_plane) {
+      const Eigen::Vector3f* n = index_->Normal(p.target);
+      if (!n) continue;
+      d = n->cast<double>().dot(current * source[p.source].cast<double>() - index_->points[p.target].cast<double>());
+    }
+    sum_sq += d * d;
+    ++residual_pairs;
+  }
+  result.residual_m = residual_pairs ? std::sqrt(sum_sq / residual_pairs) : 0.0;
 
   // Point-to-plane information of (tx, ty, tz, rx, ry, rz) from normals at up to 400 target points:
   // a plain's normals all point up and leave x, y and yaw free.
@@ -254,24 +345,9 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
   const std::size_t stride = std::max<std::size_t>(1, pairs.size() / 400);
   int used = 0;
   for (std::size_t k = 0; k < pairs.size(); k += stride) {
-    const Eigen::Vector3f& q = index_->points[pairs[k].target];
-    constexpr int kNeighbours = 8;
-    std::uint32_t idx[kNeighbours];
-    float d2[kNeighbours];
-    nanoflann::KNNResultSet<float, std::uint32_t> knn(kNeighbours);
-    knn.init(idx, d2);
-    index_->tree->findNeighbors(knn, q.data(), nanoflann::SearchParams(10));
-    if (knn.size() < 4) continue;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (std::size_t m = 0; m < knn.size(); ++m) mean += index_->points[idx[m]].cast<double>();
-    mean /= static_cast<double>(knn.size());
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (std::size_t m = 0; m < knn.size(); ++m) {
-      const Eigen::Vector3d d = index_->points[idx[m]].cast<double>() - mean;
-      scatter += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
-    const Eigen::Vector3d n = eigen.eigenvectors().col(0);
+    const Eigen::Vector3f* normal = index_->Normal(pairs[k].target);
+    if (!normal) continue;
+    const Eigen::Vector3d n = normal->cast<double>();
     const Eigen::Vector3d p = current * source[pairs[k].source].cast<double>();
     Eigen::Matrix<double, 1, 6> j;
     j.head<3>() = n.transpose();

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <unordered_set>
 
+#include "rover_server/estimation/correspondence_registration.h"
+
 namespace rover {
 
 void VoxelThin(double voxel_m, std::vector<Eigen::Vector3f>* points, std::vector<float>* sigma_m) {
@@ -41,7 +43,9 @@ void PoseEstimator::ApplyOdometry(double distance_m, double rotation_rad) {
 }
 
 PoseEstimator::VisionStep PoseEstimator::ApplyTerrainMap(const std::vector<Eigen::Vector3f>& points_rover_m,
-                                                         const std::vector<float>& range_sigma_m) {
+                                                         const std::vector<float>& range_sigma_m,
+                                                         const std::vector<Eigen::Vector3f>& tracked_previous_m,
+                                                         const std::vector<Eigen::Vector3f>& tracked_current_m) {
   VisionStep step;
   std::vector<Eigen::Vector3f> points = points_rover_m;
   std::vector<float> sigma = range_sigma_m;
@@ -59,8 +63,19 @@ PoseEstimator::VisionStep PoseEstimator::ApplyTerrainMap(const std::vector<Eigen
     initial.translation() = Eigen::Vector3d(predicted(0), predicted(1), 0.0);
     initial.linear() = Eigen::AngleAxisd(predicted(2), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     // Source: this map; target: the previous one. p_previous = R p_now + T is the rover's motion.
-    IcpRegistration registration(options_.registration(), previous_points_, previous_sigma_);
-    step.registration = registration.Register(points, initial, sigma);
+    std::string features_refusal;
+    if (options_.source() == proto::TRACKED_FEATURES) {
+      step.registration = RegisterCorrespondences(tracked_current_m, tracked_previous_m, options_.correspondences());
+      step.from_features = step.registration.accepted;
+      if (!step.registration.accepted) features_refusal = step.registration.refusal;
+    }
+    if (!step.from_features) {
+      IcpRegistration registration(options_.registration(), previous_points_, previous_sigma_);
+      step.registration = registration.Register(points, initial, sigma);
+      if (!features_refusal.empty() && !step.registration.accepted) {
+        step.registration.refusal = features_refusal + "; terrain maps: " + step.registration.refusal;
+      }
+    }
     step.motion = PlanarMotion(step.registration.motion);
     char text[256];
     if (step.registration.accepted) {
@@ -72,8 +87,9 @@ PoseEstimator::VisionStep PoseEstimator::ApplyTerrainMap(const std::vector<Eigen
       step.update = ekf_.UpdateVision(step.motion, covariance);
       step.fused = step.update.accepted;
       if (step.fused) {
-        std::snprintf(text, sizeof(text), "registered %d pairs in %d iterations, residual %.1f mm: moved %.3f m, %.2f deg",
-                      step.registration.pairs, step.registration.iterations, 1000.0 * step.registration.residual_m,
+        std::snprintf(text, sizeof(text), "registered %d %s, residual %.1f mm: moved %.3f m, %.2f deg",
+                      step.registration.pairs, step.from_features ? "tracked features" : "map pairs",
+                      1000.0 * step.registration.residual_m,
                       std::hypot(step.motion(0), step.motion(1)), RadToDeg(step.motion(2)));
       } else {
         std::snprintf(text, sizeof(text),

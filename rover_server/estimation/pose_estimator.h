@@ -33,12 +33,18 @@ class PoseEstimator {
     PoseEkf::UpdateOutcome update;
     bool fused = false;       // registration accepted and the innovation passed the gate
     Eigen::Vector3d motion = Eigen::Vector3d::Zero();  // registered (dx, dy, dyaw), previous frame
+    bool from_features = false;  // registered from tracked features, not the terrain maps
     std::string summary;      // one line for logs and events
   };
   // A terrain map in the rover frame (x forward, y left, z up), with each point's range sigma
   // (may be empty). Non-finite points are ignored.
+  // `tracked_previous_m[i]` and `tracked_current_m[i]` (rover frames of the previous and this
+  // map) are one feature seen in both; with source TRACKED_FEATURES they register the motion, the
+  // terrain maps only when too few agree.
   VisionStep ApplyTerrainMap(const std::vector<Eigen::Vector3f>& points_rover_m,
-                             const std::vector<float>& range_sigma_m = {});
+                             const std::vector<float>& range_sigma_m = {},
+                             const std::vector<Eigen::Vector3f>& tracked_previous_m = {},
+                             const std::vector<Eigen::Vector3f>& tracked_current_m = {});
 
   Pose2 estimate() const { return ekf_.pose(); }
   const Eigen::Matrix3d& covariance() const { return ekf_.covariance(); }

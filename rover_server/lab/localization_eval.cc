@@ -179,7 +179,8 @@ StatusOr<LocalizationEvalResult> RunLocalizationTrial(const LocalizationEvalOpti
   auto look = [&]() -> StatusOr<double> {
     auto looked = (*perception)->Look(*context.hardware, state, nullptr);
     if (!looked.ok()) return looked.status();
-    return looked->map->times.total_ms + looked->registration_map_ms + looked->registration.time_ms;
+    return looked->map->times.total_ms + looked->registration_map_ms + looked->feature_tracking_ms +
+           looked->registration.time_ms;
   };
   if (auto first = look(); !first.ok()) return first.status();
 

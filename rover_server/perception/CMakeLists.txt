@@ -5,3 +5,6 @@ add_library(rover_perception haar_wavelet.cc texture_signature.cc stereo_geometr
             pixel_locator.cc texture_centroid.cc epipolar_refinement.cc shifted_window.cc)
 target_link_libraries(rover_perception PUBLIC rover_proto common_status common_camera Eigen3::Eigen opencv_core
                       PRIVATE opencv_imgproc)
+# Texture tracked between successive stereo pairs, for the state estimator.
+add_library(rover_feature_tracks feature_tracker.cc)
+target_link_libraries(rover_feature_tracks PUBLIC rover_perception opencv_core PRIVATE opencv_imgproc opencv_video)
