@@ -7,6 +7,8 @@
 #include <QVBoxLayout>
 
 #include "ground_station/gui/connection_bar.h"
+#include "ground_station/gui/error_plot.h"
+#include "ground_station/gui/estimation_readout.h"
 #include "ground_station/gui/event_log.h"
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/map_view.h"
@@ -17,10 +19,6 @@
 #include "ground_station/gui/terrain_view.h"
 
 namespace rover::gui {
-namespace {
-Pose2 FromProto(const proto::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
-}  // namespace
-
 MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMainWindow(parent) {
   setWindowTitle("LSR ground station");
   link_ = new LinkBridge(this);
@@ -32,14 +30,26 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   micro_camera_view_ = new MicroCameraView;
   routines_ = new RoutinesPanel(link_);
   event_log_ = new EventLog;
+  error_plot_ = new ErrorPlot;
+  registration_label_ = new QLabel("registration: no telemetry yet");
+  registration_label_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  registration_label_->setWordWrap(true);
+  registration_label_->setContentsMargins(6, 2, 6, 2);
 
   auto* views = new QTabWidget;
   views->addTab(stereo_view_, "Stereo images");
   views->addTab(terrain_view_, "3D terrain");
   views->addTab(sky_view_, "Sky camera");
   views->addTab(micro_camera_view_, "Micro-camera");
+  views->addTab(error_plot_, "Position error");
+  auto* map_column = new QWidget;
+  auto* map_layout = new QVBoxLayout(map_column);
+  map_layout->setContentsMargins(0, 0, 0, 0);
+  map_layout->setSpacing(0);
+  map_layout->addWidget(map_view_, 1);
+  map_layout->addWidget(registration_label_);
   auto* top = new QSplitter(Qt::Horizontal);
-  top->addWidget(map_view_);
+  top->addWidget(map_column);
   top->addWidget(views);
   top->setStretchFactor(0, 1);
   top->setStretchFactor(1, 1);
@@ -61,22 +71,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   setCentralWidget(central);
   resize(1280, 860);
 
-  connect(link_, &LinkBridge::telemetryReceived, this, [this](const proto::Telemetry& t) {
-    const Pose2 estimate = FromProto(t.estimate());
-    const std::optional<Pose2> truth =
-        t.has_ground_truth() ? std::optional<Pose2>(FromProto(t.ground_truth())) : std::nullopt;
-    map_view_->SetPose(estimate, truth);
-    sky_view_->SetPose(estimate, truth);
-    terrain_view_->SetRoverPose(estimate);
-    if (t.has_arm()) terrain_view_->SetArm(t.arm());
-    statusBar()->showMessage(QString("rover time %1 s   odometer %2 m   %3 client(s)   %4")
-                                 .arg(t.rover_time_s(), 0, 'f', 1)
-                                 .arg(t.odometer_m(), 0, 'f', 2)
-                                 .arg(t.connected_clients())
-                                 .arg(t.active_command().empty()
-                                          ? QString("idle")
-                                          : QString("%1 %2%").arg(QString::fromStdString(t.active_command())).arg(t.active_progress_pct())));
-  });
+  connect(link_, &LinkBridge::telemetryReceived, this, &MainWindow::ShowTelemetry);
   connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
   connect(link_, &LinkBridge::ackReceived, micro_camera_view_, &MicroCameraView::OnAck);
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
@@ -98,6 +93,30 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
                         proto::SEVERITY_COMMAND);
   });
   connection_bar_->ConnectNow();
+}
+
+void MainWindow::ShowTelemetry(const proto::Telemetry& t) {
+  const EstimationReadout readout = ReadEstimation(t);
+  if (readout.estimate) {
+    map_view_->SetPose(*readout.estimate, readout.truth, readout.dead_reckoned, readout.covariance);
+    sky_view_->SetPose(*readout.estimate, readout.truth);
+    terrain_view_->SetRoverPose(*readout.estimate);
+    error_plot_->AddPoses(*readout.estimate, readout.dead_reckoned, readout.truth);
+  }
+  if (t.has_arm()) terrain_view_->SetArm(t.arm());
+  registration_label_->setText(QString::fromStdString(RegistrationLine(t)));
+  // Fused green, refused amber, anything else (no map yet, no filter) plain.
+  const bool refused = t.registration().registered() && !t.registration().fused();
+  registration_label_->setStyleSheet(!t.registration().registered() ? QString()
+                                     : refused                      ? QString("color: rgb(190, 110, 0);")
+                                                                    : QString("color: rgb(20, 130, 40);"));
+  statusBar()->showMessage(QString("rover time %1 s   odometer %2 m   %3 client(s)   %4")
+                               .arg(t.rover_time_s(), 0, 'f', 1)
+                               .arg(t.odometer_m(), 0, 'f', 2)
+                               .arg(t.connected_clients())
+                               .arg(t.active_command().empty()
+                                        ? QString("idle")
+                                        : QString("%1 %2%").arg(QString::fromStdString(t.active_command())).arg(t.active_progress_pct())));
 }
 
 }  // namespace rover::gui

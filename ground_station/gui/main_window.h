@@ -2,9 +2,14 @@
 
 #include <QMainWindow>
 
+#include "proto/telemetry.pb.h"
+
+class QLabel;
+
 namespace rover::gui {
 
 class ConnectionBar;
+class ErrorPlot;
 class EventLog;
 class LinkBridge;
 class MapView;
@@ -15,7 +20,9 @@ class StereoView;
 class TerrainView;
 
 // The operator's console, after the thesis's GUI (fig. 2.4): the map with the rover and goals,
-// the stereo images, the 3D terrain, the routines with their progress, and the event log.
+// the stereo images, the 3D terrain, the routines with their progress, and the event log; with the
+// state estimator's tracks on the map, its last registration under it and the position error
+// against step in a tab beside it (figs. 4.9-4.12).
 class MainWindow : public QMainWindow {
   Q_OBJECT
 
@@ -31,6 +38,12 @@ class MainWindow : public QMainWindow {
   MicroCameraView* micro_camera_view() const { return micro_camera_view_; }
   RoutinesPanel* routines() const { return routines_; }
   EventLog* event_log() const { return event_log_; }
+  ErrorPlot* error_plot() const { return error_plot_; }
+  QLabel* registration_label() const { return registration_label_; }
+
+ public slots:
+  // Shows one telemetry message in the views (what the link's telemetry does).
+  void ShowTelemetry(const rover::proto::Telemetry& telemetry);
 
  private:
   LinkBridge* link_;
@@ -42,6 +55,8 @@ class MainWindow : public QMainWindow {
   MicroCameraView* micro_camera_view_;
   RoutinesPanel* routines_;
   EventLog* event_log_;
+  ErrorPlot* error_plot_;
+  QLabel* registration_label_;
 };
 
 }  // namespace rover::gui

@@ -5,11 +5,15 @@
 
 #include <QMouseEvent>
 #include <QPainter>
+#include <QFontMetrics>
 #include <QPainterPath>
 
 namespace rover::gui {
 namespace {
 constexpr int kMarginPx = 24;
+// Above the yard: a line with the estimate, a line with the legend.
+constexpr int kTopMarginPx = 46;
+constexpr double kEllipseSigmas = 2.0;
 constexpr std::size_t kMaxTrackPoints = 20000;
 constexpr double kMinTrackStepM = 0.01;
 
@@ -33,15 +37,36 @@ void MapView::SetYardSize(double size_x_m, double size_y_m) {
 }
 
 void MapView::SetPose(const Pose2& estimate, const std::optional<Pose2>& truth) {
-  estimate_ = estimate;
-  truth_ = truth;
-  Append(&track_, {estimate.x_m, estimate.y_m});
-  if (truth) Append(&truth_track_, {truth->x_m, truth->y_m});
+  SetPose(estimate, truth, std::nullopt, std::nullopt);
+}
+
+void MapView::SetPose(const Pose2& estimate, const std::optional<Pose2>& truth,
+                      const std::optional<Pose2>& dead_reckoned, const std::optional<PositionCovariance>& covariance) {
+  // A pose that is not finite would draw nowhere or everywhere: it keeps the last good one.
+  if (estimate.IsFinite()) {
+    estimate_ = estimate;
+    Append(&track_, {estimate.x_m, estimate.y_m});
+  }
+  truth_ = truth && truth->IsFinite() ? truth : std::nullopt;
+  if (truth_) Append(&truth_track_, {truth_->x_m, truth_->y_m});
+  dead_reckoned_ = dead_reckoned && dead_reckoned->IsFinite() ? dead_reckoned : std::nullopt;
+  if (dead_reckoned_) Append(&dead_reckoned_track_, {dead_reckoned_->x_m, dead_reckoned_->y_m});
+  covariance_ = covariance;
   update();
 }
 
+std::optional<CovarianceEllipse> MapView::ellipse() const {
+  if (!estimate_ || !covariance_) return std::nullopt;
+  return EllipseOf(*covariance_, kEllipseSigmas);
+}
+
+QColor MapView::EstimateColor() { return QColor(30, 90, 200); }
+QColor MapView::DeadReckonedColor() { return QColor(240, 130, 20); }
+QColor MapView::TruthColor() { return QColor(255, 255, 255); }
+QColor MapView::EllipseColor() { return QColor(40, 230, 230); }
+
 double MapView::Scale() const {
-  const double w = width() - 2.0 * kMarginPx, h = height() - 2.0 * kMarginPx;
+  const double w = width() - 2.0 * kMarginPx, h = height() - kTopMarginPx - kMarginPx;
   return std::max(1e-6, std::min(w / size_x_m_, h / size_y_m_));
 }
 
@@ -99,8 +124,11 @@ void MapView::paintEvent(QPaintEvent*) {
     painter.setBrush(Qt::NoBrush);
     painter.drawPath(path);
   };
-  draw_track(truth_track_, QColor(255, 255, 255, 180));
-  draw_track(track_, QColor(30, 90, 200));
+  QColor truth_line = TruthColor();
+  truth_line.setAlpha(180);
+  draw_track(truth_track_, truth_line);
+  draw_track(dead_reckoned_track_, DeadReckonedColor());
+  draw_track(track_, EstimateColor());
   if (goal_m_) {
     const QPointF g = ToWidget(goal_m_->x(), goal_m_->y());
     painter.setPen(QPen(QColor(220, 30, 30), 3));
@@ -108,16 +136,66 @@ void MapView::paintEvent(QPaintEvent*) {
     painter.drawLine(g + QPointF(-8, 8), g + QPointF(8, -8));
     painter.drawText(g + QPointF(10, -10), QString("goal (%1, %2)").arg(goal_m_->x(), 0, 'f', 2).arg(goal_m_->y(), 0, 'f', 2));
   }
-  if (truth_) DrawRover(painter, *truth_, QColor(255, 255, 255), false);
-  if (estimate_) DrawRover(painter, *estimate_, QColor(30, 90, 200), true);
+  if (truth_) DrawRover(painter, *truth_, TruthColor(), false);
+  if (dead_reckoned_) DrawRover(painter, *dead_reckoned_, DeadReckonedColor(), false);
+  if (estimate_) DrawRover(painter, *estimate_, EstimateColor(), true);
+  // Last, so the rover's body does not hide an ellipse smaller than itself.
+  DrawEllipse(painter);
+  DrawHeader(painter);
+}
+
+void MapView::DrawEllipse(QPainter& painter) const {
+  const std::optional<CovarianceEllipse> e = ellipse();
+  if (!e) return;
+  const double s = Scale();
+  painter.save();
+  painter.translate(ToWidget(estimate_->x_m, estimate_->y_m));
+  // The widget's y runs down: an angle counter-clockwise in the yard is clockwise on screen.
+  painter.rotate(-RadToDeg(e->major_axis_rad));
+  painter.setPen(QPen(EllipseColor(), 2));
+  painter.setBrush(Qt::NoBrush);
+  painter.drawEllipse(QPointF(0, 0), e->major_m * s, e->minor_m * s);
+  painter.restore();
+}
+
+void MapView::DrawHeader(QPainter& painter) const {
   painter.setPen(Qt::white);
-  painter.drawText(QRectF(6, 4, width() - 12, 18), Qt::AlignLeft,
-                   estimate_ ? QString("estimate x %1 m  y %2 m  yaw %3 deg")
-                                   .arg(estimate_->x_m, 0, 'f', 2)
-                                   .arg(estimate_->y_m, 0, 'f', 2)
-                                   .arg(RadToDeg(estimate_->yaw_rad), 0, 'f', 1)
-                             : QString("no pose yet"));
-  painter.drawText(QRectF(6, 4, width() - 12, 18), Qt::AlignRight, "blue: estimate   white: truth");
+  QString line = "no pose yet";
+  if (estimate_) {
+    line = QString("estimate x %1 m  y %2 m  yaw %3 deg")
+               .arg(estimate_->x_m, 0, 'f', 2)
+               .arg(estimate_->y_m, 0, 'f', 2)
+               .arg(RadToDeg(estimate_->yaw_rad), 0, 'f', 1);
+    if (const std::optional<CovarianceEllipse> e = ellipse()) {
+      line += QString("   2σ %1 × %2 m").arg(e->major_m, 0, 'f', 3).arg(e->minor_m, 0, 'f', 3);
+    }
+    if (dead_reckoned_) {
+      line += QString("   DR %1 m away")
+                  .arg(std::hypot(dead_reckoned_->x_m - estimate_->x_m, dead_reckoned_->y_m - estimate_->y_m), 0, 'f', 2);
+    }
+  }
+  painter.drawText(QRectF(6, 4, width() - 12, 18), Qt::AlignLeft, line);
+
+  // The legend: a swatch and a name per thing drawn.
+  const QFontMetrics metrics = painter.fontMetrics();
+  double x = 6;
+  const double y = 24 + 9;
+  auto item = [&](const QColor& color, const QString& name, bool ring) {
+    painter.setPen(QPen(color, 2));
+    painter.setBrush(Qt::NoBrush);
+    if (ring) {
+      painter.drawEllipse(QPointF(x + 9, y), 9, 5);
+    } else {
+      painter.drawLine(QPointF(x, y), QPointF(x + 18, y));
+    }
+    painter.setPen(Qt::white);
+    painter.drawText(QPointF(x + 24, y + metrics.ascent() / 2.0 - 1), name);
+    x += 24 + metrics.horizontalAdvance(name) + 16;
+  };
+  item(EstimateColor(), "EKF estimate", false);
+  item(DeadReckonedColor(), "dead reckoning", false);
+  if (!truth_track_.empty()) item(TruthColor(), "truth", false);
+  item(EllipseColor(), "EKF 2σ", true);
 }
 
 void MapView::mousePressEvent(QMouseEvent* event) {

@@ -3,15 +3,18 @@
 #include <optional>
 #include <vector>
 
+#include <QColor>
 #include <QPointF>
 #include <QWidget>
 
 #include "common/geometry/pose2.h"
+#include "ground_station/gui/estimation_readout.h"
 
 namespace rover::gui {
 
-// The operator's map: the yard seen from above, the rover's estimated pose and track, the ground
-// truth when the rover reports one, and designated goals. A left click designates a goal.
+// The operator's map: the yard seen from above, the rover's estimated (EKF) pose and track with the
+// filter's 2-sigma position ellipse, the dead-reckoned track beside it, the ground truth when the
+// rover reports one, and designated goals. A left click designates a goal.
 class MapView : public QWidget {
   Q_OBJECT
 
@@ -20,8 +23,21 @@ class MapView : public QWidget {
 
   void SetYardSize(double size_x_m, double size_y_m);
   void SetPose(const Pose2& estimate, const std::optional<Pose2>& truth);
+  // As above, with the dead-reckoned pose and the estimate's position covariance when the
+  // telemetry has them (the ellipse follows the latest covariance; none drawn without one).
+  void SetPose(const Pose2& estimate, const std::optional<Pose2>& truth, const std::optional<Pose2>& dead_reckoned,
+               const std::optional<PositionCovariance>& covariance);
   std::optional<QPointF> goal_m() const { return goal_m_; }
   std::size_t track_length() const { return track_.size(); }
+  std::size_t dead_reckoned_track_length() const { return dead_reckoned_track_.size(); }
+  // The ellipse drawn at the estimate (2 sigma), when there is one.
+  std::optional<CovarianceEllipse> ellipse() const;
+
+  // The colours the map draws with, for the legend, the error plot and tests.
+  static QColor EstimateColor();
+  static QColor DeadReckonedColor();
+  static QColor TruthColor();
+  static QColor EllipseColor();
 
   // Widget pixel <-> yard metres, for tests and clicks.
   QPointF ToWidget(double x_m, double y_m) const;
@@ -43,13 +59,18 @@ class MapView : public QWidget {
  private:
   double Scale() const;
   void DrawRover(class QPainter& painter, const Pose2& pose, const QColor& color, bool filled) const;
+  void DrawEllipse(QPainter& painter) const;
+  void DrawHeader(QPainter& painter) const;
 
   double size_x_m_ = 6.0;
   double size_y_m_ = 6.0;
   std::optional<Pose2> estimate_;
   std::optional<Pose2> truth_;
+  std::optional<Pose2> dead_reckoned_;
+  std::optional<PositionCovariance> covariance_;
   std::vector<QPointF> track_;
   std::vector<QPointF> truth_track_;
+  std::vector<QPointF> dead_reckoned_track_;
   std::optional<QPointF> goal_m_;
 };
 

@@ -9,3 +9,12 @@ target_compile_definitions(ground_station_test PRIVATE
 add_test(NAME gui.ground_station
          COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:ground_station_test>)
 set_tests_properties(gui.ground_station PROPERTIES LABELS gui TIMEOUT 180)
+
+add_executable(estimation_view_test estimation_view_test.cc)
+target_link_libraries(estimation_view_test PRIVATE ground_gui test_support GTest::gtest)
+set_target_properties(estimation_view_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_compile_definitions(estimation_view_test PRIVATE
+  ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
+add_test(NAME gui.estimation_view
+         COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:estimation_view_test>)
+set_tests_properties(gui.estimation_view PROPERTIES LABELS gui TIMEOUT 180)
