@@ -97,11 +97,14 @@ bool ErrorPlot::AddPoses(const Pose2& estimate, const std::optional<Pose2>& dead
   const double ekf_error_m = Distance(estimate, *truth);
   ekf_series_->append(steps_, ekf_error_m);
   max_error_m_ = std::max(max_error_m_, ekf_error_m);
+  QString title = QString("Position error against step: now EKF %1 m").arg(ekf_error_m, 0, 'f', 3);
   if (dead_reckoned) {
     const double dead_reckoned_error_m = Distance(*dead_reckoned, *truth);
     dead_reckoned_series_->append(steps_, dead_reckoned_error_m);
     max_error_m_ = std::max(max_error_m_, dead_reckoned_error_m);
+    title += QString(", dead reckoning %1 m").arg(dead_reckoned_error_m, 0, 'f', 3);
   }
+  chart_->setTitle(title);
   Rescale();
   return true;
 }
@@ -113,6 +116,7 @@ void ErrorPlot::Clear() {
   last_dead_reckoned_.reset();
   steps_ = 0;
   max_error_m_ = 0.0;
+  chart_->setTitle("Position error against step");
   Rescale();
 }
 
@@ -120,7 +124,8 @@ void ErrorPlot::Rescale() {
   // Whole steps on x; y from zero with a little headroom, never a degenerate range.
   step_axis_->setRange(0, std::max(10, steps_));
   step_axis_->applyNiceNumbers();
-  error_axis_->setRange(0.0, std::max(0.05, 1.1 * max_error_m_));
+  error_axis_->setRange(0.0, std::max(0.05, 1.05 * max_error_m_));
+  error_axis_->applyNiceNumbers();
 }
 
 std::vector<QPointF> ErrorPlot::ekf_points() const { return PointsOf(ekf_series_); }

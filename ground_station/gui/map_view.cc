@@ -94,8 +94,11 @@ void MapView::DrawRover(QPainter& painter, const Pose2& pose, const QColor& colo
   body.lineTo(corner(-0.30, -0.22));
   body.lineTo(corner(0.28, -0.22));
   body.closeSubpath();
+  // See-through, so the tracks and the truth under the body still show.
+  QColor fill = color.lighter(150);
+  fill.setAlpha(130);
   painter.setPen(QPen(color, 2));
-  painter.setBrush(filled ? QBrush(color.lighter(150)) : Qt::NoBrush);
+  painter.setBrush(filled ? QBrush(fill) : Qt::NoBrush);
   painter.drawPath(body);
 }
 
