@@ -36,7 +36,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   registration_label_->setWordWrap(true);
   registration_label_->setContentsMargins(6, 2, 6, 2);
 
-  auto* views = new QTabWidget;
+  auto* views = views_ = new QTabWidget;
   views->addTab(stereo_view_, "Stereo images");
   views->addTab(terrain_view_, "3D terrain");
   views->addTab(sky_view_, "Sky camera");
@@ -93,6 +93,22 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
                         proto::SEVERITY_COMMAND);
   });
   connection_bar_->ConnectNow();
+}
+
+bool MainWindow::ShowViewTab(const QString& title) {
+  for (int i = 0; i < views_->count(); ++i) {
+    if (views_->tabText(i) == title) {
+      views_->setCurrentIndex(i);
+      return true;
+    }
+  }
+  return false;
+}
+
+QStringList MainWindow::ViewTabTitles() const {
+  QStringList titles;
+  for (int i = 0; i < views_->count(); ++i) titles << views_->tabText(i);
+  return titles;
 }
 
 void MainWindow::ShowTelemetry(const proto::Telemetry& t) {

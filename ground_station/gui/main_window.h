@@ -1,10 +1,12 @@
 #pragma once
 
 #include <QMainWindow>
+#include <QStringList>
 
 #include "proto/telemetry.pb.h"
 
 class QLabel;
+class QTabWidget;
 
 namespace rover::gui {
 
@@ -41,6 +43,11 @@ class MainWindow : public QMainWindow {
   ErrorPlot* error_plot() const { return error_plot_; }
   QLabel* registration_label() const { return registration_label_; }
 
+  // Brings the view tab with this title to the front; false (and nothing changes) when there is
+  // no such tab. `ViewTabTitles` lists them.
+  bool ShowViewTab(const QString& title);
+  QStringList ViewTabTitles() const;
+
  public slots:
   // Shows one telemetry message in the views (what the link's telemetry does).
   void ShowTelemetry(const rover::proto::Telemetry& telemetry);
@@ -57,6 +64,7 @@ class MainWindow : public QMainWindow {
   EventLog* event_log_;
   ErrorPlot* error_plot_;
   QLabel* registration_label_;
+  QTabWidget* views_;
 };
 
 }  // namespace rover::gui
