@@ -86,7 +86,7 @@ ErrorPlot::ErrorPlot(QWidget* parent) : QWidget(parent) {
 bool ErrorPlot::AddPoses(const Pose2& estimate, const std::optional<Pose2>& dead_reckoned,
                          const std::optional<Pose2>& truth) {
   if (!truth) {
-    stack_->setCurrentWidget(no_truth_label_);
+    if (steps_ == 0) stack_->setCurrentWidget(no_truth_label_);
     return false;
   }
   stack_->setCurrentIndex(1);

@@ -21,7 +21,9 @@ namespace rover::gui {
 // Position error against step, after the thesis's figs. 4.10-4.12: |EKF - truth| and
 // |dead reckoning - truth| in metres, one point per new pose. Telemetry repeats the pose between
 // motions and looks; a sample is taken only when the estimate or the dead-reckoned pose changed, so
-// a step is one odometry increment or one registration. Without ground truth it says so instead.
+// a step is an odometry increment or a registration (several, when they come faster than the
+// telemetry). Until a pose with ground truth arrives it says there is none; telemetry that later
+// lacks the truth (the sky camera lost the rover) adds no point and leaves the plot up.
 class ErrorPlot : public QWidget {
   Q_OBJECT
 

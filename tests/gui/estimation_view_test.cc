@@ -214,6 +214,10 @@ TEST(EstimationViewTest, ErrorPlotGetsOnePointPerNewPoseWithItsErrors) {
     EXPECT_NEAR(dr[i].y(), std::hypot(s.dead_reckoned.x_m - s.truth.x_m, s.dead_reckoned.y_m - s.truth.y_m), 1e-12) << i;
   }
   EXPECT_EQ(window.map_view()->dead_reckoned_track_length(), 3u);  // the last step turns in place
+  // Telemetry without the truth afterwards adds nothing and keeps what was plotted.
+  window.ShowTelemetry(EstimatorTelemetry({1.5, 3.5, 0.2}, {1.6, 3.4, 0.2}, std::nullopt));
+  EXPECT_TRUE(window.error_plot()->showing_plot());
+  EXPECT_EQ(window.error_plot()->ekf_points().size(), steps.size());
   EXPECT_TRUE(window.map_view()->ellipse().has_value());
 }
 
