@@ -1,5 +1,7 @@
-# Tests mirror the source tree: unit tests per module, integration tests on a loopback server,
-# GUI tests under Xvfb. Each folder adds its own executables through rover_add_test().
+# Tests mirror the source tree: tests/X holds the tests of common/X, rover_server/X or
+# ground_station/X (tests/common for all of common/); integration tests run a loopback server,
+# GUI tests run under Xvfb; support/ holds the shared helpers. Each folder adds its own
+# executables through rover_add_test().
 include(GoogleTest)
 
 # rover_add_test(NAME name SOURCES a.cc ... LIBS lib ... [LABELS l ...])
@@ -19,12 +21,14 @@ add_subdirectory(support)
 add_subdirectory(common)
 add_subdirectory(perception)
 add_subdirectory(calibration)
+add_subdirectory(ground_truth)
+add_subdirectory(behaviors)
 add_subdirectory(server)
-add_subdirectory(link)
+add_subdirectory(cli)
 add_subdirectory(integration)
-add_subdirectory(sim_physics)
 add_subdirectory(sim)
 add_subdirectory(manipulation)
+add_subdirectory(lab)
 if(ROVER_BUILD_GUI)
   add_subdirectory(gui)
 endif()

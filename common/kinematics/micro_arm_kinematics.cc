@@ -15,7 +15,7 @@
 // printed matrices are consistent with one another; we use them as printed.
 //
 // What the printed IK gets wrong or leaves open, found by running it against this FK (each is
-// pinned by a test in tests/sim_physics/micro_arm_kinematics_test.cc):
+// pinned by a test in tests/common/micro_arm_kinematics_test.cc):
 //  - A.4/A.5: A.4 holds while the tip is ahead of joint 1's axis along x1, A.5 when the arm folds
 //    back past it; "the one in 0..pi" does not always tell them apart.
 //  - A.9-A.11 subtract the tool length along n from Px, Pz; they hold only read in the arm's plane

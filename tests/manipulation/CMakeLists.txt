@@ -1,7 +1,5 @@
-# MicroArm-I inverse kinematics, the arm controller (homing, hand-eye, tip force) and the sample
-# routines on the simulated arm.
-rover_add_test(NAME micro_arm_ik_test SOURCES micro_arm_ik_test.cc LIBS common_kinematics)
+# The arm controller (homing, hand-eye, tip force) and the sample routines on the simulated arm.
 rover_add_test(NAME arm_controller_test SOURCES arm_controller_test.cc
                LIBS rover_manipulation rover_sim common_kinematics)
-rover_add_test(NAME routines_test SOURCES routines_test.cc LIBS rover_manipulation rover_sim common_kinematics)
-rover_add_test(NAME arm_eval_test SOURCES arm_eval_test.cc LIBS rover_arm_eval)
+rover_add_test(NAME routines_test SOURCES routines_test.cc
+               LIBS rover_manipulation rover_sim common_kinematics opencv_imgcodecs)
