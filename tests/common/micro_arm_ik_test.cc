@@ -39,20 +39,25 @@ TEST(MicroArmIkTest, RoundTripIsExactOverTenThousandPosesForEveryTool) {
   for (ArmTool tool : {ArmTool::kGripperScoop, ArmTool::kAbrader, ArmTool::kMicroCamera}) {
     std::mt19937 rng(17 + static_cast<int>(tool));
     double worst_m = 0.0, worst_pointing = 0.0;
-    int solved = 0;
+    // Every pose was reached by joints inside the limits, so every one must be solved: count the
+    // failures over all the poses (the first few named) rather than stop at the first.
+    int unsolved = 0;
     for (int trial = 0; trial < 10000; ++trial) {
       const MicroArmJoints q = RandomJoints(rng, ik.limits());
       const IkRequest request = RequestFor(k, tool, q);
       const IkResult result = ik.Solve(request);
-      ASSERT_TRUE(result.ok()) << ArmToolName(tool) << " trial " << trial << ": "
-                               << ik.Explain(request, result.failure);
-      ++solved;
+      if (!result.ok()) {
+        if (++unsolved <= 3) {
+          ADD_FAILURE() << ArmToolName(tool) << " trial " << trial << ": " << ik.Explain(request, result.failure);
+        }
+        continue;
+      }
       const ToolPose back = k.Tool(tool, result.q_rad);
       worst_m = std::max(worst_m, (back.position_m - request.position_m).norm());
       worst_pointing = std::max(worst_pointing, (back.pointing - request.pointing).norm());
       for (int j = 0; j < 5; ++j) ASSERT_TRUE(ik.limits().joints[j].Contains(result.q_rad[j]));
     }
-    EXPECT_EQ(solved, 10000);
+    EXPECT_EQ(unsolved, 0) << ArmToolName(tool) << ": poses of 10000 with no solution";
     std::printf("%s: worst FK(IK(p)) - p = %.3g m, pointing %.3g over 10000 poses\n", ArmToolName(tool), worst_m,
                 worst_pointing);
     EXPECT_LE(worst_m, 1e-9) << ArmToolName(tool);
