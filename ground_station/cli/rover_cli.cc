@@ -132,11 +132,15 @@ int RunStatus(const CliContext& cli, const rover::CliStep& step) {
 // printing on.
 std::atomic<bool> g_watching{false};
 std::atomic<int> g_printed{0};
+std::atomic<int> g_print_limit{0};  // watch --count: print no more than this many (0: no limit)
 
 void InstallHandlers(rover::RoverLink& link, bool json) {
   auto print = [json](const std::string& json_key, const google::protobuf::Message& m, const std::string& human) {
     if (!g_watching) return;
     std::lock_guard<std::mutex> lock(g_output_mutex);
+    // Checked under the lock: messages arrive on the link's thread while RunWatch polls, and
+    // --count N means N lines, not N and whatever arrived before the poll noticed.
+    if (g_print_limit > 0 && g_printed >= g_print_limit) return;
     if (json) {
       std::cout << "{\"" << json_key << "\":" << ToJson(m) << "}" << std::endl;
     } else {
@@ -160,6 +164,7 @@ void InstallHandlers(rover::RoverLink& link, bool json) {
 
 int RunWatch(const CliContext& cli) {
   g_printed = 0;
+  g_print_limit = cli.watch_count;
   g_watching = true;
   const auto start = std::chrono::steady_clock::now();
   int code = kExitDone;

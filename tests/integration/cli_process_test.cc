@@ -4,6 +4,9 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -144,7 +147,19 @@ TEST_F(CliProcessTest, AScriptWithABadLineRunsNothing) {
 TEST_F(CliProcessTest, WatchPrintsTelemetryAndStopsAtCount) {
   const ProcessResult r = Cli({"--json", "--count", "3", "watch"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("{\"telemetry\":"), std::string::npos) << r.out;
+  // Exactly three lines, each one message as a JSON object, and telemetry among them.
+  std::vector<std::string> lines;
+  std::istringstream in(r.out);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 3u) << r.out;
+  int telemetry = 0;
+  for (const std::string& line : lines) {
+    const bool known = line.rfind("{\"telemetry\":", 0) == 0 || line.rfind("{\"event\":", 0) == 0 ||
+                       line.rfind("{\"ack\":", 0) == 0;
+    EXPECT_TRUE(known && line.back() == '}') << line;
+    telemetry += line.rfind("{\"telemetry\":", 0) == 0;
+  }
+  EXPECT_GE(telemetry, 1) << r.out;
 }
 
 TEST_F(CliProcessTest, SigtermShutsTheServerDownCleanly) {
