@@ -146,11 +146,12 @@ TEST_F(BadInputTest, OutOfRangeArgumentsAreRejectedWithTheLimit) {
   proto::Command c;
   c.mutable_drive_forward()->set_distance_m(std::nan(""));
   auto ack = bystander_->Execute(c, 5.0);
-  ASSERT_TRUE(ack.ok());
+  ASSERT_TRUE(ack.ok()) << ack.status().message();
   EXPECT_EQ(ack->state(), proto::ACK_REJECTED);
   EXPECT_EQ(ack->reason(), proto::REASON_OUT_OF_RANGE);
   c.mutable_rotate()->set_angle_deg(720);
   ack = bystander_->Execute(c, 5.0);
+  ASSERT_TRUE(ack.ok()) << ack.status().message();
   EXPECT_EQ(ack->reason(), proto::REASON_OUT_OF_RANGE);
   EXPECT_NE(ack->message().find("360"), std::string::npos) << ack->message();
   EXPECT_TRUE(server_.state().Snapshot().T_world_rover.IsFinite());

@@ -1,5 +1,6 @@
 // The server and the link library together on loopback: handshake, the command life cycle,
 // authority, heartbeats, link loss in both directions, and a slow client.
+#include <algorithm>
 #include <arpa/inet.h>
 #include <atomic>
 #include <cmath>
@@ -131,8 +132,12 @@ TEST(ServerLinkTest, TakingAuthorityWithForceMovesCommandToTheTaker) {
   auto taken = second.Execute(force, 5.0);
   ASSERT_TRUE(taken.ok());
   EXPECT_EQ(taken->state(), proto::ACK_COMPLETED);
-  EXPECT_EQ(second.Execute(Drive(0.2), 10.0)->state(), proto::ACK_COMPLETED);
-  EXPECT_EQ(first.Execute(Drive(0.2), 5.0)->reason(), proto::REASON_NO_AUTHORITY);
+  auto drove = second.Execute(Drive(0.2), 10.0);
+  ASSERT_TRUE(drove.ok()) << drove.status().message();
+  EXPECT_EQ(drove->state(), proto::ACK_COMPLETED);
+  auto refused_drive = first.Execute(Drive(0.2), 5.0);
+  ASSERT_TRUE(refused_drive.ok()) << refused_drive.status().message();
+  EXPECT_EQ(refused_drive->reason(), proto::REASON_NO_AUTHORITY);
 }
 
 TEST(ServerLinkTest, EveryClientSeesEveryAckAndEvent) {
@@ -156,23 +161,35 @@ TEST(ServerLinkTest, EveryClientSeesEveryAckAndEvent) {
 
 TEST(ServerLinkTest, HeartbeatsArriveAtTheConfiguredPeriod) {
   LoopbackServer server;  // heartbeat period 0.2 s in tests
+  const double period_s = server.config().server().heartbeat_period_s();
+  ASSERT_GT(period_s, 0.0);
   RawClient raw(server.port());
   ASSERT_TRUE(raw.connected());
   raw.SendHello();
-  int heartbeats = 0;
-  const auto start = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(1000)) {
-    auto e = raw.Read(0.5);
-    ASSERT_TRUE(e.has_value());
-    if (e->has_heartbeat()) {
-      ++heartbeats;
-      proto::Envelope beat = NewEnvelope();
-      beat.mutable_heartbeat()->set_count(heartbeats);
-      raw.SendEnvelope(beat);
-    }
+  // Judged by the server's own stamps on its heartbeats, not by when this process got round to
+  // reading them: a loaded machine delays the reading, not the stamps' spacing. Counted in order,
+  // answered each time (so the link stays up), with a wait bounded far above the period.
+  std::vector<std::uint64_t> stamps_us;
+  std::vector<std::uint64_t> counts;
+  while (stamps_us.size() < 8) {
+    auto e = raw.ReadUntil([](const proto::Envelope& m) { return m.has_heartbeat(); }, 20 * period_s + 5.0);
+    ASSERT_TRUE(e.has_value()) << "no heartbeat after " << stamps_us.size();
+    stamps_us.push_back(e->stamp_us());
+    counts.push_back(e->heartbeat().count());
+    proto::Envelope beat = NewEnvelope();
+    beat.mutable_heartbeat()->set_count(stamps_us.size());
+    raw.SendEnvelope(beat);
   }
-  EXPECT_GE(heartbeats, 4);
-  EXPECT_LE(heartbeats, 7);
+  std::vector<double> gaps_s;
+  for (std::size_t i = 1; i < stamps_us.size(); ++i) {
+    EXPECT_EQ(counts[i], counts[i - 1] + 1) << "heartbeat " << i;
+    gaps_s.push_back(1e-6 * static_cast<double>(stamps_us[i] - stamps_us[i - 1]));
+  }
+  std::sort(gaps_s.begin(), gaps_s.end());
+  // A timer never fires early (a little slack for the wall clock the stamps are in); late by a
+  // period or more only when the server is starved, which the median rides out.
+  EXPECT_GE(gaps_s.front(), 0.9 * period_s);
+  EXPECT_LE(gaps_s[gaps_s.size() / 2], 1.5 * period_s);
 }
 
 TEST(ServerLinkTest, ASilentClientIsCutOffAsLinkLostAndOthersAreTold) {
@@ -272,6 +289,8 @@ TEST(ServerLinkTest, ASlowReaderDoesNotStallOtherClients) {
   RawClient slow(server.port());
   slow.SendHello(false);  // then never reads (it keeps heartbeating so it is not "lost")
   RoverLink link(Options(server.port(), "fast"));
+  std::atomic<int> telemetry{0};
+  link.OnTelemetry([&](const proto::Telemetry&) { ++telemetry; });
   ASSERT_TRUE(link.Connect().ok());
   std::atomic<bool> done{false};
   std::thread heartbeat([&] {
@@ -286,7 +305,11 @@ TEST(ServerLinkTest, ASlowReaderDoesNotStallOtherClients) {
     auto ack = link.Execute(Drive(0.2), 5.0);
     ASSERT_TRUE(ack.ok()) << ack.status().message();
     EXPECT_EQ(ack->state(), proto::ACK_COMPLETED);
-    EXPECT_LT(link.SecondsSinceHeard(), 0.5);
+    // The fast client keeps hearing telemetry while the slow one's queue is full: counted, not
+    // timed, so a loaded machine slows it without failing it.
+    const int before = telemetry.load();
+    ASSERT_TRUE(WaitFor([&] { return telemetry.load() > before; }, 5.0)) << "no telemetry after drive " << i;
+    EXPECT_EQ(link.state(), LinkState::kConnected);
   }
   done = true;
   heartbeat.join();
@@ -344,7 +367,8 @@ TEST(ServerLinkTest, DesignationByClickTriangulatesThePixelOfTheLatestPair) {
   proto::Command look;
   look.mutable_look();
   auto looked = link.Execute(look, 30.0);
-  ASSERT_TRUE(looked.ok() && looked->state() == proto::ACK_COMPLETED);
+  ASSERT_TRUE(looked.ok()) << looked.status().message();
+  ASSERT_EQ(looked->state(), proto::ACK_COMPLETED) << looked->message();
   ASSERT_TRUE(WaitFor([&] {
     std::lock_guard<std::mutex> lock(mutex);
     return map.frame_id() != 0;
@@ -401,7 +425,9 @@ TEST(ServerLinkTest, DesignationByClickTriangulatesThePixelOfTheLatestPair) {
 
   proto::Command drive;
   drive.mutable_rotate()->set_angle_deg(10.0);
-  ASSERT_EQ(link.Execute(drive, 30.0)->state(), proto::ACK_COMPLETED);
+  auto rotated = link.Execute(drive, 30.0);
+  ASSERT_TRUE(rotated.ok()) << rotated.status().message();
+  ASSERT_EQ(rotated->state(), proto::ACK_COMPLETED) << rotated->message();
   auto moved = designate(seen.frame_id(), u, v);
   ASSERT_TRUE(moved.ok());
   EXPECT_EQ(moved->state(), proto::ACK_FAILED);
