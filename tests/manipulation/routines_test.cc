@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "tests/manipulation/arm_test_yard.h"
 
@@ -103,15 +105,65 @@ TEST(RoutineCheckTest, RefusesTargetsUnderTheBodyAndOutOfReach) {
   EXPECT_TRUE(CheckTrench(*yard.controller, trench).ok()) << CheckTrench(*yard.controller, trench).message;
 }
 
+// The simulator tints rock bluer than soil (blue over red 0.80 against 0.55): a pixel past the
+// midway ratio shows rock.
+bool ShowsRock(const cv::Vec3b& bgr) { return bgr[2] > 8 && bgr[0] > 0.675 * bgr[2]; }
+
+double RockShare(const cv::Mat& bgr, const cv::Rect& area) {
+  int rock = 0;
+  for (int r = area.y; r < area.y + area.height; ++r) {
+    for (int c = area.x; c < area.x + area.width; ++c) rock += ShowsRock(bgr.at<cv::Vec3b>(r, c));
+  }
+  return static_cast<double>(rock) / area.area();
+}
+
 TEST(ImageTest, BringsBackACloseUpOfTheSample) {
   ArmYard yard(OneSample());
   const std::uint32_t id = yard.world->rocks()[0].id;
   const RoutineOutcome out = ImageSample(*yard.controller, yard.SeenTarget(id), {});
   ASSERT_TRUE(out.status.ok()) << out.status.message;
-  EXPECT_EQ(out.micro_image.rows, 128);
-  EXPECT_GT(out.result.micro_image_png().size(), 1000u);
-  // The camera looked down at the rock while it took the picture: check it from the truth by
-  // repeating the pose.
+  ASSERT_EQ(out.micro_image.rows, 128);
+  ASSERT_EQ(out.micro_image.cols, 128);
+  cv::Mat decoded = cv::imdecode(std::vector<unsigned char>(out.result.micro_image_png().begin(),
+                                                            out.result.micro_image_png().end()),
+                                 cv::IMREAD_COLOR);
+  ASSERT_FALSE(decoded.empty()) << "the result's PNG does not decode";
+  EXPECT_EQ(cv::norm(decoded, out.micro_image, cv::NORM_INF), 0.0) << "the PNG is not the close-up";
+  // Against the truth: the close-up is centred on the rock (the routine reports where it looked,
+  // within a few millimetres of the rock's true centre) and shows the rock where the rock is: its
+  // middle all rock, and as much of the 4 cm field rock as the rock's true footprint covers there.
+  const RockModel& rock = *yard.world->FindRock(id);
+  const auto& t = out.result.target_rover_m();
+  const Eigen::Vector3d looked_world = yard.T_world_rover() * Eigen::Vector3d(t.x_m(), t.y_m(), t.z_m());
+  EXPECT_LT((looked_world - rock.center_m).head<2>().norm(), 0.004);
+  const int n = out.micro_image.rows;
+  EXPECT_GT(RockShare(out.micro_image, cv::Rect(n / 2 - 8, n / 2 - 8, 16, 16)), 0.95);
+  constexpr double kFieldM = 0.04;
+  int footprint = 0;
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      std::uint32_t hit = 0;
+      const double x = rock.center_m.x() + ((c + 0.5) / n - 0.5) * kFieldM;
+      const double y = rock.center_m.y() + ((r + 0.5) / n - 0.5) * kFieldM;
+      yard.world->SurfaceHeight(x, y, &hit);
+      footprint += hit == id;
+    }
+  }
+  const double truth_share = static_cast<double>(footprint) / (n * n);
+  ASSERT_GT(truth_share, 0.3);
+  ASSERT_LT(truth_share, 0.95);  // the field shows soil round the rock too
+  EXPECT_NEAR(RockShare(out.micro_image, cv::Rect(0, 0, n, n)), truth_share, 0.1);
+}
+
+TEST(ImageTest, FindsNoRockOnBareSoilAndSaysSo) {
+  // A target 15 cm beside the sample: the close-up shows soil only, and the routine fails rather
+  // than bring back a picture of soil as the sample's.
+  ArmYard yard(OneSample());
+  RoutineTarget soil;
+  soil.p_rover_m = yard.ToRover({kRoverX + 0.62, kRoverY - 0.10, yard.world->GroundHeight(kRoverX + 0.62, kRoverY - 0.10)});
+  const RoutineOutcome out = ImageSample(*yard.controller, soil, {});
+  EXPECT_FALSE(out.status.ok());
+  EXPECT_NE(out.status.message.find("no rock"), std::string::npos) << out.status.message;
 }
 
 TEST(AbradeTest, HoldsTheAbraderOnTheRockInsideTheForceBand) {
