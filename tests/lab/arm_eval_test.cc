@@ -57,7 +57,14 @@ TEST(ArmEvalTest, SmallRunCalibratesLocatesAndReportsEveryRoutine) {
   EXPECT_LT(r->hand_eye_error_m, 0.005);
   EXPECT_LT(r->hand_eye_error_deg, 1.0);
   EXPECT_LT(r->locate_error_median_m, 0.01);
-  EXPECT_GT(r->trench_volume_ratio_vs_fixed, 0.0);
+  // The force-adaptive trench digs more per minute than the fixed pattern at equal peak strain
+  // (the baseline is the deepest constant bite that loads the links no more than the adaptive
+  // trench did). Required: a ratio over 1; this run measured 1.25 (2.5 cm bites, 207 against
+  // 187 microstrain), pinned at 1.1 so that a loss of most of the gain fails. The full evaluation
+  // (docs/manipulation.md) is what measures the rate.
+  EXPECT_LE(r->trench_fixed_peak_microstrain, r->trench_adaptive_peak_microstrain);
+  EXPECT_GT(r->trench_volume_ratio_vs_fixed, 1.0);  // the requirement
+  EXPECT_GT(r->trench_volume_ratio_vs_fixed, 1.1);  // regression pin: this run's 1.25 less a margin
   const std::string json = ArmEvalJson(*r);
   for (const char* key : {"\"routines\"", "\"acquire\"", "\"image\"", "\"abrade\"", "\"deploy\"", "\"trench\"",
                           "\"success_rate\"", "\"mean_duration_s\"", "\"trench_volume_ratio_vs_fixed\""}) {
