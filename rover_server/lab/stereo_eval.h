@@ -15,8 +15,8 @@
 
 namespace rover {
 
-// Terrain maps of rendered pairs graded against the renderer's truth (issue 5's simulated
-// numbers): 3-D error by range, the worst error inside the look-ahead, how much of the rocks a
+// Terrain maps of rendered pairs graded against the renderer's truth (the simulated figures of
+// docs/terrain_maps.md): 3-D error by range, the worst error inside the look-ahead, how much of the rocks a
 // map covers, and how many points land on plain soil.
 struct StereoEvalOptions {
   int poses = 20;

@@ -1,5 +1,13 @@
-// rover_lab eval stereo's grading (issue 5's simulated figures) on 20 rendered pairs (as `rover_lab eval stereo --poses 20 --measured-band`): the
-// numbers the thesis's pipeline must hold, and the sim preset's measured gain over it.
+// rover_lab eval stereo's grading on rendered pairs (as `rover_lab eval stereo --poses 20
+// --measured-band [--options deploy/presets/stereo_sim.textproto]`, seed 1): the numbers the
+// thesis's pipeline must hold, and the sim preset's measured gain over it.
+//
+// Two kinds of bound. A requirement comes from the simulated targets (at most 0.3 points a map
+// over 10 cm off inside 1.5 m and at least 93.5% of the seen rock covered, over 1,000 maps) or
+// from a test's name (centimetre accuracy at half a metre), and is marked so. Every other bound
+// is a regression pin: this implementation's own measurement (quoted beside it) plus a margin,
+// there to catch a change that loses ground, not a figure anyone asked for; a deliberate change
+// that moves the measurement moves the pin with it.
 #include "rover_server/lab/stereo_eval.h"
 
 #include <cstdio>
@@ -66,24 +74,24 @@ TEST(StereoEvalTest, ThesisPipelineIsCentimetreAccurateAtHalfAMetreAndSparesTheP
   EXPECT_EQ(r.maps, 20);
   ASSERT_GT(r.points, 100u);
   EXPECT_GT(r.median_error_at_half_m, 0.0);
-  EXPECT_LE(r.median_error_at_half_m, 0.01);
-  EXPECT_LT(r.soil_fraction, 0.05);
+  EXPECT_LE(r.median_error_at_half_m, 0.01);  // the name's claim: centimetre accuracy at 0.5 m; measured 9.2 mm
+  EXPECT_LT(r.soil_fraction, 0.05);           // pin: measured 2.4%
   // The mesh covers at least what its points do, and the reasons for what it leaves account for
   // the rest.
   EXPECT_GE(r.rock_mesh_coverage, r.rock_coverage);
-  EXPECT_GT(r.rock_coverage, 0.3);
+  EXPECT_GT(r.rock_coverage, 0.3);  // pin
   EXPECT_NEAR(r.rock_mesh_coverage + r.uncovered_unseen + r.uncovered_outside_area + r.uncovered_unmatched +
                   r.uncovered_not_interesting, 1.0, 1e-9);
   EXPECT_GT(r.uncovered_outside_area, 0.0);  // the thesis searches only the ground ahead
   EXPECT_GE(r.rock_mesh_coverage_seen, r.rock_mesh_coverage);
-  // A rock's outline pixel and the one inside it are a fifth of the seen rock (measured 20.4%),
-  // and the thesis's map misses more of its interior than a window's misplacement explains
-  // (measured 83.7% covered).
+  // Pins: a rock's outline pixel and the one inside it are a fifth of the seen rock (measured
+  // 20.4%), and the thesis's map misses more of its interior than a window's misplacement
+  // explains (measured 83.7% covered).
   EXPECT_GT(r.seen_interior_fraction, 0.6);
   EXPECT_LT(r.seen_interior_fraction, 0.95);
   EXPECT_LT(r.rock_mesh_coverage_seen_interior, 0.9);
-  // Some bad points are outlines placed a pixel beside themselves, not all; the mesh covers
-  // pixels and claims a wrong surface over a few of them (measured 29 of 115; 3.1% of 16,899).
+  // Pins: some bad points are outlines placed a pixel beside themselves, not all; the mesh covers
+  // pixels and claims a wrong surface over a few of them (measured 29 of 115; 523 of 16,899).
   EXPECT_GT(r.bad_at_outline_in_lookahead, 0u);
   EXPECT_LT(r.bad_at_outline_in_lookahead, r.bad_in_lookahead);
   EXPECT_GT(r.mesh_pixels_in_lookahead, 1000u);
@@ -120,8 +128,8 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
   EXPECT_EQ(maps_with_bad, r.maps_with_bad);
   EXPECT_NEAR(static_cast<double>(covered) / rock, r.rock_mesh_coverage, 1e-9);
   EXPECT_NEAR(static_cast<double>(unseen) / rock, r.uncovered_unseen, 1e-9);
-  // The second view has a near rock mostly outside the right image (measured 2,730 of its 5,538
-  // rock pixels inside 1.5 m unseen by both cameras).
+  // Pin: the second view has a near rock mostly outside the right image (measured 2,730 of its
+  // 5,538 rock pixels inside 1.5 m unseen by both cameras).
   EXPECT_GT(3 * r.per_map[1].unseen, r.per_map[1].rock_pixels);
   EXPECT_GT(rest, 0u);
 }
@@ -129,9 +137,10 @@ TEST(StereoEvalTest, PerMapRowsAddUpToTheTotalsAndNameTheirPoses) {
 TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis) {
   const StereoEvalResult thesis = Evaluate("");
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
-  // Measured 1 vs 115 of 1375 and 1013, 91.6% vs 74.9% (95.8% of what both cameras see), mesh
-  // pixels more than 10 cm off 49 of 19,018 vs 523 of 16,899. (These are 20 maps; on 1,000 the
-  // preset has 0.27-0.29 bad points a map and the thesis 5.3-5.8: docs/terrain_maps.md.)
+  // Pins on the preset's gain: measured 1 vs 115 bad points of 1,375 and 1,013 inside 1.5 m,
+  // 91.6% vs 74.9% of the rock inside 1.5 m covered (95.8% vs 79.3% of what both cameras see),
+  // mesh pixels more than 10 cm off 49 of 19,018 vs 523 of 16,899. (Twenty maps; the rates are
+  // judged on 1,000 below.)
   EXPECT_LT(3 * sim.bad_in_lookahead, thesis.bad_in_lookahead);
   EXPECT_LT(3 * sim.mesh_pixels_off_in_lookahead * thesis.mesh_pixels_in_lookahead,
             thesis.mesh_pixels_off_in_lookahead * sim.mesh_pixels_in_lookahead);
@@ -141,16 +150,17 @@ TEST(StereoEvalTest, SimPresetHasFarFewerBadPointsAndCoversMoreRockThanTheThesis
   EXPECT_GT(sim.rock_mesh_coverage, thesis.rock_mesh_coverage + 0.1);
   EXPECT_GT(sim.rock_mesh_coverage_seen, 0.9);
   // What the preset misses of the seen rock is mostly the two-pixel strip along outlines: inside
-  // it, measured 99.0% covered (95.8% with the strip).
+  // it, measured 99.0% covered (95.8% with the strip). Pin.
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, 0.97);
   EXPECT_GT(sim.rock_mesh_coverage_seen_interior, sim.rock_mesh_coverage_seen);
 }
 
 TEST(StereoEvalTest, SimPresetHoldsItsRatesOnAThousandMaps) {
   // Twenty maps hold a handful of bad points, too few to see a change of a fifth in their rate;
-  // 200 poses of each of seeds 1-5 hold about 270 (measured 0.271 a map, in 18.9% of the maps, at
-  // 94.0% of the seen rock covered and 2.3% of the points on plain soil; stop 13's preset had
-  // 0.336, 22.6%, 94.0% and 2.4%: docs/terrain_maps.md, "On 1,000 maps").
+  // 200 poses of each of seeds 1-5 hold about 270: measured 271 (0.271 a map), in 189 maps, at
+  // 94.01% of the seen rock covered and 2.33% of the points on plain soil (`rover_lab eval stereo
+  // --poses 200 --measured-band --seed S --options deploy/presets/stereo_sim.textproto --json`,
+  // S = 1..5; docs/terrain_maps.md).
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   ASSERT_TRUE(
@@ -178,18 +188,22 @@ TEST(StereoEvalTest, SimPresetHoldsItsRatesOnAThousandMaps) {
   ASSERT_GT(seen, 0u);
   std::printf("1,000 maps: %zu bad (%.3f a map) in %zu maps, seen rock covered %.2f%%, plain soil %.2f%%\n", bad,
               static_cast<double>(bad) / maps, maps_with_bad, 100.0 * covered / seen, 100.0 * soil_points / points);
-  EXPECT_LE(bad, 300u);            // measured 271; stop 13's preset: 336
-  EXPECT_LE(maps_with_bad, 210u);  // 189; 226
+  // The simulated targets (requirements): at most 0.3 bad points a map, at least 93.5% of the
+  // seen rock covered.
+  EXPECT_LE(10 * bad, 3 * maps);
   EXPECT_GE(static_cast<double>(covered) / seen, 0.935);
-  EXPECT_LE(soil_points / points, 0.026);
+  // Regression pins: the measurement plus about twice its Poisson spread.
+  EXPECT_LE(bad, 300u);            // measured 271 (here the pin and the requirement coincide)
+  EXPECT_LE(maps_with_bad, 210u);  // measured 189
+  EXPECT_LE(soil_points / points, 0.026);  // measured 2.33%
 }
 
 TEST(StereoEvalTest, TheGroundCapKeepsTheSoilQuietComingUpToARock) {
   // Poses coming up to a rock put it in the ground patches between the wheels; the median ground
   // then takes the rock's texture for the soil's, and the soil around it turns interesting. The
-  // preset's ground_max_texture leaves the rock's samples out. Measured on 100 such maps of seed
-  // 1: 0.9% of the points on plain soil, 202 over 10 cm inside 1.5 m and 58.2% of the seen rock
-  // covered, against 54.7%, 488 and 38.3% without the cap.
+  // preset's ground_max_texture leaves the rock's samples out. Pins, measured on 100 such maps of
+  // seed 1: 0.9% of the points on plain soil, 202 over 10 cm inside 1.5 m and 58.2% of the seen
+  // rock covered, against 54.7%, 488 and 38.3% without the cap.
   proto::PerceptionOptions options = DefaultPerceptionOptions();
   options.set_measured_epipolar_band(true);
   ASSERT_TRUE(
@@ -232,8 +246,7 @@ TEST(StereoEvalTest, AMapOfTheDrawGradedAloneIsItsRowOfTheWholeDraw) {
     EXPECT_EQ(one.points, row.points) << "map " << k;
   }
   // The same pose given by value is the same view with other sensor noise, and another map
-  // (measured on map 6: 414 points, 0 of 405 inside 1.5 m over 10 cm, against 400 and 0 of 398;
-  // with stop 13's preset 3 of 383 against 0 of 386).
+  // (measured on map 6: 414 points, 0 of 405 inside 1.5 m over 10 cm, against 400 and 0 of 398).
   const StereoEvalResult given = Evaluate("stereo_sim.textproto", {all.per_map[6].pose});
   ASSERT_EQ(given.per_map.size(), 1u);
   EXPECT_EQ(given.per_map[0].rock_pixels, all.per_map[6].rock_pixels);
@@ -257,7 +270,7 @@ TEST(StereoEvalTest, TheMedianGroundKeepsTheSoilQuietWithARockBetweenTheWheels) 
   // The console test's view after its drive: a rock right ahead lies in the ground patches, so
   // their mean signature looks textured and the soil everywhere turns interesting. Without the
   // ground cap, measured on the soil: 84% of the points with the mean, 41% with the median; over
-  // 10 cm inside 1.5 m 12 and 6. With the preset's cap, 0% and 0 with either.
+  // 10 cm inside 1.5 m 12 and 6. With the preset's cap, 0% and 0 with either. Pins.
   const std::vector<Pose2> approach = {{1.31, 1.31, DegToRad(45.0)}};
   const StereoEvalResult mean = Evaluate("stereo_sim.textproto", approach, true, std::nullopt, -1, true);
   const StereoEvalResult median = Evaluate("stereo_sim.textproto", approach, false, std::nullopt, -1, true);
@@ -274,7 +287,7 @@ TEST(StereoEvalTest, OpenCvBlockMatchingOnTheSameRendersIsGradedThroughTheCalibr
   // StereoBM on the pairs rectified through the believed calibration: centimetre-accurate at half
   // a metre (measured 6.0 mm), so the rectification and the way back to the original pixels are
   // right, and yet a fifth of its points inside 1.5 m are over 10 cm off (measured 18.9%, the
-  // preset 0.07%): the issue's bad-point target is strict for a dense matcher too.
+  // preset 0.07%): the bad-point target is strict for a dense matcher too. Pins.
   const StereoEvalResult bm = Evaluate("", {}, false, PeerStereo::kBlockMatching);
   const StereoEvalResult sim = Evaluate("stereo_sim.textproto");
   EXPECT_EQ(bm.maps, 20);

@@ -669,21 +669,25 @@ ConesResult RunCones(const proto::TerrainMapOptions& options) {
   return r;
 }
 
+// Regression pins, not requirements: the thesis asks for no figure on this pair; these are this
+// implementation's measurements (`rover_lab stereo --rectified --level 1 --truth
+// disp_left_x4.png --truth-scale 4` on tests/data/middlebury-cones) plus a margin.
 TEST(TerrainMapperTest, ThesisBaselineOnMiddleburyConesIsAboutStereoBMAccuracy) {
   const ConesResult r = RunCones(RectifiedOptions(1));
-  EXPECT_GT(r.points, 100000u);
-  EXPECT_LT(r.bad_fraction, 0.075);  // measured 6.8%; StereoBM 6.4% on the same pair
+  EXPECT_GT(r.points, 100000u);      // pin: measured 112k
+  EXPECT_LT(r.bad_fraction, 0.075);  // pin: measured 6.8%; StereoBM 6.4% on the same pair
 }
 
-// Issue 5's accuracy target on the real pair: the shipped preset returns at most 3% of its points
-// off by more than a pixel (StereoBM: 6.4%), and keeps most of the baseline's points.
+// The accuracy target on the real pair (a requirement): the shipped preset returns at most 3% of
+// its points off by more than a pixel (StereoBM: 6.4%); keeping most of the baseline's points is
+// a regression pin.
 TEST(TerrainMapperTest, ImprovedPresetOnMiddleburyConesIsWithinThreePercent) {
   proto::TerrainMapOptions options = RectifiedOptions(1);
   ASSERT_TRUE(
       MergeTextProtoFile(std::string(ROVER_SOURCE_DIR) + "/deploy/presets/stereo_improved.textproto", &options).ok());
   const ConesResult r = RunCones(options);
-  EXPECT_GT(r.points, 85000u);        // measured 88,706
-  EXPECT_LE(r.bad_fraction, 0.030);   // measured 2.83%
+  EXPECT_GT(r.points, 85000u);        // pin: measured 88,706
+  EXPECT_LE(r.bad_fraction, 0.030);   // requirement: at most 3%; measured 2.83%
 }
 
 }  // namespace
