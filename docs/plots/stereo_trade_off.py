@@ -3,12 +3,12 @@
 
 Each configuration is the sim preset (or the thesis's defaults) with a few options changed; each
 is graded by `rover_lab eval stereo --poses 200 --measured-band --seed S --per-map` on seeds 1-5,
-1,000 maps in all (20 maps a seed, as the figures were first taken, vary by chance far more than
-the options move them: the preset's 20-map seeds 1-3 have 1 / 2 / 5 bad points, its 200-map seeds
-74 / 62 / 72). A point is one configuration: its points over 10 cm off inside 1.5 m per map, with
-a bar of twice the count's Poisson spread, against the share of the rock both cameras see that
-its maps cover (the pixels pooled over the maps). Standard library only; run from the repository
-after a build (about three minutes on two cores):
+1,000 maps in all (20 maps a seed hold a handful of bad points, and chance moves them far more
+than the options do). A point is one configuration: its points over 10 cm off inside 1.5 m per
+map, with a bar of twice the count's Poisson spread, against the share of the rock both cameras
+see that its maps cover (the pixels pooled over the maps). The dashed lines are the simulated
+targets: at most 0.3 such points a map, at least 93.5% of the seen rock covered. Standard library
+only; run from the repository after a build (a few minutes on two cores):
 
     docs/plots/stereo_trade_off.py [--out docs/images/stereo_trade_off.svg] [--lab build/bin/rover_lab]
 
@@ -29,6 +29,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 PRESET = os.path.join(ROOT, "deploy", "presets", "stereo_sim.textproto")
 SEEDS = (1, 2, 3, 4, 5)
 POSES = 200
+TARGET_BAD_PER_MAP = 0.3  # points over 10 cm off inside 1.5 m, a map
+TARGET_COVERED = 0.935    # of the rock both cameras see
 
 # (label, base, changes): base "thesis" is the code's defaults, "preset" the sim preset; changes
 # are "field: value" pairs of TerrainMapOptions, each replacing the base's line for that field (a
@@ -36,7 +38,7 @@ POSES = 200
 CONFIGS = [
     ("thesis defaults", "thesis", ""),
     ("stereo_sim preset", "preset", ""),
-    ("stop 13's preset", "preset", "correlation_threshold: 0.7 grow_correlation_threshold: 0.55 consistency_radius_px: 6 "
+    ("consistency 6 px / support 2, scores 0.7, no cap", "preset", "correlation_threshold: 0.7 grow_correlation_threshold: 0.55 consistency_radius_px: 6 "
      "consistency_max_range_deviation: 0.05 consistency_min_support: 2 consistency_isolated_max_range_deviation: 0.1 "
      "epipolar_refine_max_shift_px: 1.5 epipolar_refine_min_texture_along: 0.05 ground_max_texture: 0"),
     ("wavelet 3, interest 0.65", "preset", "wavelet_threshold: 3 interest_threshold: 0.65"),
@@ -131,11 +133,14 @@ def svg(rows, path):
         y = py(y_value / 100)
         parts.append(f'<line x1="{left}" y1="{y:.1f}" x2="{width - right}" y2="{y:.1f}" stroke="#ddd"/>')
         parts.append(f'<text x="{left - 6}" y="{y + 4:.1f}" text-anchor="end">{y_value}%</text>')
-    target_y = py(0.95)
+    target_y, target_x = py(TARGET_COVERED), px(TARGET_BAD_PER_MAP)
     parts.append(f'<line x1="{left}" y1="{target_y:.1f}" x2="{width - right}" y2="{target_y:.1f}" '
                  f'stroke="#2a2" stroke-dasharray="6,4"/>')
-    parts.append(f'<text x="{left + 6}" y="{target_y - 5:.1f}" fill="#2a2">'
-                 f'coverage target 95% (bad-point target: 0, off this scale to the left)</text>')
+    parts.append(f'<line x1="{target_x:.1f}" y1="{top}" x2="{target_x:.1f}" y2="{height - bottom}" '
+                 f'stroke="#2a2" stroke-dasharray="6,4"/>')
+    parts.append(f'<text x="{left + 6}" y="{top + 14}" fill="#2a2">'
+                 f'targets: at most {TARGET_BAD_PER_MAP:g} a map (left of the line), '
+                 f'at least {100 * TARGET_COVERED:g}% covered (above)</text>')
     maps = rows[0][2]
     parts.append(f'<text x="{left}" y="{height - 18}">'
                  f'points over 10 cm off inside 1.5 m, a map ({maps} maps of seeds 1-5; log scale; '
@@ -144,7 +149,7 @@ def svg(rows, path):
                  f'text-anchor="middle">seen rock covered (pixels pooled over the maps)</text>')
     # Legend rows in the order of the points' heights, so that the leader lines barely cross.
     for i, (label, bad, maps, seen) in enumerate(sorted(rows, key=lambda r: -r[3])):
-        colour = {"stereo_sim preset": "#c00", "stop 13's preset": "#e80", "thesis defaults": "#555"}.get(label, "#36c")
+        colour = {"stereo_sim preset": "#c00", "thesis defaults": "#555"}.get(label, "#36c")
         rate, spread = bad / maps, 2 * math.sqrt(bad) / maps
         x, y = px(rate), py(seen)
         parts.append(f'<line x1="{px(max(rate - spread, x_lo)):.1f}" y1="{y:.1f}" x2="{px(rate + spread):.1f}" '
