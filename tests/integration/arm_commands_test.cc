@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -26,8 +27,10 @@ LinkOptions Options(std::uint16_t port) {
 }
 
 // The flat test yard with one 4 cm sample 0.62 m ahead of the rover's start (0.5, 3.0, facing +x).
+// Named by process: ctest runs each test in a process of its own, in parallel (and other checkouts
+// run theirs on the same machine), and a yard file another process is rewriting reads as empty.
 std::string YardWithSample() {
-  const std::string path = ::testing::TempDir() + "/arm_commands_yard.textproto";
+  const std::string path = ::testing::TempDir() + "/arm_commands_yard_" + std::to_string(getpid()) + ".textproto";
   std::ofstream out(path);
   out << "name: \"arm_yard\"\nsize_x_m: 6\nsize_y_m: 6\nbase_softness: 0.3\nstart_x_m: 0.5\nstart_y_m: 3.0\n"
          "rocks { id: 5 x_m: 1.12 y_m: 3.03 radius_x_m: 0.02 radius_y_m: 0.02 radius_z_m: 0.014 embed_m: 0.003 sample: true }\n";
