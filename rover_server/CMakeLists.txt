@@ -7,8 +7,9 @@ add_subdirectory(ground_truth)
 add_subdirectory(sim)
 add_subdirectory(behaviors)
 add_subdirectory(server)
+add_subdirectory(archive)
 add_subdirectory(lab)
 
 add_executable(rover_server main.cpp)
-target_link_libraries(rover_server PRIVATE rover_server_core rover_sim_rover rover_behaviors rover_ground_truth common_options
+target_link_libraries(rover_server PRIVATE rover_server_core rover_archive rover_sim_rover rover_behaviors rover_ground_truth common_options
                       CLI11::CLI11 spdlog::spdlog)
