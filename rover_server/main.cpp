@@ -18,7 +18,10 @@
 #include <spdlog/spdlog.h>
 
 #include "common/options/options_loader.h"
+#include "proto/archive.pb.h"
 #include "proto/options.pb.h"
+#include "rover_server/archive/archive_files.h"
+#include "rover_server/archive/archive_writer.h"
 #include "rover_server/behaviors/drive_options.h"
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/ground_truth/sky_image_source.h"
@@ -34,6 +37,7 @@ namespace {
 constexpr int kExitOk = 0;
 constexpr int kExitConfig = 2;
 constexpr int kExitListen = 3;
+constexpr int kExitArchive = 4;
 
 rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
@@ -75,6 +79,25 @@ int main(int argc, char** argv) {
   app.add_option("--world", world_file, "World text file of the simulated yard (overrides config)")
       ->check(CLI::ExistingFile);
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  // The mission archive (docs/archive.md): one file a run in --archive-dir unless told otherwise.
+  std::string archive_dir = (std::filesystem::path(rover::DefaultDeployDir()).parent_path() / "var" / "archive").string();
+  std::string archive_file;
+  std::vector<std::string> archive_configs;
+  bool no_archive = false;
+  bool fresh = false;
+  double archive_cap_mib = -1.0;
+  app.add_option("--archive-dir", archive_dir, "folder for this run's archive file (one file a run)")
+      ->capture_default_str();
+  auto* archive_opt = app.add_option("--archive", archive_file,
+                                     "record into this file instead (created, or appended to and migrated)");
+  auto* no_archive_flag = app.add_flag("--no-archive", no_archive, "record nothing, keep no state across restarts");
+  archive_opt->excludes(no_archive_flag);
+  app.add_flag("--fresh", fresh, "start without the previous run's state (samples, cache, arm homing, world map)");
+  app.add_option("--archive-cap-mib", archive_cap_mib,
+                 "prune images, then maps, once the archive holds this many MiB (default from the archive config)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--archive-config", archive_configs,
+                 "ArchiveOptions text file(s) merged over deploy/config/archive/*.textproto");
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {
@@ -132,9 +155,67 @@ int main(int argc, char** argv) {
     }
     (*perception)->SetSkySource(*sky);
   }
+  // The archive, before the server: a command's acceptance is recorded before its ack leaves.
+  std::unique_ptr<rover::ArchiveWriter> archive;
+  rover::ServerPersistence persistence;
+  persistence.restore = !fresh;
+  if (!no_archive) {
+    rover::proto::ArchiveOptions archive_options = rover::DefaultArchiveOptions();
+    // The archive's defaults sit in their own folder: RoverConfig's loader reads config_dir's files.
+    const std::string archive_config_dir =
+        std::filesystem::is_directory(config_dir + "/archive") ? config_dir + "/archive" : "";
+    if (auto s = rover::LoadLayeredOptions(archive_config_dir, archive_configs, &archive_options); !s.ok()) {
+      std::cerr << "rover_server: archive configuration error: " << s.message() << "\n";
+      return kExitConfig;
+    }
+    if (archive_cap_mib > 0.0) archive_options.set_cap_bytes(static_cast<std::uint64_t>(archive_cap_mib * (1 << 20)));
+    if (auto s = rover::ValidateArchiveOptions(archive_options); !s.ok()) {
+      std::cerr << "rover_server: invalid archive configuration: " << s.message() << "\n";
+      return kExitConfig;
+    }
+    std::string path = archive_file;
+    if (path.empty()) {
+      auto made = rover::NewArchivePath(archive_dir);
+      if (!made.ok()) {
+        std::cerr << "rover_server: " << made.status().message() << "\n";
+        return kExitArchive;
+      }
+      path = *made;
+    }
+    auto opened = rover::ArchiveWriter::Open(path, archive_options, config.server().server_name());
+    if (!opened.ok()) {
+      std::cerr << "rover_server: cannot record the mission archive: " << opened.status().message()
+                << "\n(use another --archive file, or --no-archive)\n";
+      return kExitArchive;
+    }
+    archive = std::move(opened).value();
+    archive->SetRoverClock([&hardware] { return hardware.clock ? hardware.clock->NowS() : 0.0; });
+    persistence.recorder = archive.get();
+    persistence.state = archive.get();
+    persistence.notes.push_back("recording to " + path);
+    // One file a run: the state comes from the newest earlier run in the folder, copied into this
+    // file so that each archive holds the state it started from. An --archive file holds its own.
+    if (!fresh && archive_file.empty()) {
+      if (auto previous = rover::PreviousArchive(archive_dir, path)) {
+        auto copied = archive->ImportStateFrom(*previous);
+        if (copied.ok()) {
+          if (*copied > 0) persistence.notes.push_back("state taken from " + *previous);
+        } else {
+          persistence.notes.push_back("the previous run's state could not be read (" + copied.status().message() +
+                                      "); starting without it");
+        }
+      }
+    }
+  }
   rover::RoverStateStore state(start);
   boost::asio::io_context io;
-  rover::RoverServer server(io, config, &hardware, &state, perception->get());
+  rover::RoverServer server(io, config, &hardware, &state, perception->get(), persistence);
+  if (archive) {
+    archive->SetFailureSink([&server](const std::string& why) {
+      server.PublishEvent(rover::proto::SEVERITY_WARNING_HI, "archive",
+                          "recording stopped: " + why + "; the rover carries on without it");
+    });
+  }
   if (auto s = server.Listen(bind_address, static_cast<std::uint16_t>(port)); !s.ok()) {
     std::cerr << "rover_server: " << s.message() << "\n";
     return kExitListen;
@@ -173,6 +254,7 @@ int main(int argc, char** argv) {
   for (unsigned i = 0; i < std::min(extra, 3u); ++i) threads.emplace_back([&] { io.run(); });
   io.run();
   for (auto& t : threads) t.join();
+  if (archive) archive->SetFailureSink(nullptr);  // the server goes first; its last acks still record
   spdlog::info("rover_server stopped");
   return kExitOk;
 }

@@ -83,6 +83,17 @@ PerceptionService::PerceptionService(const proto::PerceptionOptions& options, co
   }
 }
 
+std::vector<WorldMap::Voxel> PerceptionService::WorldMapVoxels(std::size_t* maps_inserted) const {
+  std::lock_guard<std::mutex> lock(world_mutex_);
+  *maps_inserted = world_.maps_inserted();
+  return world_.Voxels();
+}
+
+void PerceptionService::RestoreWorldMap(const std::vector<WorldMap::Voxel>& voxels, std::size_t maps_inserted) {
+  std::lock_guard<std::mutex> lock(world_mutex_);
+  world_.Restore(voxels, maps_inserted);
+}
+
 std::size_t PerceptionService::world_map_size() const {
   std::lock_guard<std::mutex> lock(world_mutex_);
   return world_.size();

@@ -67,6 +67,10 @@ class PerceptionService {
   // What the mapper runs with: terrain_map, the preset file merged over it, the measured band.
   const proto::TerrainMapOptions& terrain_map_options() const { return mapper_.options(); }
   std::size_t world_map_size() const;
+  // The world map's voxels and how many maps built it, and the map put back from them (a restart
+  // of the server keeps it).
+  std::vector<WorldMap::Voxel> WorldMapVoxels(std::size_t* maps_inserted) const;
+  void RestoreWorldMap(const std::vector<WorldMap::Voxel>& voxels, std::size_t maps_inserted);
 
  private:
   PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper);

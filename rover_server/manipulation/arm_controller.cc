@@ -350,6 +350,14 @@ ArmStatus ArmController::Home(const RoutineControl& control) {
   return s;
 }
 
+void ArmController::RestoreHoming(const MicroArmJoints& offsets_rad) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (int i = 0; i < kArmJoints; ++i) offset_rad_[i] = offsets_rad[i];
+  }
+  homed_ = true;
+}
+
 double ArmController::peak_microstrain() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return peak_microstrain_;

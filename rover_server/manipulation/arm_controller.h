@@ -93,6 +93,9 @@ class ArmController {
   ArmStatus Home(const RoutineControl& control);
   bool homed() const { return homed_.load(); }
   MicroArmJoints EncoderOffsetsRad() const;
+  // Takes homing's offsets from an earlier run of the server instead of homing again. The caller
+  // checks first that the encoders did not lose count in between (a power cycle resets them).
+  void RestoreHoming(const MicroArmJoints& offsets_rad);
 
   // The hand-eye transform: appendix A's frame 0 in the rover frame.
   Eigen::Isometry3d T_rover_arm0() const;

@@ -1,6 +1,7 @@
 #include "rover_server/manipulation/cache_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "common/geometry/pose2.h"
@@ -48,6 +49,17 @@ double CacheModel::free_m3() const {
 std::vector<std::uint32_t> CacheModel::sample_ids() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return ids_;
+}
+
+double CacheModel::used_m3() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return used_m3_;
+}
+
+void CacheModel::Restore(double used_m3, const std::vector<std::uint32_t>& sample_ids) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  used_m3_ = std::clamp(std::isfinite(used_m3) ? used_m3 : 0.0, 0.0, options_.volume_m3());
+  ids_ = sample_ids;
 }
 
 }  // namespace rover

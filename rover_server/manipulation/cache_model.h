@@ -26,6 +26,9 @@ class CacheModel {
   double fraction_full() const;
   double free_m3() const;
   std::vector<std::uint32_t> sample_ids() const;
+  double used_m3() const;
+  // What the cache held in an earlier run of the server (clamped to the cache's volume).
+  void Restore(double used_m3, const std::vector<std::uint32_t>& sample_ids);
 
  private:
   proto::SampleCacheOptions options_;

@@ -1,5 +1,7 @@
 #include "rover_server/manipulation/sample_catalog.h"
 
+#include <algorithm>
+
 namespace rover {
 
 std::uint32_t SampleCatalog::Add(const Eigen::Vector3d& p, double size_m, const Pose2& pose) {
@@ -32,6 +34,28 @@ void SampleCatalog::Remove(std::uint32_t id) {
 std::size_t SampleCatalog::size() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return samples_.size();
+}
+
+std::vector<CatalogedSample> SampleCatalog::All() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<CatalogedSample> out;
+  for (const auto& [id, sample] : samples_) out.push_back(sample);
+  return out;
+}
+
+std::uint32_t SampleCatalog::next_id() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return next_id_;
+}
+
+void SampleCatalog::Restore(const std::vector<CatalogedSample>& samples, std::uint32_t next_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  samples_.clear();
+  next_id_ = std::max<std::uint32_t>(next_id, 1);
+  for (const CatalogedSample& s : samples) {
+    samples_[s.id] = s;
+    next_id_ = std::max(next_id_, s.id + 1);  // a new sample never takes a kept one's id
+  }
 }
 
 }  // namespace rover

@@ -4,6 +4,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -28,6 +29,12 @@ class SampleCatalog {
   std::optional<Eigen::Vector3d> InRover(std::uint32_t id, const Pose2& T_world_rover) const;
   void Remove(std::uint32_t id);  // collected into the cache
   std::size_t size() const;
+
+  // Every sample, by id, and the id the next one gets: what a restart of the server keeps.
+  std::vector<CatalogedSample> All() const;
+  std::uint32_t next_id() const;
+  // Replaces the catalog with samples kept from an earlier run. Ids stay as they were.
+  void Restore(const std::vector<CatalogedSample>& samples, std::uint32_t next_id);
 
  private:
   mutable std::mutex mutex_;

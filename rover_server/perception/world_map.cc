@@ -40,4 +40,25 @@ std::vector<Eigen::Vector3f> WorldMap::Points() const {
   return out;
 }
 
+std::vector<WorldMap::Voxel> WorldMap::Voxels() const {
+  std::vector<Voxel> out;
+  out.reserve(voxels_.size());
+  for (const auto& [key, voxel] : voxels_) out.push_back(voxel);
+  return out;
+}
+
+void WorldMap::Restore(const std::vector<Voxel>& voxels, std::size_t maps_inserted) {
+  voxels_.clear();
+  const float inverse = static_cast<float>(1.0 / voxel_m_);
+  for (const Voxel& v : voxels) {
+    if (v.count == 0 || !v.sum_m.allFinite()) continue;
+    // The mean lies inside the voxel its points fell in, so it finds the same key again.
+    const Eigen::Vector3f p = v.mean_m();
+    voxels_[Key(static_cast<int>(std::floor(p.x() * inverse)), static_cast<int>(std::floor(p.y() * inverse)),
+                static_cast<int>(std::floor(p.z() * inverse)))] = v;
+    if (voxels_.size() >= max_voxels_) break;
+  }
+  maps_ = maps_inserted;
+}
+
 }  // namespace rover

@@ -30,6 +30,11 @@ class WorldMap {
   // Voxel means, in no particular order.
   std::vector<Eigen::Vector3f> Points() const;
 
+  // The voxels as they stand (sums and counts), and the map rebuilt from them: what a restart of
+  // the server keeps. Restore replaces the map; voxels with no points are skipped.
+  std::vector<Voxel> Voxels() const;
+  void Restore(const std::vector<Voxel>& voxels, std::size_t maps_inserted);
+
  private:
   static std::int64_t Key(int x, int y, int z);
   double voxel_m_;

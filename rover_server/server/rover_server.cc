@@ -15,9 +15,11 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 
 RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
-                         RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception)
+                         RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception,
+                         ServerPersistence persistence)
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
-      acceptor_(strand_), telemetry_timer_(strand_) {
+      acceptor_(strand_), telemetry_timer_(strand_), recorder_(persistence.recorder),
+      persistence_(std::move(persistence)) {
   auto arm = MakeArmServices(hardware_, state_, config_.manipulation());
   if (arm.ok()) {
     arm_ = std::move(arm).value();
@@ -27,13 +29,32 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
       [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
-  // The arm knows where it is only after homing (thesis 2.2.3): do it before any command runs.
-  if (arm_ && arm_->controller->options().homing().at_startup()) {
+  for (const std::string& note : persistence_.notes) {
+    startup_events_.push_back(MakeEvent(proto::SEVERITY_ACTIVITY_HI, "archive", note));
+  }
+  bool arm_homed = false;
+  if (persistence_.state) {
+    keeper_ = std::make_unique<StateKeeper>(persistence_.state, arm_.get(), perception);
+    if (!persistence_.restore) {
+      startup_events_.push_back(MakeEvent(proto::SEVERITY_ACTIVITY_HI, "archive",
+                                          "started fresh: the previous run's state is not reloaded"));
+    } else if (std::string said = keeper_->Restore(&arm_homed); !said.empty()) {
+      startup_events_.push_back(MakeEvent(proto::SEVERITY_ACTIVITY_HI, "archive", "from the previous run: " + said));
+    }
+  }
+  for (const proto::Envelope& event : startup_events_) {
+    spdlog::info("[archive] {}", event.event().text());
+    if (recorder_) recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, event);
+  }
+  // The arm knows where it is only after homing (thesis 2.2.3): do it before any command runs,
+  // unless the homing of the previous run still holds.
+  if (arm_ && arm_->controller->options().homing().at_startup() && !arm_homed) {
     executor_->Submit(0, 0, MakeHomeArmBehavior(arm_.get()));
   }
 }
 
 void RoverServer::PublishData(const proto::Envelope& envelope) {
+  if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, 0, envelope);
   auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   for (auto& [id, session] : sessions_) {
@@ -126,6 +147,8 @@ std::string RoverServer::Describe(std::uint32_t client_id) const {
 }
 
 void RoverServer::BroadcastReliable(const proto::Envelope& envelope) {
+  // On disk before any client can see it: an ack or event a client saw survives a crash.
+  if (recorder_) recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, envelope);
   auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   for (auto& [id, session] : sessions_) {
@@ -134,9 +157,26 @@ void RoverServer::BroadcastReliable(const proto::Envelope& envelope) {
 }
 
 void RoverServer::BroadcastAck(const proto::CommandAck& ack) {
+  // What the command changed (a sample designated or cached, the arm homed, a look's map) is saved
+  // before its final ack tells anyone it happened.
+  if (keeper_ && (ack.state() == proto::ACK_COMPLETED || ack.state() == proto::ACK_FAILED ||
+                  ack.state() == proto::ACK_CANCELLED)) {
+    if (Status s = keeper_->Save(); !s.ok()) spdlog::warn("the rover's state was not saved: {}", s.message());
+  }
   proto::Envelope envelope = NewEnvelope();
   *envelope.mutable_ack() = ack;
   BroadcastReliable(envelope);
+}
+
+proto::Envelope RoverServer::MakeEvent(proto::Severity severity, const std::string& source,
+                                       const std::string& text) const {
+  proto::Envelope envelope = NewEnvelope();
+  proto::Event* event = envelope.mutable_event();
+  event->set_severity(severity);
+  event->set_source(source);
+  event->set_text(text);
+  event->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
+  return envelope;
 }
 
 void RoverServer::PublishEvent(proto::Severity severity, const std::string& source,
@@ -146,13 +186,25 @@ void RoverServer::PublishEvent(proto::Severity severity, const std::string& sour
   } else {
     spdlog::info("[{}] {}", source, text);
   }
-  proto::Envelope envelope = NewEnvelope();
-  proto::Event* event = envelope.mutable_event();
-  event->set_severity(severity);
-  event->set_source(source);
-  event->set_text(text);
-  event->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
-  BroadcastReliable(envelope);
+  BroadcastReliable(MakeEvent(severity, source, text));
+}
+
+void RoverServer::OnWelcomed(Session& session) {
+  // A console that joins later still learns what the server started from.
+  for (const proto::Envelope& event : startup_events_) session.Send(event);
+}
+
+void RoverServer::OnSessionReceived(Session& session, const proto::Envelope& envelope) {
+  if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kReceived, session.client_id(), envelope);
+}
+
+void RoverServer::OnSessionSending(Session& session, const proto::Envelope& envelope) {
+  if (!recorder_) return;
+  if (envelope.has_heartbeat()) {
+    recorder_->Record(EnvelopeRecorder::Direction::kSent, session.client_id(), envelope);
+  } else {
+    recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, session.client_id(), envelope);
+  }
 }
 
 void RoverServer::AckNow(const Session& session, const proto::Command& command,
@@ -313,6 +365,7 @@ void RoverServer::PublishTelemetry() {
   std::size_t welcomed = 0;
   for (auto& [id, session] : sessions_) welcomed += session->welcomed() ? 1 : 0;
   t->set_connected_clients(static_cast<std::uint32_t>(welcomed));
+  if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, 0, envelope);
   auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
   for (auto& [id, session] : sessions_) {
     if (session->welcomed()) session->SendLatest(proto::Envelope::kTelemetry, frame);

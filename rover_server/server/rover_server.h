@@ -6,6 +6,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
@@ -18,12 +19,25 @@
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/command_executor.h"
 #include "rover_server/behaviors/publisher.h"
+#include "rover_server/behaviors/persistent_state.h"
 #include "rover_server/behaviors/rover_state.h"
+#include "rover_server/behaviors/state_keeper.h"
 #include "rover_server/hardware/rover_hardware.h"
 #include "rover_server/server/authority.h"
+#include "rover_server/server/envelope_recorder.h"
 #include "rover_server/server/session.h"
 
 namespace rover {
+
+// The archive's two seams, both optional: where envelopes are recorded, and where the rover's
+// state is kept across restarts.
+struct ServerPersistence {
+  EnvelopeRecorder* recorder = nullptr;       // null: nothing recorded
+  PersistentStateInterface* state = nullptr;  // null: nothing kept across restarts
+  bool restore = true;                        // false (--fresh): start clean, overwrite at the first save
+  // Sentences for the start-up event, e.g. where this run records.
+  std::vector<std::string> notes;
+};
 
 // The rover's TCP server (listener / session, a strand per session, after Boost.Beast's async
 // server). Many clients at once; at most one holds command authority, the rest observe. Acks and
@@ -33,8 +47,12 @@ class RoverServer : public SessionHost, public PublisherInterface {
  public:
   // `hardware`, `state` and `perception` (null: no cameras) must outlive the server. Options
   // must already be validated.
+  // With `persistence.recorder`, every envelope in and out is recorded, acks and events durably
+  // before they leave; with `persistence.state`, the rover's state is reloaded now (unless
+  // restore is false) and saved after every command that ends. Both must outlive the server.
   RoverServer(boost::asio::io_context& io, const proto::RoverConfig& config,
-              RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception = nullptr);
+              RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception = nullptr,
+              ServerPersistence persistence = {});
   ~RoverServer() override;
 
   // Binds and starts accepting. Port 0 picks a free port; port() then tells which.
@@ -57,6 +75,9 @@ class RoverServer : public SessionHost, public PublisherInterface {
   void OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) override;
   void OnCommand(Session& session, const proto::Command& command) override;
   void OnSessionClosed(Session& session, const std::string& reason, bool link_lost) override;
+  void OnWelcomed(Session& session) override;
+  void OnSessionReceived(Session& session, const proto::Envelope& envelope) override;
+  void OnSessionSending(Session& session, const proto::Envelope& envelope) override;
 
  private:
   void Accept();
@@ -68,6 +89,7 @@ class RoverServer : public SessionHost, public PublisherInterface {
               proto::Reason reason, const std::string& message);
   std::shared_ptr<Session> FindSession(std::uint32_t client_id) const;
   std::string Describe(std::uint32_t client_id) const;
+  proto::Envelope MakeEvent(proto::Severity severity, const std::string& source, const std::string& text) const;
 
   boost::asio::io_context& io_;
   proto::RoverConfig config_;
@@ -84,6 +106,11 @@ class RoverServer : public SessionHost, public PublisherInterface {
 
   mutable std::mutex sessions_mutex_;
   std::map<std::uint32_t, std::shared_ptr<Session>> sessions_;
+
+  EnvelopeRecorder* recorder_;
+  ServerPersistence persistence_;
+  std::unique_ptr<StateKeeper> keeper_;
+  std::vector<proto::Envelope> startup_events_;  // told again to each client that joins
 
   // MicroArm-I's autonomy, when the hardware has an arm; outlives the executor that runs its behaviors.
   std::unique_ptr<ArmServices> arm_;

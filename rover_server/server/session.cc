@@ -49,6 +49,7 @@ void Session::Start() {
 }
 
 void Session::Send(const proto::Envelope& envelope) {
+  host_->OnSessionSending(*this, envelope);
   channel_->SendReliable(std::make_shared<const std::string>(EncodeFrame(envelope)));
 }
 
@@ -78,6 +79,7 @@ void Session::OnFrame(std::string payload) {
     Refuse(proto::REASON_MALFORMED, "malformed frame: " + status.message());
     return;
   }
+  host_->OnSessionReceived(*this, envelope);
   if (!welcomed_) {
     OnHelloFrame(envelope);
     return;
@@ -130,6 +132,7 @@ void Session::OnHelloFrame(const proto::Envelope& envelope) {
   host_->OnHello(*this, hello, welcome);
   Send(reply);
   welcomed_ = true;
+  host_->OnWelcomed(*this);
   OnHeartbeatTick();
 }
 

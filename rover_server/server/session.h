@@ -26,6 +26,12 @@ class SessionHost {
   virtual void OnCommand(Session& session, const proto::Command& command) = 0;
   // The session is over; the host drops it. `link_lost` when heartbeats stopped.
   virtual void OnSessionClosed(Session& session, const std::string& reason, bool link_lost) = 0;
+  // After the welcome went out: the session now receives broadcasts.
+  virtual void OnWelcomed(Session& /*session*/) {}
+  // Every envelope the session decoded, before it is handled, and every one it sends on its own
+  // (welcome, heartbeats, refusals, its own events) just before it goes: for the archive.
+  virtual void OnSessionReceived(Session& /*session*/, const proto::Envelope& /*envelope*/) {}
+  virtual void OnSessionSending(Session& /*session*/, const proto::Envelope& /*envelope*/) {}
 };
 
 // One client connection: the hello handshake, heartbeats both ways and link-loss detection, and
