@@ -13,6 +13,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "common/geometry/pose2.h"
+#include "ground_station/cli/archive_commands.h"
 #include "ground_station/cli/cli_steps.h"
 #include "ground_station/link/rover_link.h"
 
@@ -237,7 +238,7 @@ int main(int argc, char** argv) {
   CLI::App app{"rover_cli: commands the rover server from the shell and from scripts.\n"
                "Exit codes: 0 done, 1 a command failed or was rejected, 2 usage, 3 no connection, "
                "130 interrupted (a stop is sent)."};
-  app.footer(rover::CliStepHelp());
+  app.footer(rover::CliStepHelp() + "\n" + rover::ArchiveCommandHelp());
   rover::LinkOptions options;
   options.client_name = "rover_cli";
   bool observe = false;
@@ -257,12 +258,24 @@ int main(int argc, char** argv) {
   app.add_option("--duration", cli.watch_duration_s, "watch: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--image-out", cli.image_out, "image: write the micro-camera's close-up (PNG) to this file");
+  rover::ArchiveCliOptions archive;
+  app.add_option("--format", archive.format, "archive export: json, csv or tum")->capture_default_str();
+  app.add_option("--kind", archive.kind, "archive export: only envelopes of this kind (telemetry, ack, event, ...)");
+  double from_s = 0.0, to_s = 0.0;
+  auto* from_opt = app.add_option("--from", from_s, "archive export: from this rover time (s)");
+  auto* to_opt = app.add_option("--to", to_s, "archive export: to this rover time (s)");
   app.add_option("command", words, "the command and its arguments (see Commands below)")->required();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? kExitDone : kExitUsage;
+  }
+  if (words[0] == "archive") {
+    archive.json = cli.json;
+    if (from_opt->count() > 0) archive.from_s = from_s;
+    if (to_opt->count() > 0) archive.to_s = to_s;
+    return rover::RunArchiveCommand(words, archive, std::cout, std::cerr);
   }
   options.request_authority = !observe;
   cli.wait_s = options.connect_timeout_s;
