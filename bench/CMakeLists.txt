@@ -18,3 +18,8 @@ rover_add_bench(NAME sim_physics_bench SOURCES sim_physics_bench.cc
 rover_add_bench(NAME sim_render_bench SOURCES sim_render_bench.cc LIBS rover_sim_cameras)
 
 rover_add_bench(NAME micro_arm_ik_bench SOURCES micro_arm_ik_bench.cc LIBS common_kinematics)
+
+# The archive's recording rate and its cost on a command's ack (needs the tests' loopback server).
+if(TARGET test_support)
+  rover_add_bench(NAME archive_bench SOURCES archive_bench.cc LIBS rover_archive test_support)
+endif()

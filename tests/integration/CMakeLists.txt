@@ -5,3 +5,16 @@ rover_add_test(NAME cli_process_test SOURCES cli_process_test.cc
   LIBS test_support LABELS integration)
 # The process tests run the real binaries.
 add_dependencies(cli_process_test rover_server rover_cli)
+
+rover_add_test(NAME archive_kill_test SOURCES archive_kill_test.cc
+  LIBS test_support rover_archive LABELS integration archive)
+add_dependencies(archive_kill_test rover_server)
+# The kill loop at the issue's count (100 kills, about 100 s on 2 cores): configure with
+# -DROVER_LONG_TESTS=ON, then ctest -L long. The default suite runs 10.
+option(ROVER_LONG_TESTS "Register the long-running tests (label long)" OFF)
+if(ROVER_LONG_TESTS)
+  add_test(NAME archive_kill_loop_100 COMMAND archive_kill_test
+           --gtest_filter=ArchiveKillTest.KilledMidMissionLosesNoAckOrEventAnyClientReceived)
+  set_tests_properties(archive_kill_loop_100 PROPERTIES ENVIRONMENT ROVER_ARCHIVE_KILLS=100 LABELS "long;archive"
+                       TIMEOUT 900)
+endif()

@@ -28,7 +28,8 @@ proto::RoverConfig TestConfig() {
 
 std::string TestWorldPath() { return std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"; }
 
-LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t port) : config_(config) {
+LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t port, ServerPersistence persistence)
+    : config_(config) {
   spdlog::set_level(spdlog::level::warn);
   auto sim = SimRover::Create(config_, std::string(ROVER_SOURCE_DIR) + "/deploy");
   if (!sim.ok()) throw std::runtime_error(sim.status().message());
@@ -41,7 +42,8 @@ LoopbackServer::LoopbackServer(const proto::RoverConfig& config, std::uint16_t p
                                 std::string(ROVER_SOURCE_DIR) + "/deploy");
   if (!sky.ok()) throw std::runtime_error(sky.status().message());
   perception_->SetSkySource(*sky);
-  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get(), perception_.get());
+  server_ = std::make_unique<RoverServer>(io_, config_, &sim_->hardware(), state_.get(), perception_.get(),
+                                          std::move(persistence));
   const Status listening = server_->Listen("127.0.0.1", port);
   if (!listening.ok()) throw std::runtime_error(listening.message());
   for (int i = 0; i < 2; ++i) threads_.emplace_back([this] { io_.run(); });

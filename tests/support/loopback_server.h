@@ -28,7 +28,8 @@ std::string TestWorldPath();
 // its own threads for the life of the object.
 class LoopbackServer {
  public:
-  explicit LoopbackServer(const proto::RoverConfig& config = TestConfig(), std::uint16_t port = 0);
+  explicit LoopbackServer(const proto::RoverConfig& config = TestConfig(), std::uint16_t port = 0,
+                          ServerPersistence persistence = {});
   ~LoopbackServer();
 
   std::uint16_t port() const { return server_->port(); }
