@@ -60,6 +60,30 @@ void BM_RecordTelemetry(benchmark::State& state) {
 }
 BENCHMARK(BM_RecordTelemetry)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// One ack recorded durably (committed on the caller's thread before it returns), with the
+// command it answers: the archive's share of a command's ack latency.
+void BM_RecordDurableAck(benchmark::State& state) {
+  auto writer = ArchiveWriter::Open(BenchPath("durable"), DefaultArchiveOptions(), "bench");
+  if (!writer.ok()) {
+    state.SkipWithError(writer.status().message().c_str());
+    return;
+  }
+  std::uint32_t seq = 0;
+  for (auto _ : state) {
+    proto::Envelope command = NewEnvelope();
+    command.mutable_command()->set_sequence(++seq);
+    command.mutable_command()->mutable_take_authority();
+    (*writer)->Record(EnvelopeRecorder::Direction::kReceived, 1, command);
+    proto::Envelope ack = NewEnvelope();
+    ack.mutable_ack()->set_client_id(1);
+    ack.mutable_ack()->set_sequence(seq);
+    ack.mutable_ack()->set_state(proto::ACK_COMPLETED);
+    ack.mutable_ack()->set_command_name("take_authority");
+    (*writer)->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, ack);
+  }
+}
+BENCHMARK(BM_RecordDurableAck)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
 // A command's round trip through a loopback server to its final ack: `take_authority` is decided
 // on the server's strand and acked at once, so the time is the link, the server and (with
 // recording) the received command's record and the ack's durable commit.

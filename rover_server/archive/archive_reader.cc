@@ -108,34 +108,40 @@ Status ArchiveReader::ForEach(const Filter& filter, const std::function<bool(con
 StatusOr<std::vector<ArchiveReader::CommandRow>> ArchiveReader::Commands() {
   SqliteStatement rows;
   if (Status s = rows.Prepare(db_,
-                              "SELECT c.client_id, c.seq, c.command, c.state, c.reason, c.message, c.first_wall_us, "
-                              "c.last_wall_us, (SELECT group_concat(state, ' ') FROM (SELECT state FROM "
-                              "command_states s WHERE s.command_id = c.id ORDER BY s.id)) FROM commands c ORDER BY c.id");
+                              "SELECT id, client_id, seq, command, state, reason, message, first_wall_us, last_wall_us "
+                              "FROM commands ORDER BY id");
       !s.ok()) {
     return s;
   }
   std::vector<CommandRow> out;
+  std::map<std::int64_t, std::size_t> index;  // commands.id -> out
   for (;;) {
     auto more = rows.Step();
     if (!more.ok()) return more.status();
     if (!*more) break;
     CommandRow c;
-    c.client_id = static_cast<std::uint32_t>(rows.ColumnInt(0));
-    c.seq = static_cast<std::uint32_t>(rows.ColumnInt(1));
-    c.command = rows.ColumnText(2);
-    c.state = rows.ColumnText(3);
-    c.reason = rows.ColumnText(4);
-    c.message = rows.ColumnText(5);
-    c.first_wall_us = rows.ColumnInt(6);
-    c.last_wall_us = rows.ColumnInt(7);
-    const std::string states = rows.ColumnText(8);
-    for (std::size_t at = 0; at < states.size();) {
-      const std::size_t space = states.find(' ', at);
-      c.states.push_back(states.substr(at, space == std::string::npos ? std::string::npos : space - at));
-      if (space == std::string::npos) break;
-      at = space + 1;
-    }
+    c.client_id = static_cast<std::uint32_t>(rows.ColumnInt(1));
+    c.seq = static_cast<std::uint32_t>(rows.ColumnInt(2));
+    c.command = rows.ColumnText(3);
+    c.state = rows.ColumnText(4);
+    c.reason = rows.ColumnText(5);
+    c.message = rows.ColumnText(6);
+    c.first_wall_us = rows.ColumnInt(7);
+    c.last_wall_us = rows.ColumnInt(8);
+    index[rows.ColumnInt(0)] = out.size();
     out.push_back(std::move(c));
+  }
+  // One pass over the states in the order they were recorded (no index on command_id: the writer
+  // keeps its commits small).
+  SqliteStatement states;
+  if (Status s = states.Prepare(db_, "SELECT command_id, state FROM command_states ORDER BY id"); !s.ok()) return s;
+  for (;;) {
+    auto more = states.Step();
+    if (!more.ok()) return more.status();
+    if (!*more) break;
+    if (auto it = index.find(states.ColumnInt(0)); it != index.end()) {
+      out[it->second].states.push_back(states.ColumnText(1));
+    }
   }
   return out;
 }

@@ -33,8 +33,9 @@ const std::vector<std::string>& Migrations() {
           bytes INTEGER NOT NULL,
           body BLOB,
           blob_id INTEGER);
+        -- Rows go in in time order, so the rowid is the time index; kind has its own. Every other
+        -- index would be one more page for each ack's commit to write before the ack may leave.
         CREATE INDEX envelopes_by_kind ON envelopes(kind, wall_us);
-        CREATE INDEX envelopes_by_time ON envelopes(wall_us);
         CREATE TABLE blobs(id INTEGER PRIMARY KEY, kind TEXT NOT NULL, envelope BLOB NOT NULL);
         -- One row per command (a client's sequence number from its first ack to its final one),
         -- with the state it is in now; command_states holds one row per state it went through.
@@ -50,7 +51,6 @@ const std::vector<std::string>& Migrations() {
           message TEXT NOT NULL,
           first_wall_us INTEGER NOT NULL,
           last_wall_us INTEGER NOT NULL);
-        CREATE INDEX commands_by_client_seq ON commands(client_id, seq);
         CREATE TABLE command_states(
           id INTEGER PRIMARY KEY,
           command_id INTEGER NOT NULL,
@@ -62,14 +62,13 @@ const std::vector<std::string>& Migrations() {
           message TEXT NOT NULL,
           envelope_id INTEGER NOT NULL);
       )sql",
-      // 1 -> 2: what survives a restart, and a faster command history.
+      // 1 -> 2: what survives a restart.
       R"sql(
         CREATE TABLE state(
           key TEXT PRIMARY KEY,
           value BLOB NOT NULL,
           wall_us INTEGER NOT NULL,
           run_id INTEGER NOT NULL);
-        CREATE INDEX command_states_by_command ON command_states(command_id);
       )sql",
   };
   return steps;

@@ -75,14 +75,19 @@ Status ArchiveWriter::Initialize(const std::string& path, const std::string& ser
   if (!row.ok()) return row.status();
   if (!*row || wal.ColumnText(0) != "wal") return Status::Error(path + ": cannot switch the archive to WAL mode");
   wal.Reset();
+  // Checkpoints (copying the WAL into the file, with its fsyncs) run on the writer's thread over a
+  // connection of their own: left to SQLite they run inside whichever commit crosses 1000 pages,
+  // and an ack would wait for the disk.
   std::string pragmas = std::string("PRAGMA synchronous = ") + (options_.sync_full() ? "FULL" : "NORMAL") +
-                        "; PRAGMA journal_size_limit = 8388608;";
+                        "; PRAGMA journal_size_limit = 8388608; PRAGMA wal_autocheckpoint = 0;";
   if (options_.max_file_bytes() > 0) {
     pragmas += "PRAGMA max_page_count = " + std::to_string(options_.max_file_bytes() / 4096) + ";";
   }
   if (Status s = db_.Exec(pragmas); !s.ok()) return s;
   if (Status s = MigrateArchive(db_); !s.ok()) return s;
   if (Status s = PrepareStatements(); !s.ok()) return s;
+  if (Status s = checkpoint_db_.Open(path, SqliteDb::Mode::kReadWriteCreate); !s.ok()) return s;
+  if (Status s = checkpoint_db_.Exec("PRAGMA wal_autocheckpoint = 0"); !s.ok()) return s;
 
   SqliteStatement run;
   if (Status s = run.Prepare(db_, "INSERT INTO runs(started_wall_us, server_name) VALUES(?, ?)"); !s.ok()) return s;
@@ -157,7 +162,7 @@ void ArchiveWriter::Record(Direction direction, std::uint32_t client_id, const p
 }
 
 void ArchiveWriter::RecordDurable(Direction direction, std::uint32_t client_id, const proto::Envelope& envelope) {
-  WaitCommitted(Enqueue(MakeItem(direction, client_id, envelope), /*may_drop=*/false));
+  CommitThrough(Enqueue(MakeItem(direction, client_id, envelope), /*may_drop=*/false));
 }
 
 std::uint64_t ArchiveWriter::Enqueue(Item item, bool may_drop) {
@@ -169,20 +174,44 @@ std::uint64_t ArchiveWriter::Enqueue(Item item, bool may_drop) {
   }
   queue_.push_back(std::move(item));
   const std::uint64_t ticket = ++next_ticket_;
-  if (!may_drop) ++durable_waiting_;
-  if (!may_drop || queue_.size() >= options_.max_batch()) wake_writer_.notify_one();
+  if (may_drop && queue_.size() >= options_.max_batch()) wake_writer_.notify_one();
   return ticket;
 }
 
-void ArchiveWriter::WaitCommitted(std::uint64_t ticket) {
+bool ArchiveWriter::Committed(std::uint64_t ticket) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return committed_ticket_ >= ticket || stats_.stopped;
+}
+
+void ArchiveWriter::CommitThrough(std::uint64_t ticket) {
   if (ticket == 0) return;
-  std::unique_lock<std::mutex> lock(mutex_);
-  const bool done = committed_cv_.wait_for(lock, kDurableWaitLimit,
-                                           [&] { return committed_ticket_ >= ticket || stats_.stopped; });
-  if (done) return;
-  lock.unlock();
-  Fail(db_.path() + ": no commit within " + std::to_string(kDurableWaitLimit.count()) +
-       " s (the disk is not answering)");
+  // The caller commits, on its own thread: handing the commit to the writer's thread and waiting
+  // to be woken costs two thread switches an ack, more than the commit itself. Whoever holds the
+  // connection commits everything queued so far, so callers that queue together commit together.
+  if (!db_mutex_.try_lock_for(kDurableWaitLimit)) {
+    Fail(db_.path() + ": no commit within " + std::to_string(kDurableWaitLimit.count()) +
+         " s (the disk is not answering)");
+    return;
+  }
+  Status written = Committed(ticket) ? Status::Ok() : CommitQueued();
+  db_mutex_.unlock();
+  if (!written.ok()) Fail(written.message());
+}
+
+Status ArchiveWriter::CommitQueued() {
+  std::deque<Item> batch;
+  std::uint64_t last_ticket;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (queue_.empty() || stats_.stopped) return Status::Ok();
+    batch.swap(queue_);
+    last_ticket = next_ticket_;
+  }
+  if (Status s = WriteBatch(batch); !s.ok()) return s;
+  std::lock_guard<std::mutex> lock(mutex_);
+  committed_ticket_ = last_ticket;
+  ++stats_.commits;
+  return Status::Ok();
 }
 
 void ArchiveWriter::Flush() {
@@ -190,11 +219,8 @@ void ArchiveWriter::Flush() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     ticket = next_ticket_;
-    if (committed_ticket_ >= ticket || stats_.stopped) return;
-    ++durable_waiting_;  // wakes the writer at once
   }
-  wake_writer_.notify_one();
-  WaitCommitted(ticket);
+  CommitThrough(ticket);
 }
 
 ArchiveWriter::Stats ArchiveWriter::stats() const {
@@ -212,47 +238,43 @@ void ArchiveWriter::Fail(const std::string& why) {
     queue_.clear();
     sink = failure_sink_;
   }
-  committed_cv_.notify_all();
   if (sink) sink(why);
 }
 
 void ArchiveWriter::WriterLoop() {
   const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
       std::chrono::duration<double>(options_.flush_period_s()));
-  std::deque<Item> batch;
   for (;;) {
-    std::uint64_t last_ticket;
+    bool stopping;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      wake_writer_.wait_for(lock, period, [&] {
-        return stopping_ || durable_waiting_ > 0 || queue_.size() >= options_.max_batch();
-      });
+      wake_writer_.wait_for(lock, period, [&] { return stopping_ || queue_.size() >= options_.max_batch(); });
+      stopping = stopping_;
       if (queue_.empty() || stats_.stopped) {
-        durable_waiting_ = 0;
-        if (stopping_) return;
+        if (stopping) return;
+        Checkpoint(/*force=*/false);
         continue;
       }
-      batch.swap(queue_);
-      durable_waiting_ = 0;
-      last_ticket = next_ticket_;
     }
-    Status written = WriteBatch(batch);
-    batch.clear();
-    if (!written.ok()) {
-      Fail(written.message());
-      continue;
-    }
+    Status written = Status::Ok();
     {
-      std::lock_guard<std::mutex> lock(mutex_);
-      committed_ticket_ = last_ticket;
-      ++stats_.commits;
+      std::lock_guard<std::timed_mutex> lock(db_mutex_);
+      written = CommitQueued();
     }
-    committed_cv_.notify_all();
+    if (!written.ok()) Fail(written.message());
+    Checkpoint(/*force=*/false);
   }
 }
 
+void ArchiveWriter::Checkpoint(bool force) {
+  // PASSIVE: copies what it can without waiting for, or blocking, the commits going on meanwhile.
+  const auto now = std::chrono::steady_clock::now();
+  if (!force && now - last_checkpoint_ < std::chrono::seconds(1)) return;
+  last_checkpoint_ = now;
+  sqlite3_wal_checkpoint_v2(checkpoint_db_.handle(), nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+}
+
 Status ArchiveWriter::WriteBatch(std::deque<Item>& batch) {
-  std::lock_guard<std::mutex> lock(db_mutex_);
   if (Status s = db_.Exec("BEGIN"); !s.ok()) return s;
   auto fail = [&](Status s) {
     const bool full = (db_.last_error_code() & 0xff) == SQLITE_FULL;
@@ -418,7 +440,7 @@ Status ArchiveWriter::Prune() {
 }
 
 std::optional<std::string> ArchiveWriter::Load(const std::string& key) {
-  std::lock_guard<std::mutex> lock(db_mutex_);
+  std::lock_guard<std::timed_mutex> lock(db_mutex_);
   select_state_.BindText(1, key);
   auto row = select_state_.Step();
   if (!row.ok() || !*row) return std::nullopt;
@@ -435,7 +457,7 @@ Status ArchiveWriter::Save(const std::string& key, const std::string& bytes) {
   item.bytes = bytes;
   const std::uint64_t ticket = Enqueue(std::move(item), /*may_drop=*/false);
   if (ticket == 0) return Status::Error(path() + ": recording has stopped; the state was not saved");
-  WaitCommitted(ticket);
+  CommitThrough(ticket);
   std::lock_guard<std::mutex> lock(mutex_);
   if (committed_ticket_ < ticket) return Status::Error(path() + ": the state was not saved: " + stats_.stop_reason);
   return Status::Ok();

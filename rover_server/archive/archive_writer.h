@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -25,9 +26,9 @@ namespace rover {
 proto::ArchiveOptions DefaultArchiveOptions();
 Status ValidateArchiveOptions(const proto::ArchiveOptions& options);
 
-// The mission archive as the server writes it: one SQLite file in WAL mode, one writer thread that
-// commits in batches. Record() never waits on the disk; RecordDurable() and Save() return after
-// their commit, which WAL with synchronous=NORMAL makes survive a crash of the process (kill -9;
+// The mission archive as the server writes it: one SQLite file in WAL mode, a writer thread that
+// commits telemetry and images in batches. Record() never waits on the disk; RecordDurable() and
+// Save() commit on the caller's thread (with everything queued before them) and return after it, which WAL with synchronous=NORMAL makes survive a crash of the process (kill -9;
 // sync_full also survives power loss). Images and maps are kept as blobs under a byte cap, oldest
 // images pruned first, then oldest maps, never the newest of a kind. A write that fails (a full
 // disk, an I/O error) stops recording for good, tells the failure sink once, and lets every
@@ -100,8 +101,13 @@ class ArchiveWriter : public EnvelopeRecorder, public PersistentStateInterface {
   Item MakeItem(Direction direction, std::uint32_t client_id, const proto::Envelope& envelope) const;
   // Queues an item; its ticket, or 0 when it was not queued (stopped, or dropped when `may_drop`).
   std::uint64_t Enqueue(Item item, bool may_drop);
-  void WaitCommitted(std::uint64_t ticket);
+  bool Committed(std::uint64_t ticket) const;
+  // Commits everything queued up to `ticket` (and what came after it) unless already committed.
+  void CommitThrough(std::uint64_t ticket);
+  // With db_mutex_ held: writes and commits the whole queue as one transaction.
+  Status CommitQueued();
   void WriterLoop();
+  void Checkpoint(bool force);
   Status WriteBatch(std::deque<Item>& batch);
   Status WriteEnvelope(Item& item);
   Status WriteAck(const Item& item, std::int64_t envelope_id);
@@ -113,9 +119,13 @@ class ArchiveWriter : public EnvelopeRecorder, public PersistentStateInterface {
   RoverClock rover_clock_;
   FailureSink failure_sink_;
 
-  // The connection and its statements: the writer's thread, and Load/Save/Import under db_mutex_.
-  std::mutex db_mutex_;
+  // The connection and its statements, held by whoever commits (the writer's thread for telemetry,
+  // the caller for durable records) and by Load. Taking it before the queue keeps the rows in
+  // the order they were queued.
+  std::timed_mutex db_mutex_;
   SqliteDb db_;
+  SqliteDb checkpoint_db_;  // the writer thread's, for checkpoints only
+  std::chrono::steady_clock::time_point last_checkpoint_;
   std::int64_t run_id_ = 0;
   SqliteStatement insert_envelope_, insert_blob_, set_blob_id_, insert_command_, update_command_,
       insert_command_state_, upsert_state_, select_state_;
@@ -126,11 +136,9 @@ class ArchiveWriter : public EnvelopeRecorder, public PersistentStateInterface {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_writer_;
-  std::condition_variable committed_cv_;
   std::deque<Item> queue_;
   std::uint64_t next_ticket_ = 0;       // tickets handed out
   std::uint64_t committed_ticket_ = 0;  // every ticket up to this one is on disk
-  std::size_t durable_waiting_ = 0;
   bool stopping_ = false;
   Stats stats_;
   std::thread writer_;
