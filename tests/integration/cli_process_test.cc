@@ -27,9 +27,15 @@ double NumberAfter(const std::string& text, const std::string& key) {
 class CliProcessTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    // The flat test yard: the rover starts at (0.5, 3.0) facing east with nothing to hit.
+    // The flat test yard: the rover starts at (0.5, 3.0) facing east with nothing to hit. Its
+    // archive goes to a folder of this test's own, so no earlier run's state comes back.
+    archive_dir_ = (std::filesystem::temp_directory_path() /
+                    ("cli_process_archive_" + std::to_string(getpid()) + "_" +
+                     ::testing::UnitTest::GetInstance()->current_test_info()->name()))
+                       .string();
+    std::filesystem::remove_all(archive_dir_);
     server_ = std::make_unique<ChildProcess>(std::vector<std::string>{
-        kBin + "/rover_server", "--port", "0", "--log-level", "warn", "--world",
+        kBin + "/rover_server", "--port", "0", "--log-level", "warn", "--archive-dir", archive_dir_, "--world",
         std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"});
     const std::string line = server_->WaitForLine("listening on", 10.0);
     ASSERT_FALSE(line.empty()) << "rover_server did not announce its port";
@@ -48,8 +54,13 @@ class CliProcessTest : public ::testing::Test {
     std::ofstream(path) << text;
     return path.string();
   }
+  void TearDown() override {
+    server_.reset();
+    std::filesystem::remove_all(archive_dir_);
+  }
   std::unique_ptr<ChildProcess> server_;
   std::string port_;
+  std::string archive_dir_;
 };
 
 TEST_F(CliProcessTest, StatusReportsTheRoverAndExitsZero) {
@@ -147,6 +158,23 @@ TEST_F(CliProcessTest, WatchPrintsTelemetryAndStopsAtCount) {
   EXPECT_NE(r.out.find("{\"telemetry\":"), std::string::npos) << r.out;
 }
 
+TEST_F(CliProcessTest, TheServersArchiveListsTheCommandsItRan) {
+  ASSERT_EQ(Cli({"rotate", "20"}).exit_code, 0);
+  ASSERT_EQ(Cli({"drive", "forward", "50"}).exit_code, 1);
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(archive_dir_)) {
+    if (entry.path().extension() == ".rover-archive") files.push_back(entry.path());
+  }
+  ASSERT_EQ(files.size(), 1u) << "one archive file a server run";
+  // Read while the server still records into it.
+  const ProcessResult r = RunProcess({kBin + "/rover_cli", "--json", "archive", "commands", files[0].string()}, 20.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"command\":\"rotate\",\"state\":\"COMPLETED\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"command\":\"drive_forward\",\"state\":\"REJECTED\",\"reason\":\"REASON_OUT_OF_RANGE\""),
+            std::string::npos)
+      << r.out;
+}
+
 TEST_F(CliProcessTest, SigtermShutsTheServerDownCleanly) {
   server_->Signal(SIGTERM);
   EXPECT_EQ(server_->Wait(5.0), 0);
@@ -155,19 +183,30 @@ TEST_F(CliProcessTest, SigtermShutsTheServerDownCleanly) {
 TEST(ServerCommandLineTest, BadConfigurationExitsTwoWithTheReason) {
   const auto path = std::filesystem::temp_directory_path() / ("bad_config_" + std::to_string(getpid()) + ".textproto");
   std::ofstream(path) << "server { heartbeats_until_lost: 1 }\n";
-  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", "0", "--config", path.string()}, 10.0);
+  const ProcessResult r =
+      RunProcess({kBin + "/rover_server", "--port", "0", "--no-archive", "--config", path.string()}, 10.0);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("heartbeats_until_lost"), std::string::npos) << r.err;
   std::filesystem::remove(path);
 }
 
 TEST(ServerCommandLineTest, APortInUseExitsThree) {
-  ChildProcess first({kBin + "/rover_server", "--port", "0", "--log-level", "warn"});
+  ChildProcess first({kBin + "/rover_server", "--port", "0", "--log-level", "warn", "--no-archive"});
   const int port = testing::PortFromListeningLine(first.WaitForLine("listening on", 10.0));
   ASSERT_GT(port, 0);
-  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", std::to_string(port)}, 10.0);
+  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", std::to_string(port), "--no-archive"}, 10.0);
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_NE(r.err.find("cannot listen"), std::string::npos) << r.err;
+}
+
+TEST(ServerCommandLineTest, AnArchiveThatIsNotOneExitsFourNamingTheFile) {
+  const auto path = std::filesystem::temp_directory_path() / ("not_an_archive_" + std::to_string(getpid()) + ".db");
+  std::ofstream(path) << std::string(8192, 'x');
+  const ProcessResult r = RunProcess({kBin + "/rover_server", "--port", "0", "--archive", path.string()}, 20.0);
+  EXPECT_EQ(r.exit_code, 4);
+  EXPECT_NE(r.err.find(path.string()), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--no-archive"), std::string::npos) << r.err;
+  std::filesystem::remove(path);
 }
 
 }  // namespace
