@@ -2,8 +2,8 @@
 set(CMAKE_AUTOMOC ON)
 add_library(ground_gui STATIC
   link_bridge.cc connection_bar.cc map_view.cc stereo_view.cc terrain_view.cc routines_panel.cc
-  event_log.cc sky_view.cc micro_camera_view.cc image_convert.cc main_window.cc)
-target_link_libraries(ground_gui PUBLIC ground_link ground_cli_steps Qt5::Widgets common_geometry
+  event_log.cc sky_view.cc micro_camera_view.cc image_convert.cc main_window.cc replay_bar.cc)
+target_link_libraries(ground_gui PUBLIC ground_link ground_cli_steps rover_archive Qt5::Widgets common_geometry
                       VTK::GUISupportQt VTK::RenderingOpenGL2 VTK::RenderingCore VTK::InteractionStyle
                       VTK::FiltersSources VTK::FiltersCore VTK::RenderingAnnotation VTK::RenderingFreeType
                       VTK::CommonCore)

@@ -100,6 +100,19 @@ quint32 LinkBridge::Send(const proto::Command& command, QString* error) {
   return *sequence;
 }
 
+void LinkBridge::Inject(const proto::Envelope& e) {
+  switch (e.body_case()) {
+    case proto::Envelope::kTelemetry: emit telemetryReceived(e.telemetry()); break;
+    case proto::Envelope::kEvent: emit eventReceived(e.event()); break;
+    case proto::Envelope::kAck: emit ackReceived(e.ack()); break;
+    case proto::Envelope::kStereoPair: emit stereoPairReceived(e.stereo_pair()); break;
+    case proto::Envelope::kTerrainMap: emit terrainMapReceived(e.terrain_map()); break;
+    case proto::Envelope::kWorldMap: emit worldMapReceived(e.world_map()); break;
+    case proto::Envelope::kSkyImage: emit skyImageReceived(e.sky_image()); break;
+    default: break;
+  }
+}
+
 LinkState LinkBridge::state() const { return link_ ? link_->state() : LinkState::kDisconnected; }
 double LinkBridge::SecondsSinceHeard() const { return link_ ? link_->SecondsSinceHeard() : -1.0; }
 proto::Welcome LinkBridge::welcome() const { return link_ ? link_->welcome() : proto::Welcome(); }

@@ -33,6 +33,10 @@ class LinkBridge : public QObject {
   // move after the welcome: another client may take it).
   bool IsCommander() const;
 
+  // Emits what a recorded envelope carries, as if the link had heard it (the replay's way into
+  // the same views). GUI thread only.
+  void Inject(const proto::Envelope& envelope);
+
  signals:
   void telemetryReceived(const rover::proto::Telemetry& telemetry);
   void eventReceived(const rover::proto::Event& event);

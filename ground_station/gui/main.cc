@@ -6,7 +6,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <iostream>
+
 #include "ground_station/gui/main_window.h"
+#include "ground_station/gui/replay_bar.h"
 #include "ground_station/link/rover_link.h"
 
 int main(int argc, char** argv) {
@@ -20,13 +23,35 @@ int main(int argc, char** argv) {
   app.add_option("--screenshot", screenshot, "save a PNG of the window just before quitting");
   app.add_option("--quit-after", quit_after_s, "quit after this many seconds (for scripted runs)")
       ->check(CLI::NonNegativeNumber);
+  std::string replay;
+  double speed = 1.0;
+  app.add_option("--replay", replay, "play a mission archive back instead of connecting (docs/archive.md)");
+  app.add_option("--speed", speed, "replay: times the recorded pace; the timeline changes it too")
+      ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
   app.allow_extras();  // Qt's own options (-platform, -display ...)
   CLI11_PARSE(app, argc, argv);
 
   // VTK's widget needs its surface format set before the application exists.
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication application(argc, argv);
-  rover::gui::MainWindow window(QString::fromStdString(host), static_cast<quint16>(port));
+  std::vector<rover::proto::Envelope> recorded;
+  std::vector<std::int64_t> wall_us;
+  if (!replay.empty()) {
+    auto loaded = rover::gui::ReplayBar::Load(replay, &wall_us);
+    if (!loaded.ok()) {
+      std::cerr << "ground_station: cannot replay: " << loaded.status().message() << "\n";
+      return 1;
+    }
+    recorded = std::move(loaded).value();
+  }
+  rover::gui::MainWindow window(QString::fromStdString(host), static_cast<quint16>(port), nullptr, replay.empty());
+  if (!replay.empty()) {
+    window.setWindowTitle("LSR ground station: replay of " + QString::fromStdString(replay));
+    auto* bar = new rover::gui::ReplayBar(std::move(recorded), std::move(wall_us), window.link(), speed);
+    window.AddTopBar(bar);
+    bar->Play();
+  }
   window.show();
   if (quit_after_s > 0.0) {
     QTimer::singleShot(static_cast<int>(quit_after_s * 1000), &window, [&] {

@@ -21,7 +21,7 @@ namespace {
 Pose2 FromProto(const proto::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
 }  // namespace
 
-MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMainWindow(parent) {
+MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool connect_now) : QMainWindow(parent) {
   setWindowTitle("LSR ground station");
   link_ = new LinkBridge(this);
   connection_bar_ = new ConnectionBar(link_, host, port);
@@ -54,10 +54,10 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
   vertical->setStretchFactor(1, 2);
 
   auto* central = new QWidget;
-  auto* layout = new QVBoxLayout(central);
-  layout->setContentsMargins(0, 0, 0, 0);
-  layout->addWidget(connection_bar_);
-  layout->addWidget(vertical, 1);
+  layout_ = new QVBoxLayout(central);
+  layout_->setContentsMargins(0, 0, 0, 0);
+  layout_->addWidget(connection_bar_);
+  layout_->addWidget(vertical, 1);
   setCentralWidget(central);
   resize(1280, 860);
 
@@ -97,7 +97,9 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent) : QMa
     event_log_->AddNote(QString("goal designated at (%1, %2) m").arg(x, 0, 'f', 2).arg(y, 0, 'f', 2),
                         proto::SEVERITY_COMMAND);
   });
-  connection_bar_->ConnectNow();
+  if (connect_now) connection_bar_->ConnectNow();
 }
+
+void MainWindow::AddTopBar(QWidget* bar) { layout_->insertWidget(0, bar); }
 
 }  // namespace rover::gui

@@ -2,6 +2,8 @@
 
 #include <QMainWindow>
 
+class QVBoxLayout;
+
 namespace rover::gui {
 
 class ConnectionBar;
@@ -20,7 +22,10 @@ class MainWindow : public QMainWindow {
   Q_OBJECT
 
  public:
-  MainWindow(const QString& host, quint16 port, QWidget* parent = nullptr);
+  // `connect_now` false: the console starts disconnected (a replay feeds it instead).
+  MainWindow(const QString& host, quint16 port, QWidget* parent = nullptr, bool connect_now = true);
+  // Puts a bar (the replay's timeline) above the views.
+  void AddTopBar(QWidget* bar);
 
   LinkBridge* link() const { return link_; }
   ConnectionBar* connection_bar() const { return connection_bar_; }
@@ -42,6 +47,7 @@ class MainWindow : public QMainWindow {
   MicroCameraView* micro_camera_view_;
   RoutinesPanel* routines_;
   EventLog* event_log_;
+  QVBoxLayout* layout_;
 };
 
 }  // namespace rover::gui

@@ -11,6 +11,7 @@
 #include <QApplication>
 #include <QMouseEvent>
 #include <QSurfaceFormat>
+#include <QDoubleSpinBox>
 #include <QTabWidget>
 #include <QVTKOpenGLNativeWidget.h>
 #include <gtest/gtest.h>
@@ -19,6 +20,9 @@
 #include "ground_station/gui/event_log.h"
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/main_window.h"
+#include "ground_station/gui/replay_bar.h"
+#include "rover_server/archive/archive_writer.h"
+#include "common/framing/frame_codec.h"
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/routines_panel.h"
 #include "ground_station/gui/sky_view.h"
@@ -151,6 +155,51 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   Screenshot(window, "ground_station_link_down.png");
   server = std::make_unique<LoopbackServer>(YardConfig(), port);
   EXPECT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
+}
+
+TEST(GroundStationTest, ReplayPlaysAnArchiveIntoTheViewsAndSeeksBack) {
+  const std::string path = ::testing::TempDir() + "/ground_station_replay.rover-archive";
+  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
+  {
+    auto writer = ArchiveWriter::Open(path, DefaultArchiveOptions(), "test");
+    ASSERT_TRUE(writer.ok()) << writer.status().message();
+    for (int i = 0; i < 50; ++i) {
+      proto::Envelope t = NewEnvelope();
+      t.mutable_telemetry()->set_rover_time_s(i);
+      t.mutable_telemetry()->mutable_estimate()->set_x_m(0.1 * i);
+      (*writer)->Record(EnvelopeRecorder::Direction::kSent, 0, t);
+      if (i == 10 || i == 40) {
+        proto::Envelope e = NewEnvelope();
+        e.mutable_event()->set_text("event at " + std::to_string(i));
+        (*writer)->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, e);
+      }
+    }
+  }
+  std::vector<std::int64_t> wall_us;
+  auto recorded = gui::ReplayBar::Load(path, &wall_us);
+  ASSERT_TRUE(recorded.ok()) << recorded.status().message();
+  ASSERT_EQ(recorded->size(), 52u);
+  MainWindow window("127.0.0.1", 1, nullptr, /*connect_now=*/false);
+  double last_x = -1.0;
+  int events = 0;
+  QObject::connect(window.link(), &gui::LinkBridge::telemetryReceived, [&](const proto::Telemetry& t) { last_x = t.estimate().x_m(); });
+  QObject::connect(window.link(), &gui::LinkBridge::eventReceived, [&](const proto::Event&) { ++events; });
+  auto* bar = new gui::ReplayBar(std::move(recorded).value(), wall_us, window.link(), 1.0);
+  window.AddTopBar(bar);
+  window.show();
+  bar->SeekTo(1e9);  // to the end
+  EXPECT_EQ(bar->played(), 52u);
+  EXPECT_DOUBLE_EQ(last_x, 4.9);
+  EXPECT_EQ(events, 2);
+  bar->SeekTo(0.0);  // back to the start: the views show the first telemetry again, events are not replayed
+  EXPECT_LT(last_x, 4.9);
+  EXPECT_LT(bar->played(), 52u);
+  EXPECT_EQ(events, 2);
+  bar->Play();  // at 1000x the rest plays within the bound
+  bar->findChild<QDoubleSpinBox*>()->setValue(1000.0);
+  EXPECT_TRUE(ProcessUntil([&] { return bar->played() == 52u; }, 10.0));
+  EXPECT_DOUBLE_EQ(last_x, 4.9);
+  Screenshot(window, "ground_station_replay.png");
 }
 
 }  // namespace
