@@ -8,6 +8,8 @@
 class QLabel;
 class QTabWidget;
 
+class QVBoxLayout;
+
 namespace rover::gui {
 
 class ConnectionBar;
@@ -29,7 +31,10 @@ class MainWindow : public QMainWindow {
   Q_OBJECT
 
  public:
-  MainWindow(const QString& host, quint16 port, QWidget* parent = nullptr);
+  // `connect_now` false: the console starts disconnected (a replay feeds it instead).
+  MainWindow(const QString& host, quint16 port, QWidget* parent = nullptr, bool connect_now = true);
+  // Puts a bar (the replay's timeline) above the views.
+  void AddTopBar(QWidget* bar);
 
   LinkBridge* link() const { return link_; }
   ConnectionBar* connection_bar() const { return connection_bar_; }
@@ -65,6 +70,7 @@ class MainWindow : public QMainWindow {
   ErrorPlot* error_plot_;
   QLabel* registration_label_;
   QTabWidget* views_;
+  QVBoxLayout* layout_;
 };
 
 }  // namespace rover::gui
