@@ -23,3 +23,6 @@ rover_add_bench(NAME micro_arm_ik_bench SOURCES micro_arm_ik_bench.cc LIBS commo
 if(TARGET test_support)
   rover_add_bench(NAME archive_bench SOURCES archive_bench.cc LIBS rover_archive test_support)
 endif()
+
+# State estimation: Zhang's registration at the thesis's map sizes, one estimator step.
+rover_add_bench(NAME estimation_bench SOURCES estimation_bench.cc LIBS rover_estimation)
