@@ -85,6 +85,9 @@ class TerrainMapper {
   const proto::TerrainMapOptions& options() const { return options_; }
 
  private:
+  // One Compute call, stage by stage (terrain_mapper_frame.h).
+  class Frame;
+
   explicit TerrainMapper(const proto::TerrainMapOptions& options) : options_(options) {}
   bool IsInteresting(const float signature[kHaarChannels], const float ground[kHaarChannels]) const;
 
