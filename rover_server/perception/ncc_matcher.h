@@ -89,6 +89,11 @@ class NccMatcher {
   void Patch(const ImageStats& s, int u, int v, std::int16_t* patch) const;
   float ScoreWithPatch(const std::int16_t* patch, float inv_a, Side other, int u2, int v2) const;
   float ScoreWithPatchAt(int u1, int v1, int u2) const;  // left (u1, v1) against right (u2, v1)
+  // Eq. 3.5's parabola fits around Match()'s best: along its row from the scores the search kept
+  // (row_scores over columns [row_start, row_start + row_count)), across rows when the band
+  // spans more than one.
+  void FitSubpixel(const std::int16_t* patch, float inv_a, Side other, const SearchBand& band,
+                   const float* row_scores, int row_start, int row_count, NccMatch* best) const;
 
   int window_, half_, width_, height_;
   ImageStats stats_[2];
