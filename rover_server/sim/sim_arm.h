@@ -3,12 +3,9 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
-#include <functional>
-#include <map>
 #include <mutex>
 #include <optional>
 #include <random>
-#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -21,65 +18,15 @@
 #include "proto/sim_physics.pb.h"
 #include "rover_server/hardware/arm.h"
 #include "rover_server/hardware/ground_truth.h"
+#include "rover_server/sim/excavation_map.h"
+#include "rover_server/sim/sample_cache.h"
+#include "rover_server/sim/sim_arm_options.h"
 #include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_instrument_tray.h"
+#include "rover_server/sim/sim_rover_pose.h"
 #include "rover_server/sim/world.h"
 
 namespace rover {
-
-// Defaults sized from the thesis (2.1.2, 2.2.2, 2.2.3) where it gives numbers and from the
-// hardware's physics where it does not; each is justified in sim_arm.cc.
-proto::SimArmOptions DefaultSimArmOptions();
-// Checks every range once; the reason names the field.
-Status ValidateSimArmOptions(const proto::SimArmOptions& options);
-
-// The rover body's 3D pose now, T_world_rover (rover frame: x forward, y left, z up, origin on
-// the ground under the body centre). The arm and the tray need it to put their tips in the world.
-using RoverPoseProvider = std::function<Eigen::Isometry3d()>;
-
-// T_world_rover for a rover standing at `pose` on the terrain: origin on the ground under the
-// body centre, z along the terrain normal there. A stand-in for the body model's PoseOnTerrain
-// (being written in rover_body.h); the yard's relief tilts the body by a few degrees at most.
-Eigen::Isometry3d RoverPoseOnGround(const SimWorld& world, const Pose2& pose);
-// Follows a drive's true pose on the world's terrain. Both must outlive the provider.
-RoverPoseProvider FollowTruePose(const SimWorld* world, const GroundTruthInterface* truth);
-
-// The sample cache on the front bench (thesis 2.1.1, fig. 3.24): finite volume, rocks packed at
-// a fraction of it.
-class SampleCache {
- public:
-  SampleCache(double volume_m3, double packing_fraction);
-  // Cache volume a rock of this solid volume takes up.
-  double BulkVolumeM3(double solid_volume_m3) const { return solid_volume_m3 / packing_fraction_; }
-  // Adds a sample, or refuses with the reason when it would not fit (nothing changes then).
-  Status Deposit(std::uint32_t rock_id, double solid_volume_m3);
-  double volume_m3() const { return volume_m3_; }
-  double used_m3() const { return used_m3_; }
-  double fraction_full() const { return used_m3_ / volume_m3_; }
-  const std::vector<std::uint32_t>& sample_ids() const { return ids_; }
-
- private:
-  double volume_m3_, packing_fraction_;
-  double used_m3_ = 0.0;
-  std::vector<std::uint32_t> ids_;
-};
-
-// Soil the scoop has cut away: how far the surface is lowered, on a sparse grid.
-class ExcavationMap {
- public:
-  explicit ExcavationMap(double cell_m) : cell_m_(cell_m) {}
-  double LoweringM(double x_m, double y_m) const;
-  // Lowers the soil to `z_m` (world) over a disc; returns the volume removed.
-  double Cut(const SimWorld& world, double x_m, double y_m, double radius_m, double z_m);
-  double removed_m3() const { return removed_m3_; }
-
- private:
-  static std::uint64_t Key(long ix, long iy) {
-    return (static_cast<std::uint64_t>(ix) << 32) ^ (static_cast<std::uint64_t>(iy) & 0xffffffffull);
-  }
-  double cell_m_;
-  std::unordered_map<std::uint64_t, double> lowering_m_;
-  double removed_m3_ = 0.0;
-};
 
 // MicroArm-I on the simulated rover (thesis 2.1.2, 2.2.2, 2.2.3, appendix A).
 //
@@ -213,38 +160,6 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   std::mt19937_64 image_rng_;
 
   std::atomic<unsigned> stop_generation_{0};
-};
-
-// The 4-bar instrument tray under the body (thesis 2.1.1): a parallelogram linkage, so the
-// instrument keeps facing down as it swings down and forward; its pad touches whatever surface
-// (ground or rock) is highest under it.
-class SimInstrumentTray : public InstrumentTrayInterface {
- public:
-  SimInstrumentTray(const SimWorld* world, SimClock* clock, RoverPoseProvider T_world_rover,
-                    const proto::SimArmOptions& options);
-
-  // Swings towards `angle_rad` at the tray's speed, stopping at first contact when going down.
-  // Returns whether the pad is touching a surface when the motion ends.
-  StatusOr<bool> MoveTo(double angle_rad) override;
-  double AngleRad() const override;
-
-  // The pad's centre in the rover frame at a linkage angle.
-  Eigen::Vector3d PadInRover(double angle_rad) const;
-  // What the pad last touched: a rock id, 0 for the ground, nothing when not in contact.
-  std::optional<std::uint32_t> ContactId() const;
-
- private:
-  // Highest surface under the pad minus the pad's height (<= 0: touching), and what it is.
-  double Clearance(double angle_rad, const Eigen::Isometry3d& T_world_rover,
-                   std::uint32_t* what) const;
-
-  const SimWorld* world_;
-  SimClock* clock_;
-  RoverPoseProvider T_world_rover_;
-  proto::SimArmOptions options_;
-  mutable std::mutex mutex_;
-  double angle_rad_ = 0.0;
-  std::optional<std::uint32_t> contact_;
 };
 
 }  // namespace rover

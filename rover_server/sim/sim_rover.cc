@@ -9,7 +9,8 @@ namespace rover {
 proto::RoverConfig SimRover::DefaultConfig() {
   proto::RoverConfig config;
   *config.mutable_sim_drive() = DefaultSimDriveOptions();
-  *config.mutable_sim_arm() = DefaultSimArmOptions();
+  // sim_arm stays empty: Create resolves it over DefaultSimArmOptions(), so that a file's joint
+  // table (deploy/config/sim_arm.textproto lists all five) replaces the default one.
   *config.mutable_sim_stereo() = DefaultSimStereoOptions();
   *config.mutable_sim_sky() = DefaultSimSkyCameraOptions();
   return config;
@@ -41,7 +42,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
     rover->drive_ = std::move(real);
   }
 
-  proto::SimArmOptions arm_options = config.sim_arm();
+  proto::SimArmOptions arm_options = ResolveSimArmOptions(config.sim_arm());
   arm_options.set_seed(sim.seed() + 1);
   if (Status s = ValidateSimArmOptions(arm_options); !s.ok()) return Status::Error("sim_arm: " + s.message());
   const RoverPoseProvider pose = FollowTruePose(rover->world_.get(), rover->truth_);
