@@ -5,7 +5,7 @@ target_link_libraries(rover_lab_args PUBLIC common_status common_geometry)
 add_library(rover_lab_eval stereo_eval.cc opencv_peer_map.cc)
 target_link_libraries(rover_lab_eval PUBLIC rover_perception rover_sim_cameras opencv_calib3d opencv_imgproc opencv_imgcodecs)
 # MicroArm-I's evaluation in the simulated yard (rover_lab eval arm), a library so tests run it small.
-add_library(rover_arm_eval arm_eval.cc operator_stereo_locator.cc)
+add_library(rover_arm_eval arm_eval.cc operator_stereo_locator.cc sim_rig_calibration.cc)
 target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception rover_calibration rover_sim rover_sim_cameras common_camera
                       opencv_calib3d opencv_imgproc)
 

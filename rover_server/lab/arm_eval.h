@@ -14,6 +14,7 @@
 #include "proto/manipulation.pb.h"
 #include "rover_server/hardware/stereo_camera.h"
 #include "rover_server/lab/operator_stereo_locator.h"
+#include "rover_server/lab/sim_rig_calibration.h"
 
 namespace rover {
 

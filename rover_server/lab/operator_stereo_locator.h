@@ -1,7 +1,5 @@
 #pragma once
 
-#include <cstdint>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -39,15 +37,5 @@ class OperatorStereoLocator {
  private:
   StereoRig true_rig_, calibrated_;
 };
-
-// The navigation pair calibrated as the field would (thesis 4.2): rendered chessboard views,
-// cv::calibrateCamera per camera, cv::stereoCalibrate for the pair. The mount (T_rover_leftcam)
-// is not observable by it and stays the design value.
-struct StereoCalibration {
-  StereoRig rig;
-  double rms_px = 0.0;
-  int views = 0;
-};
-StatusOr<StereoCalibration> CalibrateStereoRig(const StereoRig& true_rig, std::uint64_t seed);
 
 }  // namespace rover
