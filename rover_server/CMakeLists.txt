@@ -9,6 +9,6 @@ add_subdirectory(behaviors)
 add_subdirectory(server)
 add_subdirectory(lab)
 
-add_executable(rover_server main.cpp)
+add_executable(rover_server main.cc)
 target_link_libraries(rover_server PRIVATE rover_server_core rover_sim_rover rover_behaviors rover_ground_truth common_options
                       CLI11::CLI11 spdlog::spdlog)

@@ -68,7 +68,7 @@ namespace rover {
 //
 // Threads: every method is safe from any thread, but SimWorld itself is not synchronized, and
 // collecting a sample changes it; the drive, the arm and the cameras are meant to be driven from
-// the one command thread (as main.cpp's executor does), with only reads (ReadJoints, strain,
+// the one command thread (as main.cc's executor does), with only reads (ReadJoints, strain,
 // home sensors, TruePose) and Stop() from others.
 class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSensorInterface {
  public:
