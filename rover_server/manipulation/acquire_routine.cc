@@ -153,7 +153,10 @@ RoutineOutcome AcquireAndCache(ArmController& arm, const RoutineTarget& target, 
   if (Status s = hw->SetGripperOpen(true); !s.ok()) {
     return fail(ArmStatus::Error(ArmErrorKind::kFailed, "deposit refused: " + s.message()), kScoop);
   }
-  arm.cache().Deposit(target.sample_id, diameter);
+  // The sample is in the cache whatever the record file says; a failed write is told, not fatal.
+  if (Status recorded = arm.cache().Deposit(target.sample_id, diameter); !recorded.ok()) {
+    result.set_note("cached, but the cache record was not saved: " + recorded.message());
+  }
   result.set_cache_fill_fraction(arm.cache().fraction_full());
   scope.Phase("stowing", 0.9);
   if (Status s = hw->SetGripperOpen(false); !s.ok()) return fail(ArmStatus::Error(ArmErrorKind::kHardware, s.message()), kScoop);

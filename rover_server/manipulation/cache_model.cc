@@ -4,13 +4,26 @@
 #include <cstdio>
 
 #include "common/geometry/pose2.h"
+#include "rover_server/manipulation/cache_file.h"
 
 namespace rover {
 namespace {
 constexpr double kShapeFactor = 0.6;  // solid of a rock / its sphere's (radii 1, 0.7-1, 0.55-0.9)
 }
 
-CacheModel::CacheModel(const proto::SampleCacheOptions& options) : options_(options) {}
+CacheModel::CacheModel(const proto::SampleCacheOptions& options) : options_(options) {
+  record_.set_volume_m3(options_.volume_m3());
+}
+
+Status CacheModel::AttachFile(const std::string& path, bool create_if_missing) {
+  StatusOr<proto::SampleCacheRecord> loaded = OpenCacheFile(path, create_if_missing, options_.volume_m3());
+  if (!loaded.ok()) return loaded.status();
+  std::lock_guard<std::mutex> lock(mutex_);
+  record_ = *loaded;
+  record_.set_volume_m3(options_.volume_m3());  // the cache's size is the options', not the file's
+  path_ = path;
+  return Status::Ok();
+}
 
 double CacheModel::BulkVolumeM3(double d) const {
   return kShapeFactor * kPi / 6.0 * d * d * d / options_.packing_fraction();
@@ -19,7 +32,7 @@ double CacheModel::BulkVolumeM3(double d) const {
 Status CacheModel::CheckRoom(double d) const {
   const double need = BulkVolumeM3(d);
   std::lock_guard<std::mutex> lock(mutex_);
-  const double free = options_.volume_m3() - used_m3_;
+  const double free = options_.volume_m3() - record_.used_m3();
   if (need <= free) return Status::Ok();
   char text[200];
   std::snprintf(text, sizeof(text),
@@ -28,26 +41,59 @@ Status CacheModel::CheckRoom(double d) const {
   return Status::Error(text);
 }
 
-void CacheModel::Deposit(std::uint32_t id, double d) {
+Status CacheModel::Deposit(std::uint32_t id, double d) {
   const double need = BulkVolumeM3(d);
   std::lock_guard<std::mutex> lock(mutex_);
-  used_m3_ = std::min(options_.volume_m3(), used_m3_ + need);
-  ids_.push_back(id);
+  record_.set_used_m3(std::min(options_.volume_m3(), record_.used_m3() + need));
+  proto::CachedSampleRecord* sample = record_.add_samples();
+  sample->set_sample_id(id);
+  sample->set_diameter_m(d);
+  sample->set_bulk_volume_m3(need);
+  sample->set_volume_m3(kShapeFactor * kPi / 6.0 * d * d * d);
+  return WriteLocked();
+}
+
+Status CacheModel::Annotate(std::uint32_t id, const proto::CachedSampleRecord& details) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (proto::CachedSampleRecord& s : *record_.mutable_samples()) {
+    if (s.sample_id() != id) continue;
+    const double bulk = s.bulk_volume_m3(), diameter = s.diameter_m(), volume = s.volume_m3();
+    s.MergeFrom(details);
+    s.set_sample_id(id);
+    // The grasp's measure of the size stands: the segmentation's estimate was only its prior.
+    s.set_bulk_volume_m3(bulk);
+    s.set_diameter_m(diameter);
+    s.set_volume_m3(volume);
+    return WriteLocked();
+  }
+  return Status::Error("no sample " + std::to_string(id) + " is in the cache");
+}
+
+Status CacheModel::WriteLocked() const {
+  if (path_.empty()) return Status::Ok();
+  return WriteCacheFile(path_, record_);
 }
 
 double CacheModel::fraction_full() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return used_m3_ / options_.volume_m3();
+  return record_.used_m3() / options_.volume_m3();
 }
 
 double CacheModel::free_m3() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return options_.volume_m3() - used_m3_;
+  return options_.volume_m3() - record_.used_m3();
 }
 
 std::vector<std::uint32_t> CacheModel::sample_ids() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return ids_;
+  std::vector<std::uint32_t> ids;
+  for (const auto& s : record_.samples()) ids.push_back(s.sample_id());
+  return ids;
+}
+
+proto::SampleCacheRecord CacheModel::record() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return record_;
 }
 
 }  // namespace rover

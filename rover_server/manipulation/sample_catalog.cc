@@ -1,13 +1,31 @@
 #include "rover_server/manipulation/sample_catalog.h"
 
+#include <algorithm>
+
 namespace rover {
 
-std::uint32_t SampleCatalog::Add(const Eigen::Vector3d& p, double size_m, const Pose2& pose) {
+std::uint32_t SampleCatalog::Add(const Eigen::Vector3d& p, double size_m, const Pose2& pose,
+                                 proto::CachedSampleRecord details) {
   const Pose2 planar = pose.Compose({p.x(), p.y(), 0.0});
   std::lock_guard<std::mutex> lock(mutex_);
   const std::uint32_t id = next_id_++;
-  samples_[id] = {id, {planar.x_m, planar.y_m, p.z()}, size_m};
+  details.set_sample_id(id);
+  details.mutable_found_world_m()->set_x(planar.x_m);
+  details.mutable_found_world_m()->set_y(planar.y_m);
+  details.mutable_found_world_m()->set_z(p.z());
+  samples_[id] = {id, {planar.x_m, planar.y_m, p.z()}, size_m, std::move(details)};
   return id;
+}
+
+void SampleCatalog::ReserveIdsThrough(std::uint32_t id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  next_id_ = std::max(next_id_, id + 1);
+}
+
+void SampleCatalog::SetCloseUp(std::uint32_t id, const std::string& png) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = samples_.find(id);
+  if (it != samples_.end()) it->second.details.set_close_up_png(png);
 }
 
 std::optional<CatalogedSample> SampleCatalog::Find(std::uint32_t id) const {

@@ -5,3 +5,4 @@ rover_add_test(NAME arm_controller_test SOURCES arm_controller_test.cc
                LIBS rover_manipulation rover_sim common_kinematics)
 rover_add_test(NAME routines_test SOURCES routines_test.cc LIBS rover_manipulation rover_sim common_kinematics)
 rover_add_test(NAME arm_eval_test SOURCES arm_eval_test.cc LIBS rover_arm_eval)
+rover_add_test(NAME cache_file_test SOURCES cache_file_test.cc LIBS rover_manipulation)
