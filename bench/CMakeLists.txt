@@ -18,3 +18,6 @@ rover_add_bench(NAME sim_physics_bench SOURCES sim_physics_bench.cc
 rover_add_bench(NAME sim_render_bench SOURCES sim_render_bench.cc LIBS rover_sim_cameras)
 
 rover_add_bench(NAME micro_arm_ik_bench SOURCES micro_arm_ik_bench.cc LIBS common_kinematics)
+
+rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
+                LIBS rover_segmentation rover_sim_cameras common_options)

@@ -9,8 +9,14 @@ add_library(rover_arm_eval arm_eval.cc operator_stereo_locator.cc)
 target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception rover_calibration rover_sim rover_sim_cameras common_camera
                       opencv_calib3d opencv_imgproc)
 
+# Sample segmentation graded against the renderer's truth (rover_lab eval segmentation).
+add_library(rover_segmentation_eval segmentation_eval.cc)
+target_link_libraries(rover_segmentation_eval PUBLIC rover_segmentation rover_sim_cameras rover_sim
+                      PRIVATE opencv_imgproc opencv_imgcodecs)
+
 add_executable(rover_lab rover_lab.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
+               eval_segmentation_command.cc
                calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_lab_args rover_lab_eval rover_arm_eval rover_behaviors rover_calibration
+target_link_libraries(rover_lab PRIVATE rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
                       rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
                       opencv_imgcodecs opencv_imgproc)

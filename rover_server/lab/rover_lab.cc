@@ -8,6 +8,7 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/lab/arm_command.h"
+#include "rover_server/lab/eval_segmentation_command.h"
 #include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/calibrate_command.h"
 #include "rover_server/lab/sky_command.h"
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
   CLI::App* eval = app.add_subcommand("eval", "evaluations of the algorithms in the simulated yard");
   eval->require_subcommand(1);
   rover::AddEvalStereoCommand(*eval);
+  rover::AddEvalSegmentationCommand(*eval);
   rover::AddArmCommands(app);  // ik, fk and eval arm
   rover::AddCalibrateCommand(app);
   rover::AddSkyCommand(app);
