@@ -57,6 +57,7 @@ int main(int argc, char** argv) {
   double real_time_factor = -1.0;
   long long seed = -1;
   std::string world_file;
+  std::string state_dir;
   app.add_option("--bind", bind_address,
                  "address to listen on; the default listens on this machine only")
       ->capture_default_str();
@@ -74,6 +75,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--world", world_file, "World text file of the simulated yard (overrides config)")
       ->check(CLI::ExistingFile);
+  app.add_option("--state-dir", state_dir,
+                 "directory for what must survive a restart (the sample cache's record, sample_cache.lsrcache); "
+                 "default: none, the cache lives in memory");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
   try {
     app.parse(argc, argv);
@@ -100,6 +104,16 @@ int main(int argc, char** argv) {
   if (seed >= 0) config.mutable_sim()->set_seed(static_cast<std::uint64_t>(seed));
   if (!world_file.empty()) {
     config.mutable_sim()->set_world_file(std::filesystem::absolute(world_file).string());
+  }
+  if (!state_dir.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(state_dir, error);
+    if (error) {
+      std::cerr << "rover_server: cannot create the state directory " << state_dir << ": " << error.message() << "\n";
+      return kExitConfig;
+    }
+    config.mutable_manipulation()->set_cache_record_file(
+        (std::filesystem::absolute(state_dir) / "sample_cache.lsrcache").string());
   }
   if (auto s = ValidateConfig(config); !s.ok()) {
     std::cerr << "rover_server: invalid configuration: " << s.message() << "\n";

@@ -74,6 +74,8 @@ std::string CliStepHelp() {
          "  rotate DEG             turn in place, counter-clockwise positive, in 10 deg steps\n"
          "  stop                   stop the rover and cancel every queued command (any client)\n"
          "  look                   take a stereo pair and build its terrain map (published to consoles)\n"
+         "  segment                look, then find samples in the arm's workspace: each blob's 3-D location,\n"
+         "                         size and interest; located samples get ids for the routines\n"
          "  take-authority         take command authority from whoever holds it\n"
          "  release-authority      give command authority up\n"
          "  home-arm               home MicroArm-I on its IR sensors and stow it\n"
@@ -132,6 +134,12 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
   if (verb == "look") {
     if (auto s = want(1, "look"); !s.ok()) return s;
     step.command.mutable_look();
+    return step;
+  }
+  if (verb == "segment") {
+    if (auto s = want(1, "segment"); !s.ok()) return s;
+    // The stages' images are for the console's overlays; a script wants the blobs.
+    step.command.mutable_segment()->set_skip_stage_images(true);
     return step;
   }
   if (verb == "take-authority") {

@@ -1,6 +1,7 @@
 # The command cycle: commands become behaviors, run one at a time with progress and cancel.
 add_library(rover_behaviors rover_state.cc drive_behaviors.cc command_factory.cc
-            command_executor.cc drive_options.cc arm_behaviors.cc perception_service.cc look_behavior.cc)
+            command_executor.cc drive_options.cc arm_behaviors.cc perception_service.cc look_behavior.cc
+            segment_behavior.cc)
 target_link_libraries(rover_behaviors PUBLIC rover_hardware rover_proto common_status
-                      common_geometry common_camera common_framing rover_perception rover_manipulation
+                      common_geometry common_camera common_framing rover_perception rover_segmentation rover_manipulation
                       Threads::Threads PRIVATE opencv_imgcodecs common_options)

@@ -192,12 +192,20 @@ class SampleRoutineBehavior : public Behavior {
     switch (routine_) {
       case Routine::kAcquire: {
         const RoutineOutcome r = AcquireAndCache(arm, *target, control);
-        if (r.status.ok() && target->sample_id != 0) arm_->catalog.Remove(target->sample_id);
+        if (r.status.ok() && target->sample_id != 0) {
+          // The cache's record takes what the rover knew of the sample: signature, area, where
+          // and when it was found, its close-up.
+          if (std::optional<CatalogedSample> known = arm_->catalog.Find(target->sample_id)) {
+            (void)arm.cache().Annotate(target->sample_id, known->details);
+          }
+          arm_->catalog.Remove(target->sample_id);
+        }
         return ToOutcome(r, Fmt("sample cached after %.0f attempt(s); the cache is %.0f%% full; %.0f s", r.result.attempts(),
                                 100.0 * r.result.cache_fill_fraction(), r.result.duration_s()));
       }
       case Routine::kImage: {
         const RoutineOutcome r = ImageSample(arm, *target, control);
+        if (r.status.ok() && target->sample_id != 0) arm_->catalog.SetCloseUp(target->sample_id, r.result.micro_image_png());
         return ToOutcome(r, Fmt("close-up %.0fx%.0f px, %.1f kB PNG in this acknowledgement; %.0f s", r.micro_image.cols,
                                 r.micro_image.rows, r.result.micro_image_png().size() / 1024.0, r.result.duration_s()));
       }
@@ -256,6 +264,11 @@ StatusOr<std::unique_ptr<ArmServices>> MakeArmServices(RoverHardware* hw, RoverS
   devices.clock = hw->clock;
   auto services = std::make_unique<ArmServices>();
   services->controller = std::make_unique<ArmController>(devices, options);
+  if (!options.cache_record_file().empty()) {
+    if (Status s = services->controller->cache().AttachFile(options.cache_record_file(), true); !s.ok()) return s;
+    // New designations must not reuse the ids of samples already in the restored cache.
+    for (std::uint32_t id : services->controller->cache().sample_ids()) services->catalog.ReserveIdsThrough(id);
+  }
   services->state = state;
   return services;
 }

@@ -18,6 +18,9 @@ struct Outcome {
   // An arm routine's result, carried in the final ack (the micro-camera's close-up among it).
   bool has_arm_result = false;
   proto::ArmRoutineResult arm_result;
+  // segment's result (blobs, 3-D locations, interest, stage images), carried in the final ack.
+  bool has_segment_result = false;
+  proto::SegmentResult segment_result;
 
   static Outcome Completed(std::string message) { return Make(proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)); }
   static Outcome Failed(proto::Reason reason, std::string message) {

@@ -17,7 +17,8 @@ CommandExecutor::~CommandExecutor() { Shutdown(); }
 
 void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t progress_pct,
                            proto::Reason reason, const std::string& message,
-                           const proto::ArmRoutineResult* arm_result) const {
+                           const proto::ArmRoutineResult* arm_result,
+                           const proto::SegmentResult* segment_result) const {
   proto::CommandAck ack;
   ack.set_sequence(job.sequence);
   ack.set_client_id(job.client_id);
@@ -27,6 +28,7 @@ void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t 
   ack.set_message(message);
   ack.set_command_name(job.name);
   if (arm_result) *ack.mutable_arm_result() = *arm_result;
+  if (segment_result) *ack.mutable_segment_result() = *segment_result;
   sink_(ack);
 }
 
@@ -150,7 +152,8 @@ void CommandExecutor::WorkerLoop() {
       if (!cancel_reason_.empty()) outcome.message += " (" + cancel_reason_ + ")";
     }
     Emit(job, outcome.state, outcome.state == proto::ACK_COMPLETED ? 100 : last_pct,
-         outcome.reason, outcome.message, outcome.has_arm_result ? &outcome.arm_result : nullptr);
+         outcome.reason, outcome.message, outcome.has_arm_result ? &outcome.arm_result : nullptr,
+         outcome.has_segment_result ? &outcome.segment_result : nullptr);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       active_.reset();

@@ -61,7 +61,8 @@ class CommandExecutor {
   void WorkerLoop();
   void Emit(const Job& job, proto::AckState state, std::uint32_t progress_pct,
             proto::Reason reason, const std::string& message,
-            const proto::ArmRoutineResult* arm_result = nullptr) const;
+            const proto::ArmRoutineResult* arm_result = nullptr,
+            const proto::SegmentResult* segment_result = nullptr) const;
 
   RoverHardware* hardware_;
   RoverStateStore* state_;

@@ -8,6 +8,7 @@
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/drive_behaviors.h"
 #include "rover_server/behaviors/look_behavior.h"
+#include "rover_server/behaviors/segment_behavior.h"
 
 namespace rover {
 namespace {
@@ -59,6 +60,8 @@ BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::Dri
       return MakeArmBehavior(command, arm);
     case proto::Command::kLook:
       return {std::make_unique<LookBehavior>(), proto::REASON_NONE, ""};
+    case proto::Command::kSegment:
+      return {std::make_unique<SegmentBehavior>(arm, !command.segment().skip_stage_images()), proto::REASON_NONE, ""};
     case proto::Command::KIND_NOT_SET:
       return Reject(proto::REASON_UNKNOWN_COMMAND,
                     "command kind not recognized by this server (empty, or from a newer protocol)");

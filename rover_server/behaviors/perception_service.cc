@@ -8,6 +8,7 @@
 #include "common/framing/frame_codec.h"
 #include "common/options/options_loader.h"
 #include "rover_server/perception/terrain_mesh.h"
+#include "rover_server/segmentation/segmentation_options.h"
 
 namespace rover {
 
@@ -23,6 +24,8 @@ proto::PerceptionOptions DefaultPerceptionOptions() {
   o.set_near_m(0.2);
   o.set_far_m(6.0);
   o.set_sky_calibration_file("calibration/sim_sky.textproto");
+  *o.mutable_segmentation() = DefaultSegmentationOptions();
+  *o.mutable_interest() = DefaultInterestOptions();
   return o;
 }
 
@@ -32,6 +35,12 @@ Status ValidatePerceptionOptions(const proto::PerceptionOptions& o) {
     return Status::Error("perception.world_map_voxel_m and world_map_max_voxels must be > 0");
   }
   if (!(o.near_m() > 0.0) || !(o.far_m() > o.near_m())) return Status::Error("perception needs 0 < near_m < far_m");
+  if (o.has_segmentation()) {
+    if (Status s = ValidateSegmentationOptions(o.segmentation()); !s.ok()) return Status::Error("perception." + s.message());
+  }
+  if (o.has_interest()) {
+    if (Status s = ValidateInterestOptions(o.interest()); !s.ok()) return Status::Error("perception." + s.message());
+  }
   return ValidateTerrainMapOptions(o.terrain_map());
 }
 
@@ -68,7 +77,20 @@ StatusOr<std::unique_ptr<PerceptionService>> PerceptionService::Create(const pro
   }
   auto mapper = TerrainMapper::Create(map_options);
   if (!mapper.ok()) return Status::Error("perception terrain map options: " + mapper.status().message());
-  return std::unique_ptr<PerceptionService>(new PerceptionService(options, *rig, std::move(mapper).value()));
+  proto::PerceptionOptions resolved = options;
+  // Options written before segmentation existed carry none: the defaults then.
+  if (!resolved.has_segmentation()) *resolved.mutable_segmentation() = DefaultSegmentationOptions();
+  if (!resolved.has_interest()) *resolved.mutable_interest() = DefaultInterestOptions();
+  std::unique_ptr<PerceptionService> service(new PerceptionService(resolved, *rig, std::move(mapper).value()));
+  // A calibration without the cameras' mount cannot place the workspace: the rover still maps,
+  // and segment says why it cannot.
+  auto segmenter = SampleSegmenter::Create(resolved.segmentation(), &service->geometry_);
+  if (segmenter.ok()) {
+    service->segmenter_.emplace(std::move(segmenter).value());
+  } else {
+    service->segmenter_error_ = segmenter.status().message();
+  }
+  return service;
 }
 
 PerceptionService::PerceptionService(const proto::PerceptionOptions& options, const StereoRig& rig, TerrainMapper mapper)
@@ -190,6 +212,14 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     }
   }
   return result;
+}
+
+StatusOr<PerceptionService::SegmentView> PerceptionService::SegmentLatest() {
+  if (!segmenter_) return Status::Error("no segmentation for this calibration: " + segmenter_error_);
+  std::lock_guard<std::mutex> lock(latest_mutex_);
+  if (latest_.id == 0) return Status::Error("no stereo frame yet: look first");
+  if (Status s = segmenter_->Segment(latest_.left, latest_.right, &segmentation_); !s.ok()) return s;
+  return SegmentView{&segmentation_, latest_.id, latest_.pose};
 }
 
 StatusOr<PerceptionService::ClickFix> PerceptionService::LocateClick(std::uint64_t frame_id, double u_px, double v_px,

@@ -18,6 +18,7 @@
 #include "rover_server/perception/pixel_locator.h"
 #include "rover_server/perception/terrain_mapper.h"
 #include "rover_server/perception/world_map.h"
+#include "rover_server/segmentation/sample_segmenter.h"
 
 namespace rover {
 
@@ -57,6 +58,17 @@ class PerceptionService {
   };
   StatusOr<ClickFix> LocateClick(std::uint64_t frame_id, double u_px, double v_px, const Pose2& rover_now) const;
 
+  // Segments the latest frame for samples (thesis 3.5), into the service's own result (valid until
+  // the next call). Errors say why: no frame yet, no segmentation for this calibration (no camera
+  // mount), bad images (black, saturated, no texture).
+  struct SegmentView {
+    const Segmentation* segmentation = nullptr;
+    std::uint64_t frame_id = 0;
+    Pose2 pose;  // the estimate at capture
+  };
+  StatusOr<SegmentView> SegmentLatest();
+  const proto::InterestOptions& interest_options() const { return options_.interest(); }
+
   // What publishes the sky camera's view with each look (the ground-truth tooling, outside the
   // autonomy: the composition root wires it). Returns nothing when there is no view to send.
   using SkySource = std::function<std::optional<proto::SkyImage>(double rover_time_s)>;
@@ -87,6 +99,9 @@ class PerceptionService {
   };
   mutable std::mutex latest_mutex_;
   LatestFrame latest_;
+  std::optional<SampleSegmenter> segmenter_;
+  std::string segmenter_error_;  // why there is none
+  Segmentation segmentation_;
   SkySource sky_source_;
 };
 
