@@ -39,9 +39,15 @@ double WindowMean(const cv::Mat& integral, cv::Rect r) {
   return s / r.area();
 }
 
-// Whether a blob's thresholded edges touch the workspace's outermost grid step.
+// Whether a blob's thresholded edges, or its pixels in the outermost grid step, touch the
+// workspace's border: a stone inside has its own outline all round inside the border, and its
+// windows' skirt (cut back by separate_by_edges_px) stays clear of it.
 bool EdgesReachBorder(const SegmentedBlob& b, const SegmentationStages& st, const cv::Rect& ws) {
   const int margin = 2;
+  if (b.box.x <= ws.x || b.box.y <= ws.y || b.box.x + b.box.width >= ws.x + ws.width ||
+      b.box.y + b.box.height >= ws.y + ws.height) {
+    return true;
+  }
   for (int y = b.box.y; y < b.box.y + b.box.height; ++y) {
     const int* lrow = st.labels.ptr<int>(y);
     const unsigned char* erow = st.binary_edges.ptr<unsigned char>(y);
