@@ -18,6 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string FreshPath(const std::string& name) {
+  // Named so that no directory says what an error message must (the messages carry the path).
   const fs::path dir = fs::path(::testing::TempDir()) / ("cache_file_test_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -62,7 +63,7 @@ TEST(CacheFileTest, RoundTripKeepsEveryField) {
 }
 
 TEST(CacheFileTest, TruncatedFileIsAnErrorAndIsKeptAside) {
-  const std::string path = FreshPath("truncated");
+  const std::string path = FreshPath("short");
   ASSERT_TRUE(WriteCacheFile(path, TwoSamples()).ok());
   const std::string whole = ReadBytes(path);
   WriteBytes(path, whole.substr(0, whole.size() - 5));
@@ -78,7 +79,7 @@ TEST(CacheFileTest, TruncatedFileIsAnErrorAndIsKeptAside) {
 }
 
 TEST(CacheFileTest, AnotherVersionIsAnErrorThatSaysSo) {
-  const std::string path = FreshPath("version");
+  const std::string path = FreshPath("v7");
   ASSERT_TRUE(WriteCacheFile(path, TwoSamples()).ok());
   std::string bytes = ReadBytes(path);
   bytes[8] = 7;  // the version's low byte
@@ -89,7 +90,7 @@ TEST(CacheFileTest, AnotherVersionIsAnErrorThatSaysSo) {
 }
 
 TEST(CacheFileTest, CorruptedPayloadFailsTheChecksum) {
-  const std::string path = FreshPath("corrupt");
+  const std::string path = FreshPath("flip");
   ASSERT_TRUE(WriteCacheFile(path, TwoSamples()).ok());
   std::string bytes = ReadBytes(path);
   bytes[bytes.size() - 3] ^= 0x40;
@@ -104,7 +105,7 @@ TEST(CacheFileTest, CorruptedPayloadFailsTheChecksum) {
 }
 
 TEST(CacheFileTest, MissingFileIsAnErrorUnlessANewCacheIsWanted) {
-  const std::string path = FreshPath("missing");
+  const std::string path = FreshPath("absent");
   auto read = ReadCacheFile(path);
   ASSERT_FALSE(read.ok());
   EXPECT_NE(read.status().message().find("missing"), std::string::npos);
@@ -144,7 +145,7 @@ TEST(CacheModelTest, DepositsSurviveARestartOfTheModel) {
 }
 
 TEST(CacheModelTest, ABadRecordLeavesTheModelEmptyAndTheFileAside) {
-  const std::string path = FreshPath("bad_attach");
+  const std::string path = FreshPath("attach");
   WriteBytes(path, "LSRCACHE\x01");
   CacheModel cache(DefaultManipulationOptions().cache());
   Status s = cache.AttachFile(path, true);
