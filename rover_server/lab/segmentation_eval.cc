@@ -229,7 +229,6 @@ StatusOr<SegmentationEvalResult> EvaluateSegmentationOnSim(const StereoRig& cali
   geometry.CacheWholePixelRays();
   auto segmenter = SampleSegmenter::Create(options, &geometry);
   if (!segmenter.ok()) return segmenter.status();
-  const Eigen::Isometry3d T_leftcam_rover = calibration.T_rover_leftcam.inverse();
 
   SegmentationEvalResult result;
   std::vector<double> times;

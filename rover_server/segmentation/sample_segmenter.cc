@@ -241,6 +241,16 @@ Status SampleSegmenter::SegmentLeft(const cv::Mat& left, Segmentation* out) {
     }
   }
 
+  LabelBlobs(out);
+  out->time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return Status::Ok();
+}
+
+void SampleSegmenter::LabelBlobs(Segmentation* out) {
+  const proto::SegmentationOptions& o = options_;
+  const cv::Rect ws = workspace_;
+  const int step = static_cast<int>(o.step_px());
+  SegmentationStages& st = out->stages;
   // 3.5.4: points a step apart joined (one-pixel gaps filled at the thesis's step of 2), blobs.
   cv::Mat filled = st.filled(ws);
   cv::morphologyEx(st.kept_points(ws), filled, cv::MORPH_CLOSE,
@@ -309,8 +319,6 @@ Status SampleSegmenter::SegmentLeft(const cv::Mat& left, Segmentation* out) {
                                          static_cast<int>(std::lround(b.centroid_px.y())));
     for (int c = 0; c < 3; ++c) b.signature[c] = s.channel[c];
   }
-  out->time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  return Status::Ok();
 }
 
 void SampleSegmenter::Locate(const cv::Mat& left, const cv::Mat& right, Segmentation* out) const {

@@ -94,6 +94,8 @@ class SampleSegmenter {
  private:
   SampleSegmenter(const proto::SegmentationOptions& options, const CalibratedGeometry* geometry, cv::Rect workspace);
   Status CheckImage(const cv::Mat& image, const char* which) const;
+  // 3.5.4 on the kept points: gap filling, labels, each blob's centroid and signature.
+  void LabelBlobs(Segmentation* out);
   void Locate(const cv::Mat& left, const cv::Mat& right, Segmentation* out) const;
 
   proto::SegmentationOptions options_;
