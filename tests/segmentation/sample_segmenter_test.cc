@@ -322,7 +322,7 @@ TEST_F(RenderedSegmenterTest, ALargeRockIsNotOfferedAsASample) {
   EXPECT_TRUE(too_large);
 }
 
-TEST_F(RenderedSegmenterTest, ClosBySamplesComeOutAsSeparateBlobs) {
+TEST_F(RenderedSegmenterTest, CloseSamplesComeOutAsSeparateBlobs) {
   proto::World spec = Yard();
   AddSample(&spec, 1.50, 2.09, 0.03, 21);
   AddSample(&spec, 1.50, 1.97, 0.03, 22);
