@@ -26,3 +26,6 @@ endif()
 
 # State estimation: Zhang's registration at the thesis's map sizes, one estimator step.
 rover_add_bench(NAME estimation_bench SOURCES estimation_bench.cc LIBS rover_estimation)
+
+rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
+                LIBS rover_segmentation rover_sim_cameras common_options)

@@ -18,3 +18,5 @@ if(ROVER_LONG_TESTS)
   set_tests_properties(archive_kill_loop_100 PROPERTIES ENVIRONMENT ROVER_ARCHIVE_KILLS=100 LABELS "long;archive"
                        TIMEOUT 900)
 endif()
+
+rover_add_test(NAME segment_command_test SOURCES segment_command_test.cc LIBS test_support LABELS integration)
