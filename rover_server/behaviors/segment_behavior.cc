@@ -80,7 +80,7 @@ Outcome SegmentBehavior::Run(BehaviorContext& context) {
     return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "no calibrated stereo cameras: perception is not configured");
   }
   context.report_progress(0.0);
-  auto look = context.perception->Look(*context.hardware, context.state->Snapshot(), context.publisher);
+  auto look = context.perception->Look(*context.hardware, *context.state, context.publisher);
   if (!look.ok()) return Outcome::Failed(proto::REASON_HARDWARE_FAULT, look.status().message());
   context.report_progress(0.5);
   auto view = context.perception->SegmentLatest();

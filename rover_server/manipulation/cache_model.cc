@@ -99,13 +99,24 @@ proto::SampleCacheRecord CacheModel::record() const {
 
 double CacheModel::used_m3() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return used_m3_;
+  return record_.used_m3();
 }
 
 void CacheModel::Restore(double used_m3, const std::vector<std::uint32_t>& sample_ids) {
   std::lock_guard<std::mutex> lock(mutex_);
-  used_m3_ = std::clamp(std::isfinite(used_m3) ? used_m3 : 0.0, 0.0, options_.volume_m3());
-  ids_ = sample_ids;
+  // Samples the record already describes (from its own file) keep their details.
+  proto::SampleCacheRecord restored = record_;
+  restored.clear_samples();
+  for (std::uint32_t id : sample_ids) {
+    proto::CachedSampleRecord* sample = restored.add_samples();
+    sample->set_sample_id(id);
+    for (const auto& known : record_.samples()) {
+      if (known.sample_id() == id) *sample = known;
+    }
+  }
+  restored.set_used_m3(std::clamp(std::isfinite(used_m3) ? used_m3 : 0.0, 0.0, options_.volume_m3()));
+  record_ = std::move(restored);
+  (void)WriteLocked();  // a failed write is retried by the next change
 }
 
 }  // namespace rover

@@ -625,11 +625,11 @@ TEST(TerrainMapperTest, ShiftedWindowsMapTheRocksRimAtTheRocksDepth) {
 }
 
 TEST(TerrainMapperTest, ShippedPresetsMergeOverTheDefaultsAndValidate) {
-  // A preset that names a field the proto lacks, or sets a value out of range, fails here rather
-  // than on the rover.
+  // A terrain-map preset (stereo_*.textproto) that names a field the proto lacks, or sets a value
+  // out of range, fails here rather than on the rover.
   int presets = 0;
   for (const auto& entry : std::filesystem::directory_iterator(std::string(ROVER_SOURCE_DIR) + "/deploy/presets")) {
-    if (entry.path().extension() != ".textproto") continue;
+    if (entry.path().extension() != ".textproto" || entry.path().filename().string().rfind("stereo_", 0) != 0) continue;
     proto::TerrainMapOptions o = DefaultTerrainMapOptions();
     const Status merged = MergeTextProtoFile(entry.path().string(), &o);
     ASSERT_TRUE(merged.ok()) << entry.path() << ": " << merged.message();
