@@ -25,10 +25,9 @@ proto::EkfOptions HandOptions() {
   o.set_sigma_floor_rad(0.0);
   o.set_initial_sigma_m(0.0);
   o.set_initial_sigma_rad(0.0);
-  o.set_gain_x(1.0);
-  o.set_gain_y(1.0);
-  o.set_gain_phi(1.0);
-  o.set_chi2_gate(100.0);  // the example's innovation scores 15
+  o.set_gain_x(2.0);
+  o.set_gain_y(2.0);
+  o.set_gain_phi(2.0);
   o.set_measurement(proto::VISION_THESIS);
   return o;
 }
@@ -43,8 +42,8 @@ TEST(PoseEkfTest, OneDriveAndVisionUpdateMatchTheHandWorkedExample) {
   // Q (body = world here) = diag((0.1*0.2)^2, (0.05*0.2)^2, (0.02*0.2)^2) = diag(4e-4, 1e-4, 1.6e-5);
   // F = I + [0 0 0; 0 0 0.2; 0 0 0] leaves P0 = 0 at 0, so P- = Q.
   // Vision says the rover moved 0.16 m, 0.01 m left, 0.02 rad: z = (0.16, 0.01, 0.02).
-  // R = G^2 Q = Q, so K = Q (Q + Q)^-1 = I/2 and x+ = (0.2 + 0.16)/2, 0.01/2, 0.02/2;
-  // P+ (Joseph) = (I/2) Q (I/2) + (I/2) Q (I/2) = Q/2.
+  // R = G^2 Q = 4Q, so K = Q (Q + 4Q)^-1 = I/5 and x+ = 0.2 - 0.04/5, 0.01/5, 0.02/5;
+  // P+ (Joseph) = (4/5)^2 Q + (1/5)^2 4Q = 0.8 Q.
   PoseEkf ekf(HandOptions(), {});
   ekf.PredictForward(0.2);
   EXPECT_NEAR(ekf.pose().x_m, 0.2, 1e-12);
@@ -53,14 +52,14 @@ TEST(PoseEkfTest, OneDriveAndVisionUpdateMatchTheHandWorkedExample) {
   EXPECT_NEAR(ekf.covariance()(2, 2), 1.6e-5, 1e-15);
   const PoseEkf::UpdateOutcome outcome = ekf.UpdateVision({0.16, 0.01, 0.02}, Eigen::Matrix3d::Zero());
   ASSERT_TRUE(outcome.accepted);
-  EXPECT_NEAR(ekf.pose().x_m, 0.18, 1e-12);
-  EXPECT_NEAR(ekf.pose().y_m, 0.005, 1e-12);
-  EXPECT_NEAR(ekf.pose().yaw_rad, 0.01, 1e-12);
-  EXPECT_NEAR(ekf.covariance()(0, 0), 2e-4, 1e-15);
-  EXPECT_NEAR(ekf.covariance()(1, 1), 5e-5, 1e-15);
-  EXPECT_NEAR(ekf.covariance()(2, 2), 8e-6, 1e-15);
-  // The innovation's chi-square: y = (-0.04, 0.01, 0.02), S = 2Q.
-  EXPECT_NEAR(outcome.chi2, 0.04 * 0.04 / 8e-4 + 0.01 * 0.01 / 2e-4 + 0.02 * 0.02 / 3.2e-5, 1e-9);
+  EXPECT_NEAR(ekf.pose().x_m, 0.192, 1e-12);
+  EXPECT_NEAR(ekf.pose().y_m, 0.002, 1e-12);
+  EXPECT_NEAR(ekf.pose().yaw_rad, 0.004, 1e-12);
+  EXPECT_NEAR(ekf.covariance()(0, 0), 0.8 * 4e-4, 1e-15);
+  EXPECT_NEAR(ekf.covariance()(1, 1), 0.8 * 1e-4, 1e-15);
+  EXPECT_NEAR(ekf.covariance()(2, 2), 0.8 * 1.6e-5, 1e-15);
+  // The innovation's chi-square: y = (-0.04, 0.01, 0.02), S = 5Q.
+  EXPECT_NEAR(outcome.chi2, 0.04 * 0.04 / 2e-3 + 0.01 * 0.01 / 5e-4 + 0.02 * 0.02 / 8e-5, 1e-9);
 }
 
 TEST(PoseEkfTest, TurnInPlaceChangesOnlyTheHeadingAndItsVariance) {
