@@ -9,3 +9,5 @@ rover_add_test(NAME deploy_worlds_test SOURCES deploy_worlds_test.cc LIBS rover_
 # and instrument tray.
 rover_add_test(NAME sim_drive_test SOURCES sim_drive_test.cc LIBS rover_sim common_options)
 rover_add_test(NAME sim_arm_test SOURCES sim_arm_test.cc LIBS rover_sim opencv_core)
+rover_add_test(NAME sim_arm_defaults_test SOURCES sim_arm_defaults_test.cc LIBS rover_sim common_options)
+target_compile_definitions(sim_arm_defaults_test PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
