@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -23,6 +25,12 @@ struct CloudAdaptor {
 
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3,
                                                    std::uint32_t>;
+
+std::string Millimetres(double metres) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.1f mm", 1000.0 * metres);
+  return text;
+}
 
 bool Finite(const Eigen::Vector3f& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
 
@@ -243,7 +251,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     match(max_distance);
     if (pairs.size() < min_pairs) {
       result.pairs = static_cast<int>(pairs.size());
-      return finish("too few pairs within " + std::to_string(max_distance) + " m (" + std::to_string(pairs.size()) + ")");
+      return finish("too few pairs within " + Millimetres(max_distance) + " (" + std::to_string(pairs.size()) + ")");
     }
     double mu = 0.0;
     for (const Pair& p : pairs) mu += p.distance_m;
@@ -373,13 +381,15 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
 
   if (!result.motion.R.allFinite() || !result.motion.T.allFinite()) return finish("the solution is not a number");
   if (result.residual_m > options_.max_residual_m()) {
-    return finish("residual " + std::to_string(result.residual_m) + " m above " + std::to_string(options_.max_residual_m()));
+    return finish("residual " + Millimetres(result.residual_m) + " above " + Millimetres(options_.max_residual_m()));
   }
   const Eigen::Isometry3d correction = current * initial.inverse();
   if (correction.translation().norm() > options_.max_correction_m() ||
       RotationAngleDeg(correction.linear()) > options_.max_correction_deg()) {
-    return finish("the solution moved the guess by " + std::to_string(correction.translation().norm()) + " m and " +
-                  std::to_string(RotationAngleDeg(correction.linear())) + " deg, beyond the limits");
+    char moved[96];
+    std::snprintf(moved, sizeof(moved), "%.3f m and %.1f deg", correction.translation().norm(),
+                  RotationAngleDeg(correction.linear()));
+    return finish(std::string("the solution moved the guess by ") + moved + ", beyond the limits");
   }
   if (result.min_information < options_.min_information()) {
     return finish("the maps constrain the motion in too few directions (information " +
