@@ -6,6 +6,7 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include "ground_station/cli/json_text.h"
 #include "rover_server/archive/archive_names.h"
 #include "rover_server/archive/archive_reader.h"
 
@@ -23,27 +24,6 @@ std::string Json(const google::protobuf::Message& message) {
   options.preserve_proto_field_names = true;
   (void)google::protobuf::util::MessageToJsonString(message, &out, options);
   return out;
-}
-
-std::string Quote(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
 }
 
 std::string CsvField(const std::string& text) {
@@ -92,16 +72,16 @@ int List(ArchiveReader& reader, const ArchiveCliOptions& options, std::ostream& 
   }
   const double span_s = (summary->last_wall_us - summary->first_wall_us) * 1e-6;
   if (options.json) {
-    out << "{\"file\":" << Quote(reader.path()) << ",\"schema\":" << summary->schema_version
+    out << "{\"file\":" << JsonString(reader.path()) << ",\"schema\":" << summary->schema_version
         << ",\"runs\":" << summary->runs << ",\"envelopes\":" << summary->envelopes
         << ",\"commands\":" << summary->commands << ",\"first_wall_us\":" << summary->first_wall_us
         << ",\"last_wall_us\":" << summary->last_wall_us << ",\"state_keys\":[";
     for (std::size_t i = 0; i < summary->state_keys.size(); ++i) {
-      out << (i ? "," : "") << Quote(summary->state_keys[i]);
+      out << (i ? "," : "") << JsonString(summary->state_keys[i]);
     }
     out << "]}\n";
     for (const auto& k : summary->kinds) {
-      out << "{\"kind\":" << Quote(k.kind) << ",\"count\":" << k.count << ",\"bytes\":" << k.bytes
+      out << "{\"kind\":" << JsonString(k.kind) << ",\"count\":" << k.count << ",\"bytes\":" << k.bytes
           << ",\"pruned\":" << k.pruned << ",\"first_rover_time_s\":" << Number(k.first_rover_time_s)
           << ",\"last_rover_time_s\":" << Number(k.last_rover_time_s) << "}\n";
     }
@@ -145,7 +125,7 @@ int Export(ArchiveReader& reader, const ArchiveCliOptions& options, std::ostream
     if (options.format == "json") {
       out << "{\"id\":" << row.id << ",\"wall_us\":" << row.wall_us << ",\"rover_time_s\":" << Number(row.rover_time_s)
           << ",\"direction\":\"" << (row.sent ? "sent" : "received") << "\",\"client_id\":" << row.client_id
-          << ",\"kind\":" << Quote(row.kind) << ",\"bytes\":" << row.bytes
+          << ",\"kind\":" << JsonString(row.kind) << ",\"bytes\":" << row.bytes
           << ",\"pruned\":" << (row.pruned ? "true" : "false");
       if (!row.pruned) out << ",\"envelope\":" << Json(row.envelope);
       out << "}\n";
@@ -178,10 +158,10 @@ int Commands(ArchiveReader& reader, const ArchiveCliOptions& options, std::ostre
   }
   for (const auto& c : *commands) {
     if (options.json) {
-      out << "{\"client\":" << c.client_id << ",\"seq\":" << c.seq << ",\"command\":" << Quote(c.command)
-          << ",\"state\":" << Quote(c.state) << ",\"reason\":" << Quote(c.reason) << ",\"message\":" << Quote(c.message)
+      out << "{\"client\":" << c.client_id << ",\"seq\":" << c.seq << ",\"command\":" << JsonString(c.command)
+          << ",\"state\":" << JsonString(c.state) << ",\"reason\":" << JsonString(c.reason) << ",\"message\":" << JsonString(c.message)
           << ",\"first_wall_us\":" << c.first_wall_us << ",\"last_wall_us\":" << c.last_wall_us << ",\"states\":[";
-      for (std::size_t i = 0; i < c.states.size(); ++i) out << (i ? "," : "") << Quote(c.states[i]);
+      for (std::size_t i = 0; i < c.states.size(); ++i) out << (i ? "," : "") << JsonString(c.states[i]);
       out << "]}\n";
     } else {
       std::string path;
@@ -202,7 +182,7 @@ int Check(ArchiveReader& reader, const ArchiveCliOptions& options, std::ostream&
     return kFailed;
   }
   if (options.json) {
-    out << "{\"file\":" << Quote(reader.path()) << ",\"integrity\":" << Quote(*result) << "}\n";
+    out << "{\"file\":" << JsonString(reader.path()) << ",\"integrity\":" << JsonString(*result) << "}\n";
   } else {
     out << reader.path() << ": integrity " << *result << "\n";
   }

@@ -15,9 +15,12 @@
 #include "common/geometry/pose2.h"
 #include "ground_station/cli/archive_commands.h"
 #include "ground_station/cli/cli_steps.h"
+#include "ground_station/cli/json_text.h"
 #include "ground_station/link/rover_link.h"
 
 namespace {
+
+using rover::JsonString;
 
 constexpr int kExitDone = 0;
 constexpr int kExitFailed = 1;
@@ -38,27 +41,6 @@ std::string ToJson(const google::protobuf::Message& message) {
   options.always_print_primitive_fields = true;
   (void)google::protobuf::util::MessageToJsonString(message, &out, options);
   return out;
-}
-
-std::string JsonString(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
 }
 
 std::string StateName(rover::proto::AckState state) {
