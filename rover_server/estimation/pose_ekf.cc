@@ -25,6 +25,29 @@ Eigen::Matrix3d ForwardJacobian(double yaw_rad, double distance_m) {
 
 double Square(double v) { return v * v; }
 
+// A measurement of the state itself (H = I) with innovation y and noise R against a prior
+// covariance: the chi-square of y, and when it passes the gate, the gain (eq. 3.18) and the
+// updated covariance in Joseph form (3.19), which stays symmetric and positive definite.
+struct IdentityUpdate {
+  bool passed = false;
+  double chi2 = 0.0;
+  Eigen::Matrix3d gain = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+};
+
+IdentityUpdate UpdateWithIdentity(const Eigen::Matrix3d& prior, const Eigen::Matrix3d& R, const Eigen::Vector3d& y,
+                                  double chi2_gate) {
+  IdentityUpdate u;
+  const Eigen::Matrix3d S_inv = (prior + R).inverse();
+  u.chi2 = y.dot(S_inv * y);
+  if (!std::isfinite(u.chi2) || u.chi2 > chi2_gate) return u;
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  u.gain = prior * S_inv;
+  u.covariance = Symmetrized((I - u.gain) * prior * (I - u.gain).transpose() + u.gain * R * u.gain.transpose());
+  u.passed = true;
+  return u;
+}
+
 }  // namespace
 
 Eigen::Matrix3d Symmetrized(const Eigen::Matrix3d& m) { return 0.5 * (m + m.transpose()); }
@@ -91,32 +114,27 @@ PoseEkf::UpdateOutcome PoseEkf::UpdateVision(const Eigen::Vector3d& motion, cons
     Rebase();
     return outcome;
   }
-  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   if (options_.measurement() == proto::VISION_RELATIVE_COVARIANCE) {
     const Eigen::Vector3d predicted = PredictedIncrement();
     Eigen::Vector3d y = motion - predicted;
     y(2) = WrapAngleRad(y(2));
-    const Eigen::Matrix3d R = Symmetrized(motion_covariance);
-    const Eigen::Matrix3d S = increment_cov_ + R;
-    const Eigen::Matrix3d S_inv = S.inverse();
+    const IdentityUpdate u = UpdateWithIdentity(increment_cov_, Symmetrized(motion_covariance), y, options_.chi2_gate());
     outcome.innovation = y;
-    outcome.chi2 = y.dot(S_inv * y);
-    if (!std::isfinite(outcome.chi2) || outcome.chi2 > options_.chi2_gate()) {
+    outcome.chi2 = u.chi2;
+    if (!u.passed) {
       Rebase();
       return outcome;
     }
-    const Eigen::Matrix3d K = increment_cov_ * S_inv;
-    Eigen::Vector3d fused = predicted + K * y;
+    Eigen::Vector3d fused = predicted + u.gain * y;
     fused(2) = WrapAngleRad(fused(2));
-    const Eigen::Matrix3d fused_cov = Symmetrized((I - K) * increment_cov_ * (I - K).transpose() + K * R * K.transpose());
     const Pose2 next = anchor_.Compose({fused(0), fused(1), fused(2)});
     const double c = std::cos(anchor_.yaw_rad), s = std::sin(anchor_.yaw_rad);
-    Eigen::Matrix3d j_anchor = I;
+    Eigen::Matrix3d j_anchor = Eigen::Matrix3d::Identity();
     j_anchor(0, 2) = -s * fused(0) - c * fused(1);
     j_anchor(1, 2) = c * fused(0) - s * fused(1);
     const Eigen::Matrix3d j_increment = PlanarRotation(anchor_.yaw_rad);
     x_ << next.x_m, next.y_m, next.yaw_rad;
-    P_ = Symmetrized(j_anchor * anchor_P_ * j_anchor.transpose() + j_increment * fused_cov * j_increment.transpose());
+    P_ = Symmetrized(j_anchor * anchor_P_ * j_anchor.transpose() + j_increment * u.covariance * j_increment.transpose());
   } else {
     // Eq. 3.16: z = x(previous update) + the registered motion, carried into the world frame.
     const Pose2 z_pose = anchor_.Compose({motion(0), motion(1), motion(2)});
@@ -129,18 +147,16 @@ PoseEkf::UpdateOutcome PoseEkf::UpdateVision(const Eigen::Vector3d& motion, cons
     q(1) = std::max(q(1), Square(options_.sigma_floor_m()));
     q(2) = std::max(q(2), Square(options_.sigma_floor_rad()));
     const Eigen::Matrix3d R = gains.cwiseProduct(gains).cwiseProduct(q).asDiagonal();
-    const Eigen::Matrix3d S = P_ + R;
-    const Eigen::Matrix3d S_inv = S.inverse();
+    const IdentityUpdate u = UpdateWithIdentity(P_, R, y, options_.chi2_gate());
     outcome.innovation = y;
-    outcome.chi2 = y.dot(S_inv * y);
-    if (!std::isfinite(outcome.chi2) || outcome.chi2 > options_.chi2_gate()) {
+    outcome.chi2 = u.chi2;
+    if (!u.passed) {
       Rebase();
       return outcome;
     }
-    const Eigen::Matrix3d K = P_ * S_inv;  // eq. 3.18 with H = I
-    x_ += K * y;                           // eq. 3.17
+    x_ += u.gain * y;  // eq. 3.17
     x_(2) = WrapAngleRad(x_(2));
-    P_ = Symmetrized((I - K) * P_ * (I - K).transpose() + K * R * K.transpose());  // 3.19, Joseph form
+    P_ = u.covariance;
   }
   outcome.accepted = true;
   Rebase();
