@@ -13,6 +13,24 @@
 
 namespace rover {
 
+namespace {
+
+// A terrain map's metric points carried into the rover frame, with their range sigmas; when
+// `index` is given, each map point's position among them (-1 without a 3-D point).
+void RoverFramePoints(const TerrainMap& map, const Eigen::Isometry3f& T_rover_left, std::vector<Eigen::Vector3f>* points,
+                      std::vector<float>* range_sigma_m, std::vector<int>* index) {
+  if (index) index->assign(map.points.size(), -1);
+  for (std::size_t i = 0; i < map.points.size(); ++i) {
+    const TerrainPoint& p = map.points[i];
+    if (!p.has_xyz) continue;
+    if (index) (*index)[i] = static_cast<int>(points->size());
+    points->push_back(T_rover_left * p.p_left_m);
+    range_sigma_m->push_back(p.range_sigma_m);
+  }
+}
+
+}  // namespace
+
 proto::PerceptionOptions DefaultPerceptionOptions() {
   proto::PerceptionOptions o;
   o.set_calibration_file("calibration/sim_stereo_256x243.yml");
@@ -168,17 +186,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   result.frame_id = next_frame_id_++;
   // The map in the rover frame, registered against the previous one and fused into the estimate
   // (thesis fig. 3.31: terrain map -> registration -> EKF) before anything is placed by the pose.
+  const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
   std::vector<Eigen::Vector3f> rover_points;
   std::vector<float> range_sigma_m;
-  std::vector<int> published_index(result.map->points.size(), -1);
-  const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();
-  for (std::size_t i = 0; i < result.map->points.size(); ++i) {
-    const TerrainPoint& p = result.map->points[i];
-    if (!p.has_xyz) continue;
-    published_index[i] = static_cast<int>(rover_points.size());
-    rover_points.push_back(T_rover_left * p.p_left_m);
-    range_sigma_m.push_back(p.range_sigma_m);
-  }
+  std::vector<int> published_index;
+  RoverFramePoints(*result.map, T_rover_left, &rover_points, &range_sigma_m, &published_index);
   // Texture tracked since the previous pair, in the rover frame, for the estimator.
   std::vector<Eigen::Vector3f> tracked_previous, tracked_current;
   if (feature_tracker_) {
@@ -188,8 +200,6 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
       tracked_current.push_back(T_rover_left * pair.current_left_m);
     }
     result.feature_tracking_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    result.tracked_previous_m = tracked_previous;
-    result.tracked_current_m = tracked_current;
   }
   if (registration_mapper_) {
     if (Status s = registration_mapper_->Compute(frame->left, frame->right, geometry_, danger, &registration_map_);
@@ -198,17 +208,11 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
     }
     std::vector<Eigen::Vector3f> dense_points;
     std::vector<float> dense_sigma_m;
-    for (const TerrainPoint& p : registration_map_.points) {
-      if (!p.has_xyz) continue;
-      dense_points.push_back(T_rover_left * p.p_left_m);
-      dense_sigma_m.push_back(p.range_sigma_m);
-    }
+    RoverFramePoints(registration_map_, T_rover_left, &dense_points, &dense_sigma_m, nullptr);
     result.registration_map_ms = registration_map_.times.total_ms;
     result.registration = state_store.ApplyTerrainMap(dense_points, dense_sigma_m, tracked_previous, tracked_current);
-    result.registered_points_rover_m = std::move(dense_points);
   } else {
     result.registration = state_store.ApplyTerrainMap(rover_points, range_sigma_m, tracked_previous, tracked_current);
-    result.registered_points_rover_m = rover_points;
   }
   if (publisher && result.registration.registered && !result.registration.fused) {
     publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",

@@ -40,10 +40,7 @@ class PerceptionService {
     std::uint64_t frame_id = 0;
     RegistrationReport registration;  // what the estimator made of the map
     double registration_map_ms = 0.0;  // the estimator's own map, when it has one
-    std::vector<Eigen::Vector3f> registered_points_rover_m;  // what the estimator registered
-    double feature_tracking_ms = 0.0;
-    // Features tracked since the previous pair, in its rover frame and in this one.
-    std::vector<Eigen::Vector3f> tracked_previous_m, tracked_current_m;
+    double feature_tracking_ms = 0.0;  // when features are tracked
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
