@@ -40,7 +40,8 @@ proto::RegistrationOptions DefaultRegistrationOptions();
 // map resolution D, xi from the distance histogram), each iteration's motion in closed form with
 // dual quaternions, iterated until the motion stops changing. Full 6-DOF.
 //
-// The target's k-d tree is built once, so one target can register many sources.
+// The target's k-d tree is built once, so one target can register many sources, one at a time:
+// the target's normals are fitted lazily and cached, so Register is not safe from two threads.
 class IcpRegistration {
  public:
   // `range_sigma_m` (optional, one per target point) weights pairs when the options ask for it.
