@@ -2,6 +2,7 @@
 add_subdirectory(hardware)
 add_subdirectory(perception)
 add_subdirectory(estimation)
+add_subdirectory(planning)
 add_subdirectory(manipulation)
 add_subdirectory(segmentation)
 add_subdirectory(calibration)
