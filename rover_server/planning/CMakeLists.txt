@@ -2,5 +2,5 @@
 # obstacles found in the maps. Plain data in and out (Eigen, option messages); no OpenCV, Qt or
 # simulator.
 add_library(rover_planning obstacle.cc step_decision.cc planning_options.cc potential_flow.cc flow_navigator.cc
-            reactive_avoider.cc map_obstacles.cc)
+            reactive_avoider.cc map_obstacles.cc grid_astar.cc)
 target_link_libraries(rover_planning PUBLIC rover_proto common_status common_geometry Eigen3::Eigen)

@@ -8,12 +8,19 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "rover_server/planning/grid_astar.h"
 #include "rover_server/planning/planning_options.h"
 
 namespace rover {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Largest area of a merged body against the two it replaces.
+constexpr double kMaxMergeAreaRatio = 1.6;
+// The escape's path keeps this much more clear of the boundaries than the look-ahead needs, so
+// that a heading within the deadband of the path's direction still steps clear; its grid.
+constexpr double kEscapePlanMarginM = 0.06;
+constexpr double kEscapeGridM = 0.05;
 
 std::string Format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
   char buf[200];
@@ -74,10 +81,14 @@ void FlowNavigator::SetGoal(const Eigen::Vector2d& goal_m, double tolerance_m) {
 void FlowNavigator::ResetHistory() {
   history_.clear();
   history_goal_distance_.clear();
-  escape_left_ = 0;
-  escape_body_ = -1;
-  escape_side_ = 0.0;
+  escaping_ = false;
+  escape_forward_steps_ = 0;
+  escape_budget_ = 0;
+  escape_path_.clear();
   consecutive_turns_ = 0;
+  last_blocked_ = false;
+  gave_up_ = false;
+  escape_cause_ = "";
   counters_ = Counters();
 }
 
@@ -102,7 +113,7 @@ Status FlowNavigator::CheckGoal() const {
   return Status::Ok();
 }
 
-void FlowNavigator::BuildField(double growth_m) {
+void FlowNavigator::BuildField(const Eigen::Vector2d& rover_m, double growth_m) {
   const double base = rover_radius_m_ + options_.clearance_m();
   safety_.clear();
   std::vector<Obstacle> flow;
@@ -122,7 +133,7 @@ void FlowNavigator::BuildField(double growth_m) {
     flow.push_back(body);
   }
   if (options_.merge_overlapping()) {
-    // Merge until no two bodies overlap; a merge that would swallow the goal is skipped.
+    // Merge until no two bodies overlap.
     bool merged = true;
     while (merged) {
       merged = false;
@@ -130,7 +141,14 @@ void FlowNavigator::BuildField(double growth_m) {
         for (std::size_t j = i + 1; j < flow.size() && !merged; ++j) {
           if (!Overlap(flow[i], flow[j])) continue;
           Obstacle both = EnclosingObstacle(flow[i], flow[j]);
-          if (both.Contains(goal_m_)) continue;
+          // Nor may it swallow the goal or the rover (inside a body the field means nothing).
+          if (both.Contains(goal_m_) || both.Contains(rover_m)) continue;
+          // A merge that would close far more ground than the two bodies hold (two rocks a
+          // rover's width apart across a long diagonal) is left to the escape instead.
+          auto area = [](const Obstacle& o) {
+            return o.shape == Obstacle::Shape::kCircle ? o.radius_m * o.radius_m : o.semi_major_m * o.semi_minor_m;
+          };
+          if (area(both) > kMaxMergeAreaRatio * (area(flow[i]) + area(flow[j]))) continue;
           flow[i] = both;
           flow.erase(flow.begin() + static_cast<std::ptrdiff_t>(j));
           ++counters_.merges;
@@ -150,12 +168,17 @@ double FlowNavigator::DesiredHeading(const Eigen::Vector2d& p, double* speed_fra
     // there; go round the outline toward the goal and outward.
     const int inside = field_.BodyContaining(p);
     if (inside >= 0) {
+      // Inside a flow body (its margin band): the analytic field means nothing here. Take the
+      // flow on the outline where the ray from the body's centre leaves it (tangent there, so the
+      // same way the flow outside goes), pushed outward.
       const Obstacle& body = field_.bodies()[inside];
+      const double level = std::max(body.Level(p), 1e-6);
+      const Eigen::Vector2d out = body.center_m + (p - body.center_m) / std::sqrt(level) * 1.001;
       const Eigen::Vector2d n = OutwardNormal(body, p);
-      Eigen::Vector2d t(-n.y(), n.x());
-      if (t.dot(goal_m_ - p) < 0.0) t = -t;
-      const Eigen::Vector2d dir = t + 0.5 * n;
-      *speed_fraction = 1.0;
+      Eigen::Vector2d v_out = field_.Velocity(out);
+      if (v_out.norm() < 1e-9) v_out = Eigen::Vector2d(-n.y(), n.x());
+      const Eigen::Vector2d dir = v_out.normalized() + 0.5 * n;
+      *speed_fraction = std::max(*speed_fraction, v_out.norm() / field_.speed());
       return std::atan2(dir.y(), dir.x());
     }
     // Fig. 3.16(b): aim at where the streamline is one step ahead (the intercept), not along its
@@ -198,53 +221,82 @@ double FlowNavigator::SafeStepLength(const Eigen::Vector2d& p, double heading_ra
   return lo;
 }
 
-double FlowNavigator::EscapeHeading(const Eigen::Vector2d& p, double speed_fraction) {
-  bool start = false;
-  const char* cause = nullptr;
-  if (speed_fraction < options_.stagnation_speed_fraction()) {
-    start = true;
-    cause = "stagnation";
-  }
-  const std::size_t window = options_.cycle_window_steps();
-  if (history_.size() >= window) {
-    const Eigen::Vector2d then = history_[history_.size() - window];
-    const double goal_then = history_goal_distance_[history_goal_distance_.size() - window];
-    if ((then - p).norm() < options_.cycle_radius_m() &&
-        (goal_m_ - p).norm() > goal_then - options_.cycle_radius_m()) {
-      start = true;
-      cause = "cycle";
+double FlowNavigator::EscapeHeading(const Eigen::Vector2d& p, double speed_fraction, bool blocked) {
+  const double goal_distance = (goal_m_ - p).norm();
+  if (!escaping_) {
+    const char* cause = nullptr;
+    if (speed_fraction < options_.stagnation_speed_fraction()) cause = "stagnation";
+    if (blocked) cause = "the flow's step is blocked";
+    // Back near where it stood two or more forward steps ago (within the window), no nearer the
+    // goal: a cycle of any period up to the window.
+    for (std::size_t lag = 2; lag <= history_.size(); ++lag) {
+      const std::size_t k = history_.size() - lag;
+      if ((history_[k] - p).norm() < options_.cycle_radius_m() &&
+          goal_distance > history_goal_distance_[k] - options_.cycle_radius_m()) {
+        cause = "a cycle";
+        break;
+      }
     }
-  }
-  if (consecutive_turns_ >= static_cast<int>(std::ceil(720.0 / options_.turn_step_deg()))) {
-    start = true;
-    cause = "turning in place";
-  }
-  if (start && escape_left_ == 0 && !safety_.empty()) {
-    // The nearest boundary; the side toward the goal, flipped if we escape again round the same one.
-    int nearest = 0;
-    double best = 1e300;
-    for (std::size_t i = 0; i < safety_.size(); ++i) {
-      const double d = safety_[i].SignedDistance(p);
-      if (d < best) best = d, nearest = static_cast<int>(i);
-    }
-    const Eigen::Vector2d n = OutwardNormal(safety_[nearest], p);
-    const Eigen::Vector2d t(-n.y(), n.x());
-    double side = t.dot(goal_m_ - p) >= 0.0 ? 1.0 : -1.0;
-    if (nearest == escape_body_ && escape_side_ != 0.0) side = -escape_side_;
-    escape_body_ = nearest;
-    escape_side_ = side;
-    escape_left_ = static_cast<int>(options_.escape_steps());
-    consecutive_turns_ = 0;
+    if (consecutive_turns_ >= static_cast<int>(std::ceil(360.0 / options_.turn_step_deg()))) cause = "turning in place";
+    if (cause == nullptr) return kNaN;
+    escape_cause_ = cause;
+    if (!PlanEscape(p)) return kNaN;
+    escaping_ = true;
+    escape_forward_steps_ = 0;
+    escape_budget_ = escape_budget_ == 0 ? static_cast<int>(options_.escape_steps()) : 2 * escape_budget_;
     history_.clear();
     history_goal_distance_.clear();
     ++counters_.escapes;
-    last_escape_cause_ = cause;
+  } else if (consecutive_turns_ >= static_cast<int>(std::ceil(360.0 / options_.turn_step_deg()))) {
+    // Turning in place within an escape: plan again from here.
+    consecutive_turns_ = 0;
+    if (!PlanEscape(p)) return kNaN;
+  } else if (escape_forward_steps_ >= escape_budget_) {
+    // Back to the flow; a trap that catches the rover again gets an escape twice as long.
+    escaping_ = false;
+    history_.clear();
+    history_goal_distance_.clear();
+    return kNaN;
   }
-  if (escape_left_ <= 0 || escape_body_ < 0 || escape_body_ >= static_cast<int>(safety_.size())) return kNaN;
-  const Eigen::Vector2d n = OutwardNormal(safety_[escape_body_], p);
-  const Eigen::Vector2d t = escape_side_ * Eigen::Vector2d(-n.y(), n.x());
-  const Eigen::Vector2d dir = t + 0.3 * n;
-  return std::atan2(dir.y(), dir.x());
+  // The farthest point of the path in a straight free line from here, never one before the
+  // point aimed at last (the escape goes forward along its path).
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t k = escape_path_.size(); k-- > escape_index_;) {
+      // A point nearer than two shortest steps is passed already (stepping at it overshoots).
+      if (k + 1 < escape_path_.size() && (escape_path_[k] - p).norm() < 2.0 * options_.min_step_m()) continue;
+      if ((escape_path_[k] - p).norm() < 1e-3) continue;
+      // Seen against the boundaries themselves: the rover may stand inside the planning margin.
+      if (SegmentIsFree(safety_, p, escape_path_[k])) {
+        escape_index_ = k;
+        const Eigen::Vector2d d = escape_path_[k] - p;
+        // Not past the point aimed at: beyond a corner of the path the boundary comes close.
+        step_limit_m_ = std::max(d.norm(), options_.min_step_m());
+        return std::atan2(d.y(), d.x());
+      }
+    }
+    // Drifted off the path (a shortened step, slip): plan again from here.
+    if (pass == 0 && !PlanEscape(p)) return kNaN;
+  }
+  const Eigen::Vector2d g = goal_m_ - p;
+  return std::atan2(g.y(), g.x());
+}
+
+bool FlowNavigator::PlanEscape(const Eigen::Vector2d& p) {
+  escape_safety_.clear();
+  for (const Obstacle& s : safety_) escape_safety_.push_back(Grown(s, kEscapePlanMarginM));
+  GridPath path = PlanGridPath(yard_, escape_safety_, p, goal_m_, kEscapeGridM, YardMarginM() + kEscapePlanMarginM);
+  if (!path.found) {
+    // Too tight with the planning margin: plan on the boundaries themselves.
+    escape_safety_ = safety_;
+    path = PlanGridPath(yard_, escape_safety_, p, goal_m_, kEscapeGridM, YardMarginM());
+  }
+  if (!path.found) {
+    gave_up_ = true;
+    return false;
+  }
+  escape_path_ = ShortcutPath(escape_safety_, path.points_m);
+  escape_index_ = 0;
+  return true;
 }
 
 StepDecision FlowNavigator::AlignOrStep(const Pose2& estimate, double desired_rad, const char* what) {
@@ -259,8 +311,20 @@ StepDecision FlowNavigator::AlignOrStep(const Pose2& estimate, double desired_ra
   } else {
     double length = options_.step_m();
     if (options_.lookahead_intercept()) {
-      length = std::min(length, std::max((goal_m_ - p).norm(), options_.min_step_m()));
+      length = std::min({length, step_limit_m_, std::max((goal_m_ - p).norm(), options_.min_step_m())});
       const double safe = SafeStepLength(p, estimate.yaw_rad, length);
+      if (safe < options_.min_step_m() && std::abs(err) > 1e-6 &&
+          SafeStepLength(p, desired_rad, options_.min_step_m()) >= options_.min_step_m()) {
+        // Blocked within the deadband, free on the desired heading exactly: turn by the error
+        // itself (the finer rotation fig. 3.16's discussion asks for).
+        d = StepDecision::Turn(err, std::string("look-ahead: align exactly with the ") + what +
+                                        Format(" (%.1f deg) to step clear", RadToDeg(err)));
+        d.desired_heading_rad = desired_rad;
+        d.heading_error_rad = err;
+        ++counters_.blocked;
+        ++consecutive_turns_;
+        return d;
+      }
       if (safe < options_.min_step_m()) {
         // Blocked ahead: turn to the side with the longer safe step (the desired side on a tie).
         ++counters_.blocked;
@@ -309,17 +373,39 @@ StepDecision FlowNavigator::Decide(const Pose2& estimate, const Eigen::Matrix3d&
                       options_.max_uncertainty_growth_m());
   }
   counters_.growth_m = growth;
-  BuildField(growth);
+  BuildField(p, growth);
 
+  step_limit_m_ = std::numeric_limits<double>::infinity();
   double speed_fraction = 1.0;
   double desired = DesiredHeading(p, &speed_fraction);
   const char* what = options_.lookahead_intercept() ? "streamline's intercept" : "streamline";
   if (options_.lookahead_intercept()) ++counters_.intercepts;
   if (options_.escape_stagnation()) {
-    const double escape = EscapeHeading(p, speed_fraction);
+    const bool blocked = options_.lookahead_intercept() &&
+                         SafeStepLength(p, desired, options_.step_m()) < options_.min_step_m();
+    const double escape = EscapeHeading(p, speed_fraction, blocked);
+    if (gave_up_) {
+      return StepDecision::Stop(std::string("no progress: ") + escape_cause_ +
+                                    ", and no path to the goal around the known obstacles", false);
+    }
     if (std::isfinite(escape)) {
       desired = escape;
-      what = "escape tangent";
+      what = "escape path";
+    }
+  }
+  if (options_.lookahead_intercept()) {
+    // Inside a safety boundary (a slipped step, a jump of the estimate): out first, along the
+    // outward normal of the deepest one; nothing else steps safely from there.
+    int deepest = -1;
+    double lowest = 1.0;
+    for (std::size_t i = 0; i < safety_.size(); ++i) {
+      const double level = safety_[i].Level(p);
+      if (level < lowest) lowest = level, deepest = static_cast<int>(i);
+    }
+    if (deepest >= 0) {
+      const Eigen::Vector2d n = OutwardNormal(safety_[deepest], p);
+      desired = std::atan2(n.y(), n.x());
+      what = "way out of a boundary";
     }
   }
   StepDecision d = AlignOrStep(estimate, desired, what);
@@ -330,7 +416,7 @@ StepDecision FlowNavigator::Decide(const Pose2& estimate, const Eigen::Matrix3d&
       history_.pop_front();
       history_goal_distance_.pop_front();
     }
-    if (escape_left_ > 0) --escape_left_;
+    if (escaping_) ++escape_forward_steps_;
   }
   return d;
 }

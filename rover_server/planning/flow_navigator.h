@@ -19,7 +19,7 @@ namespace rover {
 // estimate, build the field around the obstacles' safety boundaries, align the heading with the
 // streamline within heading_deadband_deg by turn_step_deg turns, else step step_m forward.
 // FlowPlannerOptions switches on the improvements (look-ahead intercept, expanding obstacles,
-// merged overlaps, stagnation escape). Refusals come back as kStop with refusal = true and the
+// merged overlaps, an escape along a grid A* path where the flow stagnates, cycles or is blocked). Refusals come back as kStop with refusal = true and the
 // reason: the goal inside an obstacle, the goal outside the yard, a non-finite estimate or
 // covariance. Keeps a short history of positions (cycle detection) between calls: call
 // ResetHistory() when a new run starts. Not thread-safe; one instance per routine.
@@ -59,7 +59,7 @@ class FlowNavigator {
     int shortened = 0;    // steps shortened to stay out of a boundary or the yard's edge
     int blocked = 0;      // steps refused by the look-ahead (turned instead)
     int merges = 0;       // bodies merged into an enclosing one
-    int escapes = 0;      // stagnation or cycle escapes started
+    int escapes = 0;      // escapes (boundary following) started
     double growth_m = 0;  // the latest uncertainty growth
   };
   const Counters& counters() const { return counters_; }
@@ -68,14 +68,17 @@ class FlowNavigator {
   FlowNavigator(const proto::FlowPlannerOptions& options, double rover_radius_m);
 
   // Builds safety_ and field_ for this decision.
-  void BuildField(double growth_m);
+  void BuildField(const Eigen::Vector2d& rover_m, double growth_m);
   // The heading the rover should take from p (world, rad), and the flow speed fraction there.
   double DesiredHeading(const Eigen::Vector2d& p, double* speed_fraction) const;
   // Longest step <= want_m along `heading` from p that stays out of safety_ and inside the yard.
   double SafeStepLength(const Eigen::Vector2d& p, double heading_rad, double want_m) const;
   bool StepIsSafe(const Eigen::Vector2d& p, double heading_rad, double length_m) const;
-  // Starts or continues an escape; returns the escape heading, NaN when no escape applies.
-  double EscapeHeading(const Eigen::Vector2d& p, double speed_fraction);
+  // Starts, continues or ends an escape (boundary following); returns the escape heading, NaN
+  // when the rover follows the flow. `blocked`: the flow's step was refused by the look-ahead.
+  double EscapeHeading(const Eigen::Vector2d& p, double speed_fraction, bool blocked);
+  // Plans the escape's path (grid A* round the boundaries) from p; false when there is none.
+  bool PlanEscape(const Eigen::Vector2d& p);
   StepDecision AlignOrStep(const Pose2& estimate, double desired_rad, const char* what);
   double YardMarginM() const;
 
@@ -89,11 +92,17 @@ class FlowNavigator {
   PotentialFlow field_;
   std::deque<Eigen::Vector2d> history_;  // positions at past decisions, newest last
   std::deque<double> history_goal_distance_;
-  int escape_left_ = 0;           // escape steps still to go
-  int escape_body_ = -1;          // index into safety_ of the body followed
-  double escape_side_ = 0.0;      // +1 CCW around the body, -1 CW
-  int consecutive_turns_ = 0;     // turns since the last forward step
-  const char* last_escape_cause_ = "";
+  bool escaping_ = false;
+  int escape_forward_steps_ = 0;    // forward steps in this escape
+  int escape_budget_ = 0;           // forward steps this escape may take (doubles each time)
+  std::vector<Eigen::Vector2d> escape_path_;  // the grid path, shortcut, to the goal
+  std::size_t escape_index_ = 0;              // the path point aimed at last
+  double step_limit_m_ = 0.0;                 // this decision's longest step (the escape's target)
+  std::vector<Obstacle> escape_safety_;       // the boundaries it was planned round
+  int consecutive_turns_ = 0;       // turns since the last forward step
+  bool last_blocked_ = false;       // the previous decision's step was refused by the look-ahead
+  bool gave_up_ = false;            // both sides followed without progress: every decision stops
+  const char* escape_cause_ = "";
   Counters counters_;
 };
 

@@ -31,18 +31,23 @@ double SemiMinor(const Obstacle& o) { return o.shape == Obstacle::Shape::kCircle
 double EllipseDistance(double a, double b, double qx, double qy) {
   qx = std::abs(qx);
   qy = std::abs(qy);
-  double t = std::atan2(a * qy, b * qx);
-  for (int i = 0; i < 30; ++i) {
-    const double s = std::sin(t), c = std::cos(t);
-    const double f = (a * a - b * b) * s * c - a * qx * s + b * qy * c;
-    const double df = (a * a - b * b) * (c * c - s * s) - a * qx * c - b * qy * s;
-    if (std::abs(df) < 1e-15) break;
-    const double step = f / df;
-    t = std::clamp(t - step, 0.0, kPi / 2);
-    if (std::abs(step) < 1e-12) break;
+  // Outside, the start below converges to the closest point; inside, the closest-point equation
+  // has several roots in the quadrant (the centre is equidistant-ish to both axis ends), so the
+  // ends of the quadrant are tried as well and the nearest result kept.
+  double best = 1e300;
+  for (double t : {std::atan2(a * qy, b * qx), 0.0, kPi / 2}) {
+    for (int i = 0; i < 30; ++i) {
+      const double s = std::sin(t), c = std::cos(t);
+      const double f = (a * a - b * b) * s * c - a * qx * s + b * qy * c;
+      const double df = (a * a - b * b) * (c * c - s * s) - a * qx * c - b * qy * s;
+      if (std::abs(df) < 1e-15) break;
+      const double step = f / df;
+      t = std::clamp(t - step, 0.0, kPi / 2);
+      if (std::abs(step) < 1e-12) break;
+    }
+    best = std::min(best, std::hypot(qx - a * std::cos(t), qy - b * std::sin(t)));
   }
-  const double dx = qx - a * std::cos(t), dy = qy - b * std::sin(t);
-  return std::hypot(dx, dy);
+  return best;
 }
 
 }  // namespace
@@ -120,23 +125,37 @@ Obstacle Grown(const Obstacle& obstacle, double margin_m) {
     return g;
   }
   const double a = obstacle.semi_major_m, b = obstacle.semi_minor_m;
-  const double A = a + margin_m, B = b + margin_m;
-  // Scale A, B so that the sampled parallel curve (outline + margin along the normal) is inside;
-  // 256 samples and a 0.1 % allowance cover the curve between them.
-  double scale = 1.0;
-  constexpr int kSamples = 256;
+  // The parallel curve (outline + margin along the normal), one quadrant (it is symmetric).
+  constexpr int kSamples = 128;
+  double px[kSamples], py[kSamples];
   for (int i = 0; i < kSamples; ++i) {
-    const double t = 0.5 * kPi * i / (kSamples - 1);  // one quadrant: the curve is symmetric
-    const double x = a * std::cos(t), y = b * std::sin(t);
+    const double t = 0.5 * kPi * i / (kSamples - 1);
     Eigen::Vector2d n(b * std::cos(t), a * std::sin(t));
     n.normalize();
-    const double px = x + margin_m * n.x(), py = y + margin_m * n.y();
-    scale = std::max(scale, std::sqrt(px * px / (A * A) + py * py / (B * B)));
+    px[i] = a * std::cos(t) + margin_m * n.x();
+    py[i] = b * std::sin(t) + margin_m * n.y();
   }
-  scale *= 1.001;
-  Obstacle g = Obstacle::Ellipse(obstacle.center_m, A * scale, B * scale, obstacle.orientation_rad, obstacle.id,
-                                 obstacle.source);
-  return g;
+  // For a few minor semi-axes from b + m up, the least major semi-axis holding the curve; keep the
+  // pair of least area. Tight at the minor axis's ends for round ellipses, and for long thin ones
+  // (whose offset ends are half-discs) a little fatter and much shorter than a uniform scaling.
+  double best_A = 0.0, best_B = 0.0;
+  for (double s : {1.0, 1.02, 1.05, 1.1, 1.2, 1.35, 1.5, 1.75, 2.0, 2.5}) {
+    const double B = (b + margin_m) * s;
+    double A = a + margin_m;
+    bool ok = true;
+    for (int i = 0; i < kSamples; ++i) {
+      const double r = 1.0 - py[i] * py[i] / (B * B);
+      if (r <= 1e-9) {
+        if (px[i] > 1e-9) ok = false;
+        continue;
+      }
+      A = std::max(A, px[i] / std::sqrt(r));
+    }
+    if (ok && (best_A == 0.0 || A * B < best_A * best_B)) best_A = A, best_B = B;
+  }
+  // 0.2 % for the curve between the samples.
+  return Obstacle::Ellipse(obstacle.center_m, best_A * 1.002, best_B * 1.002, obstacle.orientation_rad, obstacle.id,
+                           obstacle.source);
 }
 
 Obstacle EnclosingObstacle(const Obstacle& a, const Obstacle& b) {

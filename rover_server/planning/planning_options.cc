@@ -56,7 +56,7 @@ proto::PlanningOptions DefaultPlanningOptions() {
   f->set_stagnation_speed_fraction(0.05);
   f->set_cycle_window_steps(16);
   f->set_cycle_radius_m(0.10);
-  f->set_escape_steps(6);
+  f->set_escape_steps(8);
 
   auto* m = o.mutable_map_obstacles();
   m->set_cell_m(0.05);

@@ -1,0 +1,6 @@
+rover_add_test(NAME planning_flow_test SOURCES potential_flow_test.cc LIBS rover_planning)
+rover_add_test(NAME planning_navigator_test SOURCES flow_navigator_test.cc kinematic_toy.cc LIBS rover_planning)
+rover_add_test(NAME planning_reactive_test SOURCES reactive_avoider_test.cc LIBS rover_planning)
+rover_add_test(NAME planning_map_obstacles_test SOURCES map_obstacles_test.cc LIBS rover_planning)
+rover_add_test(NAME planning_options_test SOURCES planning_options_test.cc LIBS rover_planning common_options)
+target_compile_definitions(planning_options_test PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
