@@ -29,3 +29,6 @@ rover_add_bench(NAME estimation_bench SOURCES estimation_bench.cc LIBS rover_est
 
 rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
                 LIBS rover_segmentation rover_sim_cameras common_options)
+
+# Planning: one velocity query of the flow with 50 obstacles, one step of each planner.
+rover_add_bench(NAME planning_bench SOURCES planning_bench.cc LIBS rover_planning)

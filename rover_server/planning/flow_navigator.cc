@@ -75,6 +75,7 @@ FlowNavigator::FlowNavigator(const proto::FlowPlannerOptions& options, double ro
 
 void FlowNavigator::SetGoal(const Eigen::Vector2d& goal_m, double tolerance_m) {
   goal_m_ = goal_m;
+  grown_valid_ = merged_valid_ = false;
   tolerance_m_ = (std::isfinite(tolerance_m) && tolerance_m > 0.0) ? tolerance_m : options_.goal_tolerance_m();
 }
 
@@ -114,49 +115,74 @@ Status FlowNavigator::CheckGoal() const {
 }
 
 void FlowNavigator::BuildField(const Eigen::Vector2d& rover_m, double growth_m) {
-  const double base = rover_radius_m_ + options_.clearance_m();
-  safety_.clear();
-  std::vector<Obstacle> flow;
-  for (const Obstacle& o : obstacles_) {
-    if (!o.IsValid()) continue;
-    // Expanding obstacles never swallow the goal: the growth shrinks where it would.
-    double grow = growth_m;
-    Obstacle safe = Grown(o, base + grow);
-    for (int i = 0; i < 6 && grow > 0.0 && safe.Contains(goal_m_); ++i) {
-      grow *= 0.5;
-      safe = Grown(o, base + grow);
+  // The grown outlines depend on the obstacles, the goal and the growth only: kept while those
+  // stay (the growth in whole millimetres), so a decision costs the merges and the queries.
+  growth_m = std::ceil(growth_m * 1000.0) / 1000.0;
+  if (!grown_valid_ || growth_m != grown_growth_m_) {
+    const double base = rover_radius_m_ + options_.clearance_m();
+    grown_safety_.clear();
+    grown_flow_.clear();
+    for (const Obstacle& o : obstacles_) {
+      if (!o.IsValid()) continue;
+      // Expanding obstacles never swallow the goal: the growth shrinks where it would.
+      double grow = growth_m;
+      Obstacle safe = Grown(o, base + grow);
+      for (int i = 0; i < 6 && grow > 0.0 && safe.Contains(goal_m_); ++i) {
+        grow *= 0.5;
+        safe = Grown(o, base + grow);
+      }
+      if (safe.Contains(goal_m_)) safe = Grown(o, base);
+      grown_safety_.push_back(safe);
+      Obstacle body = Grown(safe, options_.flow_margin_m());
+      if (body.Contains(goal_m_)) body = safe;  // a goal beside a rock: the flow must still end there
+      grown_flow_.push_back(body);
     }
-    if (safe.Contains(goal_m_)) safe = Grown(o, base);
-    safety_.push_back(safe);
-    Obstacle body = Grown(safe, options_.flow_margin_m());
-    if (body.Contains(goal_m_)) body = safe;  // a goal beside a rock: the flow must still end there
-    flow.push_back(body);
+    grown_valid_ = true;
+    grown_growth_m_ = growth_m;
+    merged_valid_ = false;
   }
+  safety_ = grown_safety_;
+  // The merged bodies are kept as well while they did not have to spare the rover and it stays
+  // outside them (the merges depend on the rover's position only through that).
+  if (merged_valid_ && merged_growth_m_ == growth_m) {
+    bool outside = true;
+    for (const Obstacle& b : merged_flow_) outside = outside && !b.Contains(rover_m);
+    if (outside) {
+      field_ = PotentialFlow(goal_m_, merged_flow_);
+      return;
+    }
+  }
+  bool spared_rover = false;
+  std::vector<Obstacle> flow = grown_flow_;
   if (options_.merge_overlapping()) {
-    // Merge until no two bodies overlap.
-    bool merged = true;
-    while (merged) {
-      merged = false;
-      for (std::size_t i = 0; i < flow.size() && !merged; ++i) {
-        for (std::size_t j = i + 1; j < flow.size() && !merged; ++j) {
-          if (!Overlap(flow[i], flow[j])) continue;
-          Obstacle both = EnclosingObstacle(flow[i], flow[j]);
-          // Nor may it swallow the goal or the rover (inside a body the field means nothing).
-          if (both.Contains(goal_m_) || both.Contains(rover_m)) continue;
-          // A merge that would close far more ground than the two bodies hold (two rocks a
-          // rover's width apart across a long diagonal) is left to the escape instead.
-          auto area = [](const Obstacle& o) {
-            return o.shape == Obstacle::Shape::kCircle ? o.radius_m * o.radius_m : o.semi_major_m * o.semi_minor_m;
-          };
-          if (area(both) > kMaxMergeAreaRatio * (area(flow[i]) + area(flow[j]))) continue;
-          flow[i] = both;
-          flow.erase(flow.begin() + static_cast<std::ptrdiff_t>(j));
-          ++counters_.merges;
-          merged = true;
+    // Merge until no two bodies overlap: each body absorbs the later ones it overlaps, checked
+    // again against all of them whenever it grew.
+    auto area = [](const Obstacle& o) {
+      return o.shape == Obstacle::Shape::kCircle ? o.radius_m * o.radius_m : o.semi_major_m * o.semi_minor_m;
+    };
+    for (std::size_t i = 0; i < flow.size(); ++i) {
+      for (std::size_t j = i + 1; j < flow.size(); ++j) {
+        if (!Overlap(flow[i], flow[j])) continue;
+        Obstacle both = EnclosingObstacle(flow[i], flow[j]);
+        // Nor may it swallow the goal or the rover (inside a body the field means nothing), or
+        // close far more ground than the two bodies hold (two rocks a rover's width apart across
+        // a long diagonal): those are left to the escape.
+        if (both.Contains(goal_m_)) continue;
+        if (both.Contains(rover_m)) {
+          spared_rover = true;
+          continue;
         }
+        if (area(both) > kMaxMergeAreaRatio * (area(flow[i]) + area(flow[j]))) continue;
+        flow[i] = both;
+        flow.erase(flow.begin() + static_cast<std::ptrdiff_t>(j));
+        ++counters_.merges;
+        j = i;  // the grown body against every later one again
       }
     }
   }
+  merged_valid_ = !spared_rover;
+  merged_growth_m_ = growth_m;
+  merged_flow_ = flow;
   field_ = PotentialFlow(goal_m_, std::move(flow));
 }
 

@@ -33,7 +33,10 @@ class FlowNavigator {
   void SetYard(const Yard& yard) { yard_ = yard; }
   // The obstacles' physical outlines, world frame (operator's and the maps', already merged).
   // May change between calls: the field is rebuilt at every decision (a dynamic environment).
-  void SetObstacles(std::vector<Obstacle> obstacles) { obstacles_ = std::move(obstacles); }
+  void SetObstacles(std::vector<Obstacle> obstacles) {
+    obstacles_ = std::move(obstacles);
+    grown_valid_ = merged_valid_ = false;
+  }
   void ResetHistory();
 
   // Why the goal cannot be planned for (inside an obstacle's safety boundary, outside the yard,
@@ -89,6 +92,15 @@ class FlowNavigator {
   Yard yard_;
   std::vector<Obstacle> obstacles_;
   std::vector<Obstacle> safety_;  // physical outlines grown by the rover, clearance, uncertainty
+  // The grown outlines before any merge, for grown_growth_m_ (valid until the obstacles or the
+  // goal change).
+  bool grown_valid_ = false;
+  double grown_growth_m_ = 0.0;
+  std::vector<Obstacle> grown_safety_, grown_flow_;
+  // The flow's bodies after the merges, while valid (see BuildField).
+  bool merged_valid_ = false;
+  double merged_growth_m_ = 0.0;
+  std::vector<Obstacle> merged_flow_;
   PotentialFlow field_;
   std::deque<Eigen::Vector2d> history_;  // positions at past decisions, newest last
   std::deque<double> history_goal_distance_;

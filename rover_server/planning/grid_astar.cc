@@ -45,13 +45,21 @@ GridPath PlanGridPath(const Yard& yard, const std::vector<Obstacle>& blocked, co
   auto center = [&](int i, int j) {
     return Eigen::Vector2d(yard.min_x_m + (i + 0.5) * cell_m, yard.min_y_m + (j + 0.5) * cell_m);
   };
+  // Free cells: inside the yard's margin, then each outline rasterised over its bounding box.
   std::vector<std::uint8_t> free(static_cast<std::size_t>(nx) * ny, 0);
   for (int j = 0; j < ny; ++j) {
-    for (int i = 0; i < nx; ++i) {
-      const Eigen::Vector2d p = center(i, j);
-      bool ok = yard.Contains(p, margin_m);
-      for (std::size_t k = 0; ok && k < blocked.size(); ++k) ok = !blocked[k].Contains(p);
-      free[static_cast<std::size_t>(j) * nx + i] = ok;
+    for (int i = 0; i < nx; ++i) free[static_cast<std::size_t>(j) * nx + i] = yard.Contains(center(i, j), margin_m);
+  }
+  for (const Obstacle& o : blocked) {
+    const double r = o.BoundingRadius();
+    const int i0 = std::max(0, static_cast<int>(std::floor((o.center_m.x() - r - yard.min_x_m) / cell_m)));
+    const int i1 = std::min(nx - 1, static_cast<int>(std::floor((o.center_m.x() + r - yard.min_x_m) / cell_m)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((o.center_m.y() - r - yard.min_y_m) / cell_m)));
+    const int j1 = std::min(ny - 1, static_cast<int>(std::floor((o.center_m.y() + r - yard.min_y_m) / cell_m)));
+    for (int j = j0; j <= j1; ++j) {
+      for (int i = i0; i <= i1; ++i) {
+        if (o.Contains(center(i, j))) free[static_cast<std::size_t>(j) * nx + i] = 0;
+      }
     }
   }
   auto cell_of = [&](const Eigen::Vector2d& p, int* i, int* j) {

@@ -85,21 +85,28 @@ ReactiveAvoider::HeadingScore ReactiveAvoider::Score(const TerrainView& view, do
                                                      double length_m) const {
   HeadingScore score;
   score.heading_rad = heading_rad;
-  for (const Eigen::Vector3f& p : view.points_rover_m) {
-    if (!p.allFinite() || !InBoxOf(p.x(), p.y(), heading_rad, length_m)) continue;
-    if (p.z() > ignore_below_m_) {
+  const float c = static_cast<float>(std::cos(heading_rad)), s = static_cast<float>(std::sin(heading_rad));
+  const float length = static_cast<float>(length_m), half = static_cast<float>(half_width_m_);
+  const float high = static_cast<float>(ignore_below_m_), low = static_cast<float>(-options_.pit_depth_m());
+  const bool pits = options_.detect_pits();
+  for (const Eigen::Vector3f& p : hazards_) {
+    const float u = c * p.x() + s * p.y(), v = -s * p.x() + c * p.y();
+    if (!(u >= 0.f && u <= length && std::abs(v) <= half)) continue;
+    if (p.z() > high) {
       ++score.obstacle_points;
-    } else if (options_.detect_pits() && p.z() < -options_.pit_depth_m()) {
+    } else if (pits && p.z() < low) {
       ++score.pit_points;
     }
   }
-  if (options_.detect_pits() && !view.coverage.empty()) {
+  if (pits && !view.coverage.empty()) {
     const GroundCoverage& g = view.coverage;
     for (int j = 0; j < g.rows; ++j) {
       for (int i = 0; i < g.cols; ++i) {
         if (g.cells[static_cast<std::size_t>(j) * g.cols + i] != GroundCoverage::Cell::kNoReturn) continue;
-        const double x = g.x_min_m + (i + 0.5) * g.cell_m, y = g.y_min_m + (j + 0.5) * g.cell_m;
-        if (InBoxOf(x, y, heading_rad, length_m)) ++score.no_return_cells;
+        const float x = static_cast<float>(g.x_min_m + (i + 0.5) * g.cell_m);
+        const float y = static_cast<float>(g.y_min_m + (j + 0.5) * g.cell_m);
+        const float u = c * x + s * y, v = -s * x + c * y;
+        if (u >= 0.f && u <= length && std::abs(v) <= half) ++score.no_return_cells;
       }
     }
   }
@@ -129,6 +136,15 @@ void ReactiveAvoider::Remember(const StepDecision& decision) {
 
 StepDecision ReactiveAvoider::Decide(const TerrainView& view) {
   const double box_length = front_m_ + options_.lookahead_m();
+  // Only points that can count, and only once: high ones, low ones (pits), within the box's reach.
+  // Non-finite points fail every comparison and are left out.
+  hazards_.clear();
+  const float reach2 = static_cast<float>(box_length * box_length + half_width_m_ * half_width_m_);
+  const float high = static_cast<float>(ignore_below_m_), low = static_cast<float>(-options_.pit_depth_m());
+  for (const Eigen::Vector3f& p : view.points_rover_m) {
+    if (!(p.x() * p.x() + p.y() * p.y() <= reach2)) continue;
+    if (p.z() > high || (options_.detect_pits() && p.z() < low)) hazards_.push_back(p);
+  }
   scores_.clear();
   for (double h : headings_rad_) scores_.push_back(Score(view, h, box_length));
   // Fewest hazards, then least turn, then the side turned last (fewer reversals), then left.

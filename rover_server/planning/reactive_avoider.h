@@ -91,6 +91,7 @@ class ReactiveAvoider {
   double front_m_ = 0.315;  // body centre to the front: half the rover's length
   std::vector<double> headings_rad_;
   std::vector<HeadingScore> scores_;
+  std::vector<Eigen::Vector3f> hazards_;  // this decision's points that can count
   std::deque<StepDecision::Action> history_;
   std::deque<double> history_turn_rad_;
   int oscillation_breaks_ = 0;
