@@ -125,15 +125,24 @@ TEST(FlowNavigatorTest, OverlappingObstaclesAreMergedAndTheGoalIsNeverSwallowed)
   nav.SetGoal({5.0, 3.0});
   (void)nav.Decide({1.0, 3.0, 0.0}, kSmallCovariance);
   ASSERT_EQ(nav.field().bodies().size(), 1u);
-  for (const Eigen::Vector2d& p : nav.safety_boundaries()[0].Outline(64)) EXPECT_TRUE(nav.field().bodies()[0].Contains(p) || nav.field().bodies()[0].Level(p) < 1.0 + 1e-9);
-  for (const Eigen::Vector2d& p : nav.safety_boundaries()[1].Outline(64)) EXPECT_LT(nav.field().bodies()[0].Level(p), 1.0 + 1e-9);
-  // A goal in the gap between them: the merge is skipped rather than swallow it.
+  // The merged body holds both safety boundaries.
+  for (const Obstacle& s : nav.safety_boundaries()) {
+    for (const Eigen::Vector2d& p : s.Outline(64)) EXPECT_LT(nav.field().bodies()[0].Level(p), 1.0 + 1e-9);
+  }
+  // A goal beside the pair, where their enclosing ellipse would reach: the merge is skipped
+  // rather than swallow it.
   FlowNavigator gap = Make(o);
-  gap.SetObstacles({Obstacle::Circle({3.0, 2.0}, 0.2, 1), Obstacle::Circle({3.0, 3.5}, 0.2, 2)});
-  gap.SetGoal({3.0, 2.75});
+  gap.SetObstacles({Obstacle::Circle({3.0, 2.0}, 0.2, 1), Obstacle::Circle({3.0, 3.2}, 0.2, 2)});
+  const Eigen::Vector2d goal(3.6, 2.6);
+  gap.SetGoal(goal);
   ASSERT_TRUE(gap.CheckGoal().ok()) << gap.CheckGoal().message();
+  ASSERT_TRUE(Overlap(Grown(Grown(Obstacle::Circle({3.0, 2.0}, 0.2), 0.44), 0.1),
+                      Grown(Grown(Obstacle::Circle({3.0, 3.2}, 0.2), 0.44), 0.1)));
+  ASSERT_TRUE(EnclosingObstacle(Grown(Obstacle::Circle({3.0, 2.0}, 0.2), 0.54),
+                                Grown(Obstacle::Circle({3.0, 3.2}, 0.2), 0.54)).Contains(goal));
   (void)gap.Decide({1.0, 3.0, 0.0}, kSmallCovariance);
-  for (const Obstacle& b : gap.field().bodies()) EXPECT_FALSE(b.Contains({3.0, 2.75}));
+  EXPECT_EQ(gap.field().bodies().size(), 2u);
+  for (const Obstacle& b : gap.field().bodies()) EXPECT_FALSE(b.Contains(goal));
 }
 
 TEST(FlowNavigatorTest, ExpandingObstaclesGrowWithTheCovarianceUpToTheCap) {
@@ -201,6 +210,38 @@ TEST(FlowNavigatorToyTest, ImprovedPlannerCopesWithSlip) {
   Print("improved+slip", improved);
   EXPECT_GE(improved.clean, 196);
   EXPECT_EQ(improved.intrusions, 0);
+}
+
+// Each improvement alone over the thesis's planner, and all together, on the same 500 yards: the
+// table in docs/navigation.md. Not run by default (a minute and a half):
+//   build/tests/planning_navigator_test --gtest_also_run_disabled_tests --gtest_filter=*Ablation*
+TEST(FlowNavigatorToyTest, DISABLED_AblationOfTheImprovements) {
+  struct Variant {
+    const char* name;
+    void (*apply)(proto::FlowPlannerOptions*);
+  };
+  const Variant variants[] = {
+      {"thesis", [](proto::FlowPlannerOptions*) {}},
+      {"+lookahead", [](proto::FlowPlannerOptions* f) { f->set_lookahead_intercept(true); }},
+      {"+look+margin", [](proto::FlowPlannerOptions* f) {
+         f->set_lookahead_intercept(true);
+         f->set_flow_margin_m(DefaultPlanningOptions().flow().flow_margin_m());
+       }},
+      {"+look+escape", [](proto::FlowPlannerOptions* f) {
+         f->set_lookahead_intercept(true);
+         f->set_escape_stagnation(true);
+       }},
+      {"all-but-merge", [](proto::FlowPlannerOptions* f) {
+         *f = DefaultPlanningOptions().flow();
+         f->set_merge_overlapping(false);
+       }},
+      {"all", [](proto::FlowPlannerOptions* f) { *f = DefaultPlanningOptions().flow(); }},
+  };
+  for (const Variant& v : variants) {
+    proto::PlanningOptions o = ThesisPlanningOptions();
+    v.apply(o.mutable_flow());
+    Print(v.name, RunToy(o, 500, 0.0));
+  }
 }
 
 }  // namespace
