@@ -87,7 +87,6 @@ void FlowNavigator::ResetHistory() {
   escape_budget_ = 0;
   escape_path_.clear();
   consecutive_turns_ = 0;
-  last_blocked_ = false;
   gave_up_ = false;
   escape_cause_ = "";
   counters_ = Counters();

@@ -112,7 +112,6 @@ class FlowNavigator {
   double step_limit_m_ = 0.0;                 // this decision's longest step (the escape's target)
   std::vector<Obstacle> escape_safety_;       // the boundaries it was planned round
   int consecutive_turns_ = 0;       // turns since the last forward step
-  bool last_blocked_ = false;       // the previous decision's step was refused by the look-ahead
   bool gave_up_ = false;            // both sides followed without progress: every decision stops
   const char* escape_cause_ = "";
   Counters counters_;
