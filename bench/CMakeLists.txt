@@ -29,3 +29,6 @@ rover_add_bench(NAME estimation_bench SOURCES estimation_bench.cc LIBS rover_est
 
 rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
                 LIBS rover_segmentation rover_sim_cameras common_options)
+
+# TLS against plain TCP through the transport seam: handshake and one frame's round trip.
+rover_add_bench(NAME security_bench SOURCES security_bench.cc LIBS common_net)

@@ -100,7 +100,10 @@ void BM_AckRoundTrip(benchmark::State& state) {
     writer = std::move(opened).value();
     persistence.recorder = writer.get();
   }
-  proto::RoverConfig config = testing::TestConfig();
+  // Plain TCP and no rate limit: this measures the archive's cost, not TLS's (security_bench) or
+  // the per-client limit's.
+  proto::RoverConfig config = testing::TestPlainConfig();
+  config.mutable_server()->set_commands_per_s(0);
   config.mutable_server()->set_telemetry_period_s(0.2);  // 5 Hz, as a mission's
   testing::LoopbackServer server(config, 0, persistence);
   LinkOptions link_options;

@@ -2,7 +2,7 @@
 # protoc runs with the repository root as its only import path, so imports read
 # "proto/x.proto" and generated headers are included as "proto/x.pb.h" from the build tree.
 set(ROVER_PROTO_NAMES session manipulation segmentation commands telemetry imagery envelope options world perception
-    sim_physics sim_sensors calibration estimation archive)
+    sim_physics sim_sensors calibration estimation archive security)
 set(ROVER_PROTO_SOURCES)
 foreach(name ${ROVER_PROTO_NAMES})
   set(src ${CMAKE_CURRENT_SOURCE_DIR}/${name}.proto)

@@ -17,6 +17,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "common/net/dev_pki.h"
 #include "common/options/options_loader.h"
 #include "proto/archive.pb.h"
 #include "proto/options.pb.h"
@@ -54,7 +55,7 @@ rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
 
 int main(int argc, char** argv) {
   CLI::App app{"rover_server: runs the rover's autonomy and serves ground stations over TCP "
-               "(length-framed Protobuf). Prints 'listening on HOST:PORT' once ready."};
+               "(length-framed Protobuf over TLS 1.3 with client certificates). Prints 'listening on HOST:PORT' once ready."};
   std::string bind_address = "127.0.0.1";
   int port = 47800;
   std::string config_dir = rover::DefaultDeployDir() + "/config";
@@ -85,6 +86,12 @@ int main(int argc, char** argv) {
                  "directory for what must survive a restart (the sample cache's record, sample_cache.lsrcache); "
                  "default: none, the cache lives in memory");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  // TLS (docs/security.md): the mission's CA and this server's certificate and key, PEM. Without
+  // them the config's server.tls files, else the development PKI in var/pki/ (made on first use).
+  rover::TlsFiles tls_flags;
+  app.add_option("--ca", tls_flags.ca_file, "CA certificate clients' certificates must chain to (PEM)");
+  app.add_option("--cert", tls_flags.cert_file, "this server's certificate (PEM)");
+  app.add_option("--key", tls_flags.key_file, "this server's private key (PEM)");
   // The mission archive (docs/archive.md): one file a run in --archive-dir unless told otherwise.
   std::string archive_dir = (std::filesystem::path(rover::DefaultDeployDir()).parent_path() / "var" / "archive").string();
   std::string archive_file;
@@ -144,6 +151,22 @@ int main(int argc, char** argv) {
   if (auto s = ValidateConfig(config); !s.ok()) {
     std::cerr << "rover_server: invalid configuration: " << s.message() << "\n";
     return kExitConfig;
+  }
+  rover::proto::TlsOptions* tls = config.mutable_server()->mutable_tls();
+  if (!tls_flags.empty() && tls->plain_tcp()) {
+    std::cerr << "rover_server: --ca/--cert/--key given but the config says server.tls.plain_tcp\n";
+    return kExitConfig;
+  }
+  if (!tls->plain_tcp()) {
+    const rover::TlsFiles configured{tls->ca_file(), tls->cert_file(), tls->key_file()};
+    auto files = rover::ResolveTlsFiles(tls_flags.empty() ? configured : tls_flags, "server", std::cerr);
+    if (!files.ok()) {
+      std::cerr << "rover_server: " << files.status().message() << "\n";
+      return kExitConfig;
+    }
+    tls->set_ca_file(files->ca_file);
+    tls->set_cert_file(files->cert_file);
+    tls->set_key_file(files->key_file);
   }
 
   // Hardware: the simulated Mars yard.

@@ -1,5 +1,6 @@
 #include "common/framing/frame_codec.h"
 
+#include <algorithm>
 #include <chrono>
 
 namespace rover {
@@ -16,15 +17,29 @@ proto::Envelope NewEnvelope() {
   return envelope;
 }
 
-std::string EncodeFrame(const proto::Envelope& envelope) {
+StatusOr<std::string> EncodeFrameChecked(const proto::Envelope& envelope, std::uint32_t max_frame_bytes) {
+  // ByteSizeLong is size_t: compared before any narrowing, so a 5 GB envelope cannot wrap into a
+  // small header (SerializeToArray takes an int).
   const std::size_t size = envelope.ByteSizeLong();
+  const std::size_t limit = std::min<std::size_t>(max_frame_bytes, kAbsoluteMaxFrameBytes);
+  if (size > limit) {
+    return Status::Error("an envelope of " + std::to_string(size) + " bytes exceeds the frame limit of " +
+                         std::to_string(limit));
+  }
   std::string frame(kFrameHeaderBytes + size, '\0');
   frame[0] = static_cast<char>((size >> 24) & 0xff);
   frame[1] = static_cast<char>((size >> 16) & 0xff);
   frame[2] = static_cast<char>((size >> 8) & 0xff);
   frame[3] = static_cast<char>(size & 0xff);
-  envelope.SerializeToArray(frame.data() + kFrameHeaderBytes, static_cast<int>(size));
+  if (!envelope.SerializeToArray(frame.data() + kFrameHeaderBytes, static_cast<int>(size))) {
+    return Status::Error("the envelope could not be serialized");
+  }
   return frame;
+}
+
+std::string EncodeFrame(const proto::Envelope& envelope) {
+  StatusOr<std::string> frame = EncodeFrameChecked(envelope, kAbsoluteMaxFrameBytes);
+  return frame.ok() ? std::move(frame).value() : std::string();
 }
 
 std::uint32_t DecodeFrameLength(const unsigned char header[kFrameHeaderBytes]) {

@@ -24,7 +24,14 @@ std::uint64_t WallClockMicros();
 // and replays can order them.
 proto::Envelope NewEnvelope();
 
-// Serializes the envelope into one frame (header + payload).
+// Serializes the envelope into one frame (header + payload), or says why not: a payload over
+// max_frame_bytes (the peer would refuse it) or over kAbsoluteMaxFrameBytes.
+StatusOr<std::string> EncodeFrameChecked(const proto::Envelope& envelope,
+                                         std::uint32_t max_frame_bytes = kAbsoluteMaxFrameBytes);
+
+// EncodeFrameChecked at the absolute limit, for envelopes that cannot be that large (hello,
+// heartbeat, commands). Over the limit it returns an empty string, never a frame whose header
+// disagrees with its payload.
 std::string EncodeFrame(const proto::Envelope& envelope);
 
 // Reads the payload length from a 4-byte header.

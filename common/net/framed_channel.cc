@@ -1,27 +1,75 @@
 #include "common/net/framed_channel.h"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
+#include <chrono>
 #include <utility>
 
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/read.hpp>
+#include <boost/asio/ssl/host_name_verification.hpp>
 #include <boost/asio/write.hpp>
+#include <openssl/ssl.h>
+#include <openssl/x509.h>
 
 #include "common/framing/frame_codec.h"
 
 namespace rover {
 
 namespace asio = boost::asio;
+namespace ssl = boost::asio::ssl;
+
+namespace {
+
+std::string NameEntry(X509_NAME* name, int nid) {
+  const int index = X509_NAME_get_index_by_NID(name, nid, -1);
+  if (index < 0) return "";
+  const ASN1_STRING* data = X509_NAME_ENTRY_get_data(X509_NAME_get_entry(name, index));
+  unsigned char* utf8 = nullptr;
+  const int length = ASN1_STRING_to_UTF8(&utf8, data);
+  if (length < 0) return "";
+  std::string out(reinterpret_cast<char*>(utf8), static_cast<std::size_t>(length));
+  OPENSSL_free(utf8);
+  return out.substr(0, 128);
+}
+
+void EnableKeepalive(asio::ip::tcp::socket& socket, double idle_s) {
+  if (idle_s <= 0) return;
+  boost::system::error_code ec;
+  socket.set_option(asio::socket_base::keep_alive(true), ec);
+  const int fd = socket.native_handle();
+  const int idle = std::max(1, static_cast<int>(idle_s));
+  const int interval = std::max(1, idle / 3);
+  const int count = 3;
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof(idle));
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof(interval));
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &count, sizeof(count));
+}
+
+}  // namespace
 
 FramedChannel::FramedChannel(asio::ip::tcp::socket socket, ChannelOptions options)
-    : socket_(std::move(socket)), strand_(asio::make_strand(socket_.get_executor())),
-      options_(options) {
+    : strand_(asio::make_strand(socket.get_executor())), options_(std::move(options)), timer_(strand_) {
   boost::system::error_code ec;
-  const auto endpoint = socket_.remote_endpoint(ec);
+  const auto endpoint = socket.remote_endpoint(ec);
   remote_endpoint_ = ec ? "unknown" : endpoint.address().to_string() + ":" +
                                           std::to_string(endpoint.port());
-  socket_.set_option(asio::ip::tcp::no_delay(true), ec);
+  socket.set_option(asio::ip::tcp::no_delay(true), ec);
+  EnableKeepalive(socket, options_.keepalive_idle_s);
+  if (options_.tls) {
+    tls_.emplace(std::move(socket), *options_.tls);
+    if (!options_.tls_server && !options_.tls_host.empty()) {
+      // SNI, and the name the server's certificate must carry (its subjectAltName).
+      SSL_set_tlsext_host_name(tls_->native_handle(), options_.tls_host.c_str());
+      tls_->set_verify_callback(ssl::host_name_verification(options_.tls_host));
+    }
+  } else {
+    plain_.emplace(std::move(socket));
+  }
 }
 
 void FramedChannel::Start(FrameHandler on_frame, CloseHandler on_close,
@@ -32,60 +80,127 @@ void FramedChannel::Start(FrameHandler on_frame, CloseHandler on_close,
     self->on_frame_ = std::move(on_frame);
     self->on_close_ = std::move(on_close);
     self->on_oversize_ = std::move(on_oversize);
-    self->ReadHeader();
+    if (self->closed_) return;
+    if (self->tls_) {
+      self->Handshake();
+    } else {
+      self->ready_ = true;
+      self->ReadHeader();
+      if (!self->writing_) self->WriteNext();
+    }
   });
+}
+
+void FramedChannel::ArmTimer(double seconds, std::string reason) {
+  const std::uint64_t generation = ++timer_generation_;
+  if (seconds <= 0) {
+    timer_.cancel();
+    return;
+  }
+  timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(seconds)));
+  timer_.async_wait(asio::bind_executor(
+      strand_, [self = shared_from_this(), generation, reason = std::move(reason)](boost::system::error_code ec) {
+        if (ec || generation != self->timer_generation_) return;
+        self->Shutdown(reason);
+      }));
+}
+
+void FramedChannel::Handshake() {
+  ArmTimer(options_.handshake_timeout_s,
+           "TLS handshake not finished within " + std::to_string(options_.handshake_timeout_s) + " s");
+  tls_->async_handshake(
+      options_.tls_server ? ssl::stream_base::server : ssl::stream_base::client,
+      asio::bind_executor(strand_, [self = shared_from_this()](boost::system::error_code ec) {
+        ++self->timer_generation_;
+        self->timer_.cancel();
+        if (self->closed_) return;
+        if (ec) {
+          std::string why = DescribeTlsError(ec);
+          const long verify = SSL_get_verify_result(self->tls_->native_handle());
+          if (verify != X509_V_OK) why += " (" + std::string(X509_verify_cert_error_string(verify)) + ")";
+          self->Shutdown("TLS handshake failed: " + why);
+          return;
+        }
+        self->peer_.tls = true;
+        if (X509* cert = SSL_get1_peer_certificate(self->tls_->native_handle())) {
+          X509_NAME* subject = X509_get_subject_name(cert);
+          self->peer_.common_name = NameEntry(subject, NID_commonName);
+          self->peer_.organizational_unit = NameEntry(subject, NID_organizationalUnitName);
+          X509_free(cert);
+        }
+        self->ready_ = true;
+        self->ReadHeader();
+        if (!self->writing_) self->WriteNext();
+      }));
 }
 
 void FramedChannel::ReadHeader() {
   if (closed_) return;
-  asio::async_read(socket_, asio::buffer(header_, sizeof(header_)),
-                   asio::bind_executor(strand_, [self = shared_from_this()](
-                                                    boost::system::error_code ec, std::size_t) {
-                     if (ec) {
-                       self->Shutdown(ec == asio::error::eof ? "peer closed the connection"
-                                                             : "read failed: " + ec.message());
-                       return;
-                     }
-                     const std::uint32_t length = DecodeFrameLength(self->header_);
-                     if (length > self->options_.max_frame_bytes) {
-                       const std::string reason =
-                           "frame of " + std::to_string(length) + " bytes exceeds the limit of " +
-                           std::to_string(self->options_.max_frame_bytes);
-                       if (self->on_oversize_) {
-                         self->on_oversize_(reason);
-                       } else {
-                         self->Shutdown(reason);
-                       }
-                       return;
-                     }
-                     self->ReadBody(length);
-                   }));
+  auto handler = asio::bind_executor(strand_, [self = shared_from_this()](boost::system::error_code ec,
+                                                                          std::size_t) {
+    if (ec) {
+      self->Shutdown(ec == asio::error::eof || ec == ssl::error::stream_truncated
+                         ? "peer closed the connection"
+                         : "read failed: " + DescribeTlsError(ec));
+      return;
+    }
+    const std::uint32_t length = DecodeFrameLength(self->header_);
+    if (length > self->options_.max_frame_bytes) {
+      const std::string reason = "frame of " + std::to_string(length) + " bytes exceeds the limit of " +
+                                 std::to_string(self->options_.max_frame_bytes);
+      if (self->on_oversize_) {
+        self->on_oversize_(reason);
+      } else {
+        self->Shutdown(reason);
+      }
+      return;
+    }
+    self->ReadBody(length);
+  });
+  if (tls_) {
+    asio::async_read(*tls_, asio::buffer(header_, sizeof(header_)), std::move(handler));
+  } else {
+    asio::async_read(*plain_, asio::buffer(header_, sizeof(header_)), std::move(handler));
+  }
 }
 
 void FramedChannel::ReadBody(std::uint32_t length) {
   body_.resize(length);
-  asio::async_read(socket_, asio::buffer(body_.data(), body_.size()),
-                   asio::bind_executor(strand_, [self = shared_from_this()](
-                                                    boost::system::error_code ec, std::size_t) {
-                     if (ec) {
-                       self->Shutdown("read failed mid-frame: " + ec.message());
-                       return;
-                     }
-                     std::string payload;
-                     payload.swap(self->body_);
-                     if (self->on_frame_) self->on_frame_(std::move(payload));
-                     self->ReadHeader();
-                   }));
+  auto handler = asio::bind_executor(strand_, [self = shared_from_this()](boost::system::error_code ec,
+                                                                          std::size_t) {
+    if (ec) {
+      self->Shutdown("read failed mid-frame: " + DescribeTlsError(ec));
+      return;
+    }
+    std::string payload;
+    payload.swap(self->body_);
+    if (self->on_frame_) self->on_frame_(std::move(payload));
+    self->ReadHeader();
+  });
+  if (tls_) {
+    asio::async_read(*tls_, asio::buffer(body_.data(), body_.size()), std::move(handler));
+  } else {
+    asio::async_read(*plain_, asio::buffer(body_.data(), body_.size()), std::move(handler));
+  }
+}
+
+void FramedChannel::SetMaxFrameBytes(std::uint32_t max_frame_bytes) {
+  asio::dispatch(strand_, [self = shared_from_this(), max_frame_bytes] {
+    self->options_.max_frame_bytes = max_frame_bytes;
+  });
 }
 
 void FramedChannel::SendReliable(std::shared_ptr<const std::string> frame) {
   asio::post(strand_, [self = shared_from_this(), frame = std::move(frame)]() mutable {
     if (self->closed_ || self->close_after_flush_) return;
-    if (self->reliable_.size() >= self->options_.max_pending_reliable) {
-      self->Shutdown("peer too slow: " + std::to_string(self->reliable_.size()) +
-                     " reliable frames unread");
+    if (self->reliable_.size() >= self->options_.max_pending_reliable ||
+        self->reliable_bytes_ + frame->size() > self->options_.max_pending_reliable_bytes) {
+      self->Shutdown("peer too slow: " + std::to_string(self->reliable_.size()) + " reliable frames (" +
+                     std::to_string(self->reliable_bytes_) + " bytes) unread");
       return;
     }
+    self->reliable_bytes_ += frame->size();
     self->reliable_.push_back(std::move(frame));
     if (!self->writing_) self->WriteNext();
   });
@@ -100,10 +215,11 @@ void FramedChannel::SendLatest(int lane, std::shared_ptr<const std::string> fram
 }
 
 void FramedChannel::WriteNext() {
-  if (closed_) return;
+  if (closed_ || !ready_) return;
   if (!reliable_.empty()) {
     writing_ = std::move(reliable_.front());
     reliable_.pop_front();
+    reliable_bytes_ -= writing_->size();
   } else if (!latest_.empty() && !close_after_flush_) {
     writing_ = std::move(latest_.begin()->second);
     latest_.erase(latest_.begin());
@@ -112,15 +228,23 @@ void FramedChannel::WriteNext() {
     if (close_after_flush_) Shutdown(close_reason_);
     return;
   }
-  asio::async_write(socket_, asio::buffer(*writing_),
-                    asio::bind_executor(strand_, [self = shared_from_this()](
-                                                     boost::system::error_code ec, std::size_t) {
-                      if (ec) {
-                        self->Shutdown("write failed: " + ec.message());
-                        return;
-                      }
-                      self->WriteNext();
-                    }));
+  ArmTimer(options_.write_timeout_s, "write timed out after " + std::to_string(options_.write_timeout_s) +
+                                         " s: the peer stopped reading");
+  auto handler = asio::bind_executor(strand_, [self = shared_from_this()](boost::system::error_code ec,
+                                                                          std::size_t) {
+    ++self->timer_generation_;
+    self->timer_.cancel();
+    if (ec) {
+      self->Shutdown("write failed: " + DescribeTlsError(ec));
+      return;
+    }
+    self->WriteNext();
+  });
+  if (tls_) {
+    asio::async_write(*tls_, asio::buffer(*writing_), std::move(handler));
+  } else {
+    asio::async_write(*plain_, asio::buffer(*writing_), std::move(handler));
+  }
 }
 
 void FramedChannel::CloseAfterFlush(std::string reason) {
@@ -128,7 +252,13 @@ void FramedChannel::CloseAfterFlush(std::string reason) {
     if (self->closed_ || self->close_after_flush_) return;
     self->close_after_flush_ = true;
     self->close_reason_ = std::move(reason);
-    if (!self->writing_) self->WriteNext();
+    if (!self->writing_) {
+      if (self->ready_) {
+        self->WriteNext();
+      } else {
+        self->Shutdown(self->close_reason_);  // nothing can be written before the handshake
+      }
+    }
   });
 }
 
@@ -141,10 +271,13 @@ void FramedChannel::Close(std::string reason) {
 void FramedChannel::Shutdown(const std::string& reason) {
   if (closed_) return;
   closed_ = true;
+  ++timer_generation_;
+  timer_.cancel();
   boost::system::error_code ignored;
-  socket_.shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
-  socket_.close(ignored);
+  Socket().shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
+  Socket().close(ignored);
   reliable_.clear();
+  reliable_bytes_ = 0;
   latest_.clear();
   if (on_close_) {
     CloseHandler handler = std::move(on_close_);

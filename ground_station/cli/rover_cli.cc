@@ -15,6 +15,7 @@
 #include "common/geometry/pose2.h"
 #include "ground_station/cli/archive_commands.h"
 #include "ground_station/cli/cli_steps.h"
+#include "common/net/dev_pki.h"
 #include "ground_station/cli/json_text.h"
 #include "ground_station/link/rover_link.h"
 
@@ -83,11 +84,11 @@ struct CliContext {
   std::string image_out;  // where an image command's close-up is written
 };
 
-int RunStatus(const CliContext& cli, const rover::CliStep& step) {
-  // Telemetry that left the rover after this step began, so a status after a command shows the
-  // rover as the command left it, not a moment before.
+// `seen`: the telemetry count before the step began. Telemetry that left the rover after that is
+// wanted, so a status after a command shows the rover as the command left it, not a moment
+// before. For the first step it is 0: the welcome's own telemetry is fresh enough.
+int RunStatus(const CliContext& cli, const rover::CliStep& step, std::uint64_t seen) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(cli.wait_s);
-  const std::uint64_t seen = g_telemetry_count.load();
   std::optional<rover::proto::Telemetry> telemetry;
   while (g_telemetry_count.load() <= seen && std::chrono::steady_clock::now() < deadline && !g_interrupted) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -104,8 +105,9 @@ int RunStatus(const CliContext& cli, const rover::CliStep& step) {
               << ",\"telemetry\":" << ToJson(*telemetry) << "}\n";
   } else {
     std::cout << "rover '" << welcome.server_name() << "', this client " << welcome.client_id()
-              << " (" << (welcome.role() == rover::proto::ROLE_COMMANDER ? "commander" : "observer")
-              << "), " << telemetry->connected_clients() << " client(s) connected\n"
+              << " (" << (welcome.role() == rover::proto::ROLE_COMMANDER ? "commander" : "observer") << ", "
+              << (welcome.tls() ? "TLS as " + welcome.peer_identity() : std::string("plain TCP")) << "), "
+              << telemetry->connected_clients() << " client(s) connected\n"
               << DescribeTelemetry(*telemetry) << "\n";
   }
   return kExitDone;
@@ -240,7 +242,14 @@ int main(int argc, char** argv) {
   app.add_option("--connect-timeout", options.connect_timeout_s, "seconds to wait for the connection")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_flag("--observe", observe, "connect without asking for command authority");
+  app.add_flag("--observe", observe,
+               "connect without asking for command authority (with the development PKI: as its observer)");
+  rover::TlsFiles tls_flags;
+  bool plain_tcp = false;
+  app.add_option("--ca", tls_flags.ca_file, "CA the server's certificate must chain to (PEM)");
+  app.add_option("--cert", tls_flags.cert_file, "this client's certificate (PEM); the server takes the role from it");
+  app.add_option("--key", tls_flags.key_file, "this client's private key (PEM)");
+  app.add_flag("--plain-tcp", plain_tcp, "no TLS: for a server configured with server.tls.plain_tcp on loopback");
   app.add_option("--count", cli.watch_count, "watch: stop after this many messages")->check(CLI::NonNegativeNumber);
   app.add_option("--duration", cli.watch_duration_s, "watch: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
@@ -288,6 +297,17 @@ int main(int argc, char** argv) {
     steps.push_back(std::move(parsed).value());
   }
 
+  if (!plain_tcp) {
+    auto files = rover::ResolveTlsFiles(tls_flags, observe ? "observer" : "commander", std::cerr);
+    if (!files.ok()) {
+      std::cerr << "rover_cli: " << files.status().message() << "\n";
+      return kExitUsage;
+    }
+    options.tls = *files;
+  } else if (!tls_flags.empty()) {
+    std::cerr << "rover_cli: --plain-tcp and --ca/--cert/--key exclude each other\n";
+    return kExitUsage;
+  }
   rover::RoverLink link(options);
   cli.link = &link;
   InstallHandlers(link, cli.json);
@@ -299,10 +319,13 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
 
+  bool first = true;
   for (const rover::CliStep& step : steps) {
     int code = kExitDone;
+    const std::uint64_t seen = first ? 0 : g_telemetry_count.load();
+    first = false;
     switch (step.kind) {
-      case rover::CliStep::Kind::kStatus: code = RunStatus(cli, step); break;
+      case rover::CliStep::Kind::kStatus: code = RunStatus(cli, step, seen); break;
       case rover::CliStep::Kind::kWatch: code = RunWatch(cli); break;
       case rover::CliStep::Kind::kCommand: code = RunCommand(cli, step); break;
     }

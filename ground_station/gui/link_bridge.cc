@@ -7,6 +7,21 @@
 
 namespace rover::gui {
 
+namespace {
+TlsFiles& DefaultTlsFiles() {
+  static TlsFiles files;
+  return files;
+}
+}  // namespace
+
+void LinkBridge::SetTlsFiles(const TlsFiles& files) { DefaultTlsFiles() = files; }
+
+std::string IdentityText(const proto::Welcome& w) {
+  const char* role = w.certificate_role() == proto::ROLE_OBSERVER ? "observer" : "commander";
+  return w.tls() ? std::string("connected as ") + role + " (TLS, CN=" + w.peer_identity() + ")"
+                 : std::string("connected over plain TCP (no certificate)");
+}
+
 LinkBridge::LinkBridge(QObject* parent) : QObject(parent) {
   connect(this, &LinkBridge::telemetryReceived, this, [this](const proto::Telemetry& t) {
     commander_client_id_ = t.commander_client_id();
@@ -30,6 +45,7 @@ void LinkBridge::ConnectTo(const QString& host, quint16 port) {
   options.auto_reconnect = true;
   options.reconnect_delay_s = 1.0;
   options.connect_timeout_s = 3.0;
+  options.tls = DefaultTlsFiles();
   link_ = std::make_unique<RoverLink>(options);
   heard_telemetry_ = false;
   // Handlers run on the link's I/O thread; hop to the GUI thread before emitting. The QPointer

@@ -11,12 +11,19 @@ namespace rover::gui {
 
 // Owns the console's RoverLink and re-emits what it hears as Qt signals on the GUI thread. The
 // link reconnects by itself; the console stays responsive whatever the link does.
+// "connected as commander (TLS, CN=commander)": what the console shows of its identity.
+std::string IdentityText(const proto::Welcome& welcome);
+
 class LinkBridge : public QObject {
   Q_OBJECT
 
  public:
   explicit LinkBridge(QObject* parent = nullptr);
   ~LinkBridge() override;
+
+  // The TLS files every link made from now on presents (empty: plain TCP). Set once, before the
+  // first ConnectTo.
+  static void SetTlsFiles(const TlsFiles& files);
 
   // Drops any current link and starts a new one to host:port (auto-reconnecting).
   void ConnectTo(const QString& host, quint16 port);

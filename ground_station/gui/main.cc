@@ -10,6 +10,8 @@
 
 #include <iostream>
 
+#include "common/net/dev_pki.h"
+#include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/main_window.h"
 #include "ground_station/gui/replay_bar.h"
 #include "ground_station/link/rover_link.h"
@@ -33,8 +35,23 @@ int main(int argc, char** argv) {
   app.add_option("--speed", speed, "replay: times the recorded pace; the timeline changes it too")
       ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();
+  rover::TlsFiles tls_flags;
+  bool plain_tcp = false;
+  app.add_option("--ca", tls_flags.ca_file, "CA the rover's certificate must chain to (PEM); docs/security.md");
+  app.add_option("--cert", tls_flags.cert_file, "this console's certificate (PEM); the rover takes the role from it");
+  app.add_option("--key", tls_flags.key_file, "this console's private key (PEM)");
+  app.add_flag("--plain-tcp", plain_tcp, "no TLS: for a server configured with server.tls.plain_tcp on loopback");
   app.allow_extras();  // Qt's own options (-platform, -display ...)
   CLI11_PARSE(app, argc, argv);
+  if (replay.empty() && !plain_tcp) {
+    // Without files: the development PKI's commander, made on first use.
+    auto files = rover::ResolveTlsFiles(tls_flags, "commander", std::cerr);
+    if (!files.ok()) {
+      std::cerr << "ground_station: " << files.status().message() << "\n";
+      return 2;
+    }
+    rover::gui::LinkBridge::SetTlsFiles(*files);
+  }
 
   // VTK's widget needs its surface format set before the application exists.
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());

@@ -92,6 +92,14 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
     event_log_->AddNote(QString("goal designated at (%1, %2) m").arg(x, 0, 'f', 2).arg(y, 0, 'f', 2),
                         proto::SEVERITY_COMMAND);
   });
+  // Who the rover says this console is (its certificate), beside the status line.
+  auto* identity = new QLabel("not connected");
+  identity->setObjectName("identityLabel");
+  statusBar()->addPermanentWidget(identity);
+  connect(link_, &LinkBridge::linkStateChanged, identity, [this, identity](LinkState state, const QString&) {
+    identity->setText(state == LinkState::kConnected ? QString::fromStdString(IdentityText(link_->welcome()))
+                                                     : QString("not connected"));
+  });
   if (connect_now) connection_bar_->ConnectNow();
 }
 

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <map>
@@ -29,6 +30,8 @@ Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
 constexpr std::size_t kFinalAcksKept = 4096;
+constexpr double kMinHeartbeatPeriodS = 0.05;
+constexpr double kMaxHeartbeatPeriodS = 60.0;
 std::int64_t NowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
@@ -53,6 +56,14 @@ class RoverLink::Impl {
   explicit Impl(LinkOptions options)
       : options_(std::move(options)), work_(asio::make_work_guard(io_)), resolver_(io_),
         attempt_timer_(io_), heartbeat_timer_(io_), reconnect_timer_(io_) {
+    if (!options_.tls.empty()) {
+      auto context = MakeClientTlsContext(options_.tls);
+      if (context.ok()) {
+        tls_ = std::move(context).value();
+      } else {
+        tls_error_ = "TLS: " + context.status().message();
+      }
+    }
     thread_ = std::thread([this] { io_.run(); });
   }
 
@@ -66,6 +77,7 @@ class RoverLink::Impl {
   // --- public operations --------------------------------------------------------------------
 
   Status Connect() {
+    if (!tls_error_.empty()) return Status::Error(tls_error_);
     std::unique_lock<std::mutex> lock(mutex_);
     closed_ = false;
     const std::uint64_t attempt = ++attempts_started_;
@@ -202,6 +214,11 @@ class RoverLink::Impl {
 
   void StartAttempt() {
     if (IsClosed()) return;
+    if (!tls_error_.empty()) {
+      SetState(LinkState::kDisconnected, tls_error_);
+      FinishAttempt();
+      return;
+    }
     bool busy;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -282,8 +299,15 @@ class RoverLink::Impl {
 
   void OnTcpConnected(tcp::socket socket) {
     socket_.reset();
-    auto channel = std::make_shared<FramedChannel>(std::move(socket),
-                                                   ChannelOptions{options_.max_frame_bytes, 1u << 16});
+    ChannelOptions channel_options;
+    channel_options.max_frame_bytes = options_.max_frame_bytes;
+    channel_options.max_pending_reliable = 1u << 16;
+    channel_options.max_pending_reliable_bytes = std::size_t{1} << 30;
+    channel_options.tls = tls_;
+    channel_options.tls_server = false;
+    channel_options.tls_host = options_.host;
+    channel_options.handshake_timeout_s = options_.connect_timeout_s;
+    auto channel = std::make_shared<FramedChannel>(std::move(socket), channel_options);
     std::uint64_t generation;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -303,6 +327,24 @@ class RoverLink::Impl {
     channel->SendReliable(std::make_shared<const std::string>(EncodeFrame(hello)));
   }
 
+  // Why a welcome cannot be used, or "" when it can. The heartbeat period drives a timer and the
+  // link-loss test: zero, NaN or a microsecond would spin, an hour would never notice a loss.
+  static std::string CheckWelcome(const proto::Welcome& w) {
+    const double period = w.heartbeat_period_s();
+    if (!std::isfinite(period) || period < kMinHeartbeatPeriodS || period > kMaxHeartbeatPeriodS) {
+      return "heartbeat period " + std::to_string(period) + " s is outside [" +
+             std::to_string(kMinHeartbeatPeriodS) + ", " + std::to_string(kMaxHeartbeatPeriodS) + "]";
+    }
+    if (w.heartbeats_until_lost() < 2 || w.heartbeats_until_lost() > 100) {
+      return "heartbeats_until_lost " + std::to_string(w.heartbeats_until_lost()) + " is outside [2, 100]";
+    }
+    if (w.max_frame_bytes() < 1024 || w.max_frame_bytes() > kAbsoluteMaxFrameBytes) {
+      return "max_frame_bytes " + std::to_string(w.max_frame_bytes()) + " is outside [1024, " +
+             std::to_string(kAbsoluteMaxFrameBytes) + "]";
+    }
+    return "";
+  }
+
   bool IsCurrent(std::uint64_t generation) {
     std::lock_guard<std::mutex> lock(mutex_);
     return generation == connection_generation_ && channel_ != nullptr;
@@ -315,13 +357,28 @@ class RoverLink::Impl {
     if (!DecodeEnvelope(payload, &envelope).ok()) return;  // a server bug; keep the link
     switch (envelope.body_case()) {
       case proto::Envelope::kWelcome: {
+        const proto::Welcome& w = envelope.welcome();
+        if (std::string bad = CheckWelcome(w); !bad.empty()) {
+          refusal_ = "unusable welcome from the server: " + bad;
+          std::shared_ptr<FramedChannel> channel;
+          {
+            std::lock_guard<std::mutex> lock(mutex_);
+            channel = channel_;
+          }
+          if (channel) channel->Close(refusal_);
+          return;
+        }
         EndAttempt();
         {
           std::lock_guard<std::mutex> lock(mutex_);
-          welcome_ = envelope.welcome();
+          welcome_ = w;
+          if (w.has_telemetry()) telemetry_ = w.telemetry();
+          if (channel_) channel_->SetMaxFrameBytes(w.max_frame_bytes());
         }
-        SetState(LinkState::kConnected, "connected to " + Target() + " as client " +
-                                            std::to_string(envelope.welcome().client_id()));
+        SetState(LinkState::kConnected, "connected to " + Target() + " as client " + std::to_string(w.client_id()) +
+                                            " (" + (w.tls() ? w.peer_identity() + ", TLS" : "plain TCP") + ")");
+        // The welcome's state counts as the first telemetry: a status needs nothing more.
+        if (w.has_telemetry() && on_telemetry_) on_telemetry_(w.telemetry());
         FinishAttempt();
         ScheduleHeartbeat(generation);
         break;
@@ -370,9 +427,9 @@ class RoverLink::Impl {
 
   void ScheduleHeartbeat(std::uint64_t generation) {
     const proto::Welcome w = welcome();
-    const double period = w.heartbeat_period_s() > 0 ? w.heartbeat_period_s() : 1.0;
+    const double period = w.heartbeat_period_s();  // checked by CheckWelcome
     heartbeat_timer_.expires_after(Seconds(period));
-    heartbeat_timer_.async_wait([this, generation, period, until = std::max(2u, w.heartbeats_until_lost())](
+    heartbeat_timer_.async_wait([this, generation, period, until = w.heartbeats_until_lost()](
                                     boost::system::error_code ec) {
       if (ec || !IsCurrent(generation)) return;
       if (SecondsSinceHeard() > period * until) {
@@ -406,13 +463,27 @@ class RoverLink::Impl {
       ++connection_generation_;  // wakes AwaitFinal callers of the old connection
     }
     heartbeat_timer_.cancel();
+    const bool during_hello = attempt_in_flight_;
     if (attempt_in_flight_) EndAttempt();  // refused during the hello
-    SetState(LinkState::kDisconnected, refusal_.empty() ? reason : refusal_);
+    std::string why = refusal_.empty() ? reason : refusal_;
+    // TLS 1.3 finishes the client's handshake before the server has checked the client's
+    // certificate; the server's verdict arrives as an alert on the first read.
+    if (refusal_.empty() && tls_ && reason.find("alert") != std::string::npos) {
+      why = "the server refused this client's certificate: " + reason;
+    } else if (refusal_.empty() && tls_ && during_hello) {
+      why = "the server closed the connection before the hello was answered (did it refuse this client's "
+            "certificate?): " + reason;
+    } else if (refusal_.empty() && !tls_ && during_hello && reason == "peer closed the connection") {
+      why = "the server closed the connection before the hello (does it want TLS? give --ca --cert --key)";
+    }
+    SetState(LinkState::kDisconnected, why);
     FinishAttempt();
     ScheduleReconnect();
   }
 
   LinkOptions options_;
+  std::shared_ptr<asio::ssl::context> tls_;
+  std::string tls_error_;
   asio::io_context io_;
   asio::executor_work_guard<asio::io_context::executor_type> work_;
   tcp::resolver resolver_;

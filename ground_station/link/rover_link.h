@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "common/net/tls.h"
 #include "common/status/status.h"
 #include "proto/envelope.pb.h"
 
@@ -21,7 +22,12 @@ struct LinkOptions {
   double connect_timeout_s = 5.0;  // TCP connect plus the hello exchange
   bool auto_reconnect = false;     // keep trying after a failure or a lost link (consoles)
   double reconnect_delay_s = 1.0;
+  // The frame limit until the welcome; from then on the welcome's max_frame_bytes.
   std::uint32_t max_frame_bytes = 16u << 20;
+  // TLS 1.3 with this client's certificate (the server takes the client's role from it). Empty:
+  // plain TCP, which only a server configured for plain TCP on loopback accepts. rover_cli and
+  // the console fill it from --ca --cert --key, or from the development PKI (common/net/dev_pki.h).
+  TlsFiles tls;
   // Sent in the hello instead of this build's version. For testing refusals; leave unset.
   std::optional<std::uint32_t> protocol_version_override;
 };

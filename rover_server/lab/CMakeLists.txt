@@ -20,7 +20,7 @@ target_link_libraries(rover_segmentation_eval PUBLIC rover_segmentation rover_si
 
 add_executable(rover_lab rover_lab.cc estimation_commands.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
                eval_segmentation_command.cc
-               calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc)
+               calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc load_command.cc)
 target_link_libraries(rover_lab PRIVATE rover_localization_eval rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
                       rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
-                      opencv_imgcodecs opencv_imgproc)
+                      opencv_imgcodecs opencv_imgproc ground_link)

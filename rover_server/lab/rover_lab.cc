@@ -12,6 +12,7 @@
 #include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/calibrate_command.h"
 #include "rover_server/lab/estimation_commands.h"
+#include "rover_server/lab/load_command.h"
 #include "rover_server/lab/sky_command.h"
 #include "rover_server/lab/stereo_command.h"
 #include "rover_server/lab/sim_calibration_command.h"
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   rover::AddArmCommands(app);  // ik, fk and eval arm
   rover::AddCalibrateCommand(app);
   rover::AddSkyCommand(app);
+  rover::AddLoadCommand(app);
 
   try {
     app.parse(argc, argv);

@@ -8,6 +8,7 @@
 
 #include "common/framing/frame_codec.h"
 #include "rover_server/behaviors/command_factory.h"
+#include "rover_server/behaviors/perception_service.h"
 
 namespace rover {
 
@@ -18,7 +19,7 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
                          RoverHardware* hardware, RoverStateStore* state, PerceptionService* perception,
                          ServerPersistence persistence)
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
-      acceptor_(strand_), telemetry_timer_(strand_), recorder_(persistence.recorder),
+      acceptor_(strand_), telemetry_timer_(strand_), stereo_timer_(strand_), recorder_(persistence.recorder),
       persistence_(std::move(persistence)) {
   auto arm = MakeArmServices(hardware_, state_, config_.manipulation());
   if (arm.ok()) {
@@ -53,9 +54,31 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   }
 }
 
+std::shared_ptr<const std::string> RoverServer::Frame(const proto::Envelope& envelope) const {
+  StatusOr<std::string> frame = EncodeFrameChecked(envelope, config_.server().max_frame_bytes());
+  if (frame.ok()) return std::make_shared<const std::string>(std::move(frame).value());
+  spdlog::error("not sent: {} ({})", frame.status().message(),
+                envelope.GetDescriptor()->FindFieldByNumber(envelope.body_case())
+                    ? envelope.GetDescriptor()->FindFieldByNumber(envelope.body_case())->name()
+                    : "empty");
+  if (!envelope.has_ack()) return nullptr;
+  proto::Envelope slim = NewEnvelope();
+  proto::CommandAck* ack = slim.mutable_ack();
+  ack->set_sequence(envelope.ack().sequence());
+  ack->set_client_id(envelope.ack().client_id());
+  ack->set_state(envelope.ack().state());
+  ack->set_progress_pct(envelope.ack().progress_pct());
+  ack->set_reason(envelope.ack().reason());
+  ack->set_command_name(envelope.ack().command_name());
+  ack->set_message(envelope.ack().message().substr(0, 512) + " (its result was over the frame limit and was dropped)");
+  StatusOr<std::string> small = EncodeFrameChecked(slim, config_.server().max_frame_bytes());
+  return small.ok() ? std::make_shared<const std::string>(std::move(small).value()) : nullptr;
+}
+
 void RoverServer::PublishData(const proto::Envelope& envelope) {
   if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, 0, envelope);
-  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  auto frame = Frame(envelope);
+  if (!frame) return;
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   for (auto& [id, session] : sessions_) {
     if (session->welcomed()) session->SendLatest(static_cast<int>(envelope.body_case()), frame);
@@ -71,6 +94,19 @@ Status RoverServer::Listen(const std::string& bind_address, std::uint16_t port) 
   boost::system::error_code ec;
   const auto address = asio::ip::make_address(bind_address, ec);
   if (ec) return Status::Error("'" + bind_address + "' is not an IP address: " + ec.message());
+  const proto::TlsOptions& tls = config_.server().tls();
+  if (tls.plain_tcp()) {
+    if (!address.is_loopback()) {
+      return Status::Error("plain TCP (server.tls.plain_tcp) is allowed on a loopback address only, not " +
+                           bind_address + ": give the server certificates instead");
+    }
+    spdlog::warn("plain TCP without TLS on {} (server.tls.plain_tcp): anyone on this machine may connect",
+                 bind_address);
+  } else {
+    auto context = MakeServerTlsContext({tls.ca_file(), tls.cert_file(), tls.key_file()});
+    if (!context.ok()) return Status::Error("TLS: " + context.status().message());
+    tls_ = std::move(context).value();
+  }
   const tcp::endpoint endpoint(address, port);
   acceptor_.open(endpoint.protocol(), ec);
   if (!ec) acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
@@ -85,6 +121,7 @@ Status RoverServer::Listen(const std::string& bind_address, std::uint16_t port) 
   asio::dispatch(strand_, [this] {
     Accept();
     ScheduleTelemetry();
+    ScheduleStereoStream();
   });
   return Status::Ok();
 }
@@ -100,8 +137,20 @@ void RoverServer::Accept() {
       return;
     }
     if (stopped_) return;
+    {
+      std::lock_guard<std::mutex> lock(sessions_mutex_);
+      if (sessions_.size() >= config_.server().max_sessions()) {
+        boost::system::error_code ignored;
+        const auto from = socket.remote_endpoint(ignored);
+        spdlog::warn("refused a connection from {}:{}: {} sessions already (server.max_sessions)",
+                     from.address().to_string(), from.port(), sessions_.size());
+        socket.close(ignored);
+        Accept();
+        return;
+      }
+    }
     const std::uint32_t id = next_client_id_++;
-    auto session = std::make_shared<Session>(std::move(socket), config_.server(), id, this);
+    auto session = std::make_shared<Session>(std::move(socket), config_.server(), id, this, tls_);
     spdlog::info("client {} connected from {}", id, session->remote_endpoint());
     {
       std::lock_guard<std::mutex> lock(sessions_mutex_);
@@ -119,6 +168,7 @@ void RoverServer::Stop(const std::string& why) {
     boost::system::error_code ignored;
     acceptor_.close(ignored);
     telemetry_timer_.cancel();
+    stereo_timer_.cancel();
   });
   executor_->CancelAll(why);
   std::map<std::uint32_t, std::shared_ptr<Session>> sessions;
@@ -149,7 +199,8 @@ std::string RoverServer::Describe(std::uint32_t client_id) const {
 void RoverServer::BroadcastReliable(const proto::Envelope& envelope) {
   // On disk before any client can see it: an ack or event a client saw survives a crash.
   if (recorder_) recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, envelope);
-  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
+  auto frame = Frame(envelope);
+  if (!frame) return;
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   for (auto& [id, session] : sessions_) {
     if (session->welcomed()) session->SendReliable(frame);
@@ -224,12 +275,47 @@ void RoverServer::AckNow(const Session& session, const proto::Command& command,
   BroadcastAck(ack);
 }
 
+proto::Role RoverServer::RoleOf(const PeerIdentity& peer) const {
+  // Plain TCP is the loopback escape hatch the config chose: everyone on the machine is trusted,
+  // and the hello decides as before.
+  if (!peer.tls) return proto::ROLE_COMMANDER;
+  const proto::TlsOptions& tls = config_.server().tls();
+  for (const std::string& name : tls.commander_names()) {
+    if (name == peer.common_name) return proto::ROLE_COMMANDER;
+  }
+  for (const std::string& name : tls.observer_names()) {
+    if (name == peer.common_name) return proto::ROLE_OBSERVER;
+  }
+  return peer.organizational_unit == "commander" ? proto::ROLE_COMMANDER : proto::ROLE_OBSERVER;
+}
+
+void RoverServer::ReplyNow(Session& session, const proto::Command& command, proto::Reason reason,
+                           const std::string& message) {
+  proto::Envelope envelope = NewEnvelope();
+  proto::CommandAck* ack = envelope.mutable_ack();
+  ack->set_sequence(command.sequence());
+  ack->set_client_id(session.client_id());
+  ack->set_state(proto::ACK_REJECTED);
+  ack->set_reason(reason);
+  ack->set_message(message);
+  ack->set_command_name(CommandName(command));
+  session.Send(envelope);
+}
+
 void RoverServer::OnHello(Session& session, const proto::Hello& hello, proto::Welcome* welcome) {
   const std::uint32_t id = session.client_id();
-  const bool commander = hello.request_authority() && authority_.RequestIfFree(id);
+  const proto::Role permitted = RoleOf(session.peer());
+  session.set_certificate_role(permitted);
+  const bool commander =
+      permitted == proto::ROLE_COMMANDER && hello.request_authority() && authority_.RequestIfFree(id);
   welcome->set_role(commander ? proto::ROLE_COMMANDER : proto::ROLE_OBSERVER);
+  welcome->set_certificate_role(permitted);
+  welcome->set_tls(session.peer().tls);
+  welcome->set_peer_identity(session.peer().tls ? session.peer().common_name : "plain TCP");
+  *welcome->mutable_telemetry() = BuildTelemetry();
   PublishEvent(proto::SEVERITY_ACTIVITY_HI, "server",
-               Describe(id) + " joined as " + (commander ? "commander" : "observer"));
+               Describe(id) + " joined as " + (commander ? "commander" : "observer") + " (" +
+                   session.peer().Describe() + ")");
 }
 
 void RoverServer::OnCommand(Session& session, const proto::Command& command) {
@@ -237,6 +323,26 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
   if (command.kind_case() == proto::Command::KIND_NOT_SET) {
     AckNow(session, command, proto::ACK_REJECTED, proto::REASON_UNKNOWN_COMMAND,
            "command kind not recognized by this server (empty, or from a newer protocol)");
+    return;
+  }
+  // The certificate, not the hello, says who may command: an observer's may stop the rover and
+  // nothing else. Told to the sender alone, so a flood of them reaches no one else.
+  if (session.certificate_role() != proto::ROLE_COMMANDER && !command.has_stop()) {
+    spdlog::warn("refused {} #{} from client {} ({}): an observer's certificate may send stop only",
+                 CommandName(command), command.sequence(), id, session.peer().Describe());
+    ReplyNow(session, command, proto::REASON_ROLE_FORBIDS,
+             "this client's certificate (" + session.peer().Describe() + ") is an observer's: it may send stop only");
+    return;
+  }
+  if (!command.has_stop() && !session.TakeCommandToken()) {
+    // Logged at the first and then every hundredth, so a flood does not become one in the log.
+    if (const std::uint64_t n = session.CountRateLimited(); n == 1 || n % 100 == 0) {
+      spdlog::warn("refused {} #{} from client {}: over {} commands/s ({} refused so far)", CommandName(command),
+                   command.sequence(), id, config_.server().commands_per_s(), n);
+    }
+    ReplyNow(session, command, proto::REASON_RATE_LIMITED,
+             "more than " + std::to_string(config_.server().commands_per_s()) +
+                 " commands a second from this client (server.commands_per_s)");
     return;
   }
   if (executor_->IsPending(id, command.sequence())) {
@@ -316,7 +422,8 @@ void RoverServer::OnSessionClosed(Session& session, const std::string& reason, b
   }
   const bool was_commander = authority_.Release(id);
   if (!session.welcomed()) {
-    spdlog::info("{} disconnected before its hello was accepted: {}", who, reason);
+    // Refused handshakes end here: each is logged with its reason (docs/security.md).
+    spdlog::warn("{} from {} closed before its hello was accepted: {}", who, session.remote_endpoint(), reason);
     return;
   }
   PublishEvent(link_lost ? proto::SEVERITY_WARNING_HI : proto::SEVERITY_ACTIVITY_HI, "server",
@@ -338,9 +445,49 @@ void RoverServer::ScheduleTelemetry() {
   });
 }
 
+void RoverServer::ScheduleStereoStream() {
+  const double period_s = config_.server().stream_stereo_period_s();
+  if (stopped_ || period_s <= 0 || !hardware_->stereo) return;
+  stereo_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(period_s)));
+  stereo_timer_.async_wait([this](boost::system::error_code ec) {
+    if (ec) return;
+    if (!streamed_pair_.has_stereo_pair()) {
+      // One capture, reused: the stream loads the link, not the renderer (and a render here would
+      // race a look's on the simulated camera).
+      StatusOr<StereoFrame> frame = hardware_->stereo->Capture();
+      if (!frame.ok()) {
+        spdlog::warn("stereo stream: {}", frame.status().message());
+        ScheduleStereoStream();
+        return;
+      }
+      *streamed_pair_.mutable_stereo_pair()->mutable_left() = EncodeGrayImage(frame->left);
+      *streamed_pair_.mutable_stereo_pair()->mutable_right() = EncodeGrayImage(frame->right);
+    }
+    streamed_pair_.set_stamp_us(WallClockMicros());
+    proto::StereoPair* pair = streamed_pair_.mutable_stereo_pair();
+    pair->set_frame_id(pair->frame_id() + 1);
+    pair->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
+    PublishData(streamed_pair_);
+    ScheduleStereoStream();
+  });
+}
+
 void RoverServer::PublishTelemetry() {
   proto::Envelope envelope = NewEnvelope();
-  proto::Telemetry* t = envelope.mutable_telemetry();
+  *envelope.mutable_telemetry() = BuildTelemetry();
+  if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, 0, envelope);
+  auto frame = Frame(envelope);
+  if (!frame) return;
+  std::lock_guard<std::mutex> lock(sessions_mutex_);
+  for (auto& [id, session] : sessions_) {
+    if (session->welcomed()) session->SendLatest(proto::Envelope::kTelemetry, frame);
+  }
+}
+
+proto::Telemetry RoverServer::BuildTelemetry() const {
+  proto::Telemetry telemetry;
+  proto::Telemetry* t = &telemetry;
   const RoverStateSnapshot snapshot = state_->Snapshot();
   t->set_rover_time_s(hardware_->clock ? hardware_->clock->NowS() : 0.0);
   t->mutable_estimate()->set_x_m(snapshot.T_world_rover.x_m);
@@ -382,11 +529,7 @@ void RoverServer::PublishTelemetry() {
   std::size_t welcomed = 0;
   for (auto& [id, session] : sessions_) welcomed += session->welcomed() ? 1 : 0;
   t->set_connected_clients(static_cast<std::uint32_t>(welcomed));
-  if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, 0, envelope);
-  auto frame = std::make_shared<const std::string>(EncodeFrame(envelope));
-  for (auto& [id, session] : sessions_) {
-    if (session->welcomed()) session->SendLatest(proto::Envelope::kTelemetry, frame);
-  }
+  return telemetry;
 }
 
 }  // namespace rover

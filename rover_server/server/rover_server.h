@@ -11,6 +11,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <boost/asio/ssl/context.hpp>
 #include <boost/asio/strand.hpp>
 
 #include "common/status/status.h"
@@ -55,7 +56,9 @@ class RoverServer : public SessionHost, public PublisherInterface {
               ServerPersistence persistence = {});
   ~RoverServer() override;
 
-  // Binds and starts accepting. Port 0 picks a free port; port() then tells which.
+  // Binds and starts accepting. Port 0 picks a free port; port() then tells which. TLS 1.3 with
+  // client certificates from config.server.tls's files (which must be given); plain TCP only
+  // when tls.plain_tcp says so and the address is a loopback one.
   Status Listen(const std::string& bind_address, std::uint16_t port);
   std::uint16_t port() const { return port_; }
   const std::string& bind_address() const { return bind_address_; }
@@ -82,11 +85,22 @@ class RoverServer : public SessionHost, public PublisherInterface {
  private:
   void Accept();
   void ScheduleTelemetry();
+  void ScheduleStereoStream();
   void PublishTelemetry();
+  // The rover's state now, as telemetry carries it (the welcome carries one too).
+  proto::Telemetry BuildTelemetry() const;
+  // What a verified certificate lets its holder be: the allow-lists first, then the OU.
+  proto::Role RoleOf(const PeerIdentity& peer) const;
+  // A frame of `envelope` within the negotiated limit. Over it: an error logged, and for an ack a
+  // copy without its payload (the client still learns how its command ended).
+  std::shared_ptr<const std::string> Frame(const proto::Envelope& envelope) const;
   void BroadcastReliable(const proto::Envelope& envelope);
   void BroadcastAck(const proto::CommandAck& ack);
   void AckNow(const Session& session, const proto::Command& command, proto::AckState state,
               proto::Reason reason, const std::string& message);
+  // A rejection told to `session` alone (role and rate refusals: never broadcast, so a flood
+  // of them costs the other clients nothing).
+  void ReplyNow(Session& session, const proto::Command& command, proto::Reason reason, const std::string& message);
   std::shared_ptr<Session> FindSession(std::uint32_t client_id) const;
   std::string Describe(std::uint32_t client_id) const;
   proto::Envelope MakeEvent(proto::Severity severity, const std::string& source, const std::string& text) const;
@@ -97,7 +111,10 @@ class RoverServer : public SessionHost, public PublisherInterface {
   RoverStateStore* state_;
   boost::asio::strand<boost::asio::io_context::executor_type> strand_;
   boost::asio::ip::tcp::acceptor acceptor_;
+  std::shared_ptr<boost::asio::ssl::context> tls_;  // null: plain TCP on loopback
   boost::asio::steady_timer telemetry_timer_;
+  boost::asio::steady_timer stereo_timer_;
+  proto::Envelope streamed_pair_;  // server.stream_stereo_period_s: the pair sent each period
   std::string bind_address_;
   std::uint16_t port_ = 0;
   AuthorityRegistry authority_;

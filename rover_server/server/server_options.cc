@@ -20,6 +20,35 @@ Status ValidateServerOptions(const proto::ServerOptions& o) {
   if (o.max_pending_reliable() < 16) return Status::Error("server.max_pending_reliable must be >= 16");
   if (o.max_queued_commands() < 1) return Status::Error("server.max_queued_commands must be >= 1");
   if (!positive(o.hello_timeout_s())) return Status::Error("server.hello_timeout_s must be > 0");
+  if (o.max_sessions() < 1) return Status::Error("server.max_sessions must be >= 1");
+  if (o.max_pending_reliable_bytes() < o.max_frame_bytes()) {
+    return Status::Error("server.max_pending_reliable_bytes must be >= server.max_frame_bytes (one largest frame must fit)");
+  }
+  if (!positive(o.write_timeout_s())) return Status::Error("server.write_timeout_s must be > 0");
+  if (o.max_hello_frame_bytes() < 256 || o.max_hello_frame_bytes() > o.max_frame_bytes()) {
+    return Status::Error("server.max_hello_frame_bytes must be in [256, server.max_frame_bytes]");
+  }
+  if (!std::isfinite(o.commands_per_s()) || o.commands_per_s() < 0) {
+    return Status::Error("server.commands_per_s must be >= 0 (0: no limit)");
+  }
+  if (o.commands_per_s() > 0 && o.command_burst() < 1) {
+    return Status::Error("server.command_burst must be >= 1 when commands_per_s is set");
+  }
+  if (!std::isfinite(o.keepalive_idle_s()) || o.keepalive_idle_s() < 0) {
+    return Status::Error("server.keepalive_idle_s must be >= 0 (0: off)");
+  }
+  if (!positive(o.handshake_timeout_s())) return Status::Error("server.handshake_timeout_s must be > 0");
+  if (!std::isfinite(o.stream_stereo_period_s()) || o.stream_stereo_period_s() < 0) {
+    return Status::Error("server.stream_stereo_period_s must be >= 0 (0: off)");
+  }
+  const proto::TlsOptions& tls = o.tls();
+  const int given = !tls.ca_file().empty() + !tls.cert_file().empty() + !tls.key_file().empty();
+  if (given != 0 && given != 3) {
+    return Status::Error("server.tls needs ca_file, cert_file and key_file together");
+  }
+  if (tls.plain_tcp() && given != 0) {
+    return Status::Error("server.tls.plain_tcp and certificate files exclude each other");
+  }
   return Status::Ok();
 }
 

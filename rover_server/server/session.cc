@@ -1,5 +1,7 @@
 #include "rover_server/server/session.h"
 
+#include <algorithm>
+
 #include <boost/asio/dispatch.hpp>
 #include <spdlog/spdlog.h>
 
@@ -16,13 +18,41 @@ std::chrono::steady_clock::duration Seconds(double s) {
 }
 }  // namespace
 
+namespace {
+ChannelOptions SessionChannelOptions(const proto::ServerOptions& o, std::shared_ptr<asio::ssl::context> tls) {
+  ChannelOptions c;
+  // Until the hello is welcomed only small frames are read: a stranger's 4-byte header must not
+  // make the server allocate megabytes.
+  c.max_frame_bytes = std::min(o.max_frame_bytes(), o.max_hello_frame_bytes());
+  c.max_pending_reliable = o.max_pending_reliable();
+  c.max_pending_reliable_bytes = o.max_pending_reliable_bytes();
+  c.write_timeout_s = o.write_timeout_s();
+  c.keepalive_idle_s = o.keepalive_idle_s();
+  c.handshake_timeout_s = o.handshake_timeout_s();
+  c.tls = std::move(tls);
+  c.tls_server = true;
+  return c;
+}
+}  // namespace
+
 Session::Session(asio::ip::tcp::socket socket, const proto::ServerOptions& options,
-                 std::uint32_t client_id, SessionHost* host)
+                 std::uint32_t client_id, SessionHost* host, std::shared_ptr<asio::ssl::context> tls)
     : options_(options), client_id_(client_id), host_(host),
-      channel_(std::make_shared<FramedChannel>(
-          std::move(socket), ChannelOptions{options.max_frame_bytes(), options.max_pending_reliable()})),
+      channel_(std::make_shared<FramedChannel>(std::move(socket), SessionChannelOptions(options, std::move(tls)))),
       hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()),
-      last_heard_(std::chrono::steady_clock::now()) {}
+      last_heard_(std::chrono::steady_clock::now()), tokens_(options.command_burst()),
+      tokens_at_(std::chrono::steady_clock::now()) {}
+
+bool Session::TakeCommandToken() {
+  if (options_.commands_per_s() <= 0) return true;
+  const auto now = std::chrono::steady_clock::now();
+  tokens_ = std::min<double>(options_.command_burst(),
+                             tokens_ + options_.commands_per_s() * std::chrono::duration<double>(now - tokens_at_).count());
+  tokens_at_ = now;
+  if (tokens_ < 1.0) return false;
+  tokens_ -= 1.0;
+  return true;
+}
 
 void Session::Start() {
   auto self = shared_from_this();
@@ -50,7 +80,12 @@ void Session::Start() {
 
 void Session::Send(const proto::Envelope& envelope) {
   host_->OnSessionSending(*this, envelope);
-  channel_->SendReliable(std::make_shared<const std::string>(EncodeFrame(envelope)));
+  StatusOr<std::string> frame = EncodeFrameChecked(envelope, options_.max_frame_bytes());
+  if (!frame.ok()) {
+    spdlog::error("client {}: not sent: {}", client_id_, frame.status().message());
+    return;
+  }
+  channel_->SendReliable(std::make_shared<const std::string>(std::move(frame).value()));
 }
 
 void Session::Refuse(proto::Reason reason, const std::string& message) {
@@ -131,6 +166,7 @@ void Session::OnHelloFrame(const proto::Envelope& envelope) {
   welcome->set_max_frame_bytes(options_.max_frame_bytes());
   host_->OnHello(*this, hello, welcome);
   Send(reply);
+  channel_->SetMaxFrameBytes(options_.max_frame_bytes());
   welcomed_ = true;
   host_->OnWelcomed(*this);
   OnHeartbeatTick();

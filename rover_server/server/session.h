@@ -38,8 +38,11 @@ class SessionHost {
 // turning frames into calls on the host. Everything here runs on the channel's strand.
 class Session : public std::enable_shared_from_this<Session> {
  public:
+  // With `tls`, the connection runs TLS 1.3 and the client must present a certificate the
+  // context accepts; without it, plain TCP (the server allows that on loopback only).
   Session(boost::asio::ip::tcp::socket socket, const proto::ServerOptions& options,
-          std::uint32_t client_id, SessionHost* host);
+          std::uint32_t client_id, SessionHost* host,
+          std::shared_ptr<boost::asio::ssl::context> tls = nullptr);
 
   void Start();
 
@@ -58,6 +61,16 @@ class Session : public std::enable_shared_from_this<Session> {
   const std::string& remote_endpoint() const { return channel_->remote_endpoint(); }
   // Whether the hello was accepted: only welcomed sessions receive broadcasts.
   bool welcomed() const { return welcomed_.load(); }
+  // The client's verified certificate (on the strand: known from the hello on).
+  const PeerIdentity& peer() const { return channel_->peer(); }
+  // What the certificate lets this client be; decided by the host at the hello.
+  proto::Role certificate_role() const { return certificate_role_.load(); }
+  void set_certificate_role(proto::Role role) { certificate_role_ = role; }
+  // The per-client command rate (a token bucket of ServerOptions.commands_per_s and
+  // command_burst): true when this command may run. Called on the session's strand.
+  bool TakeCommandToken();
+  // Counts one more rate-limited command; returns the count.
+  std::uint64_t CountRateLimited() { return ++rate_limited_; }
 
  private:
   void OnFrame(std::string payload);
@@ -77,6 +90,10 @@ class Session : public std::enable_shared_from_this<Session> {
   std::atomic<bool> welcomed_{false};
   bool link_lost_ = false;
   bool closing_ = false;
+  std::atomic<proto::Role> certificate_role_{proto::ROLE_UNSPECIFIED};
+  double tokens_ = 0.0;
+  std::uint64_t rate_limited_ = 0;
+  std::chrono::steady_clock::time_point tokens_at_;
 };
 
 }  // namespace rover

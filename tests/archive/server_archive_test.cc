@@ -11,6 +11,7 @@
 #include "rover_server/archive/archive_writer.h"
 #include "tests/archive/archive_test_util.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 #include "tests/support/wait_for.h"
 
 namespace rover {
@@ -23,6 +24,7 @@ using testing::WaitFor;
 LinkOptions Options(std::uint16_t port) {
   LinkOptions o;
   o.port = port;
+  o.tls = testing::GetTestPki().commander;
   o.client_name = "archive-test";
   o.connect_timeout_s = 3.0;
   return o;

@@ -72,3 +72,34 @@ TEST(FrameCodecTest, GarbagePayloadIsReportedNotParsed) {
 
 }  // namespace
 }  // namespace rover
+
+namespace rover {
+namespace {
+
+proto::Envelope WithImage(std::size_t bytes) {
+  proto::Envelope e = NewEnvelope();
+  e.mutable_stereo_pair()->mutable_left()->set_data(std::string(bytes, 'p'));
+  return e;
+}
+
+TEST(FrameCodecLimitTest, AnEnvelopeOverTheLimitIsRefusedNotFramed) {
+  const proto::Envelope e = WithImage(2u << 20);
+  const StatusOr<std::string> refused = EncodeFrameChecked(e, 1u << 20);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("exceeds the frame limit"), std::string::npos);
+  const StatusOr<std::string> framed = EncodeFrameChecked(e, 4u << 20);
+  ASSERT_TRUE(framed.ok());
+  const auto* header = reinterpret_cast<const unsigned char*>(framed->data());
+  EXPECT_EQ(DecodeFrameLength(header), framed->size() - kFrameHeaderBytes);
+}
+
+// Past the absolute limit (and so past anything an int or the peer could take), the unchecked
+// encoder gives nothing rather than a frame whose header disagrees with what follows.
+TEST(FrameCodecLimitTest, PastTheAbsoluteLimitNoFrameIsMade) {
+  const proto::Envelope e = WithImage(kAbsoluteMaxFrameBytes + 16);
+  EXPECT_FALSE(EncodeFrameChecked(e).ok());
+  EXPECT_TRUE(EncodeFrame(e).empty());
+}
+
+}  // namespace
+}  // namespace rover

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <QApplication>
+#include <QLabel>
 #include <QMouseEvent>
 #include <QSurfaceFormat>
 #include <QDoubleSpinBox>
@@ -37,6 +38,7 @@
 #include "ground_station/gui/stereo_view.h"
 #include "ground_station/gui/terrain_view.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 
 namespace rover {
 namespace {
@@ -168,6 +170,11 @@ TEST(GroundStationTest, ConnectsShowsTheRoverRunsCommandsAndReconnects) {
   });
 
   ASSERT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
+  // The status bar says who the rover takes this console for: the certificate's identity.
+  auto* identity = window.findChild<QLabel*>("identityLabel");
+  ASSERT_NE(identity, nullptr);
+  EXPECT_TRUE(ProcessUntil([&] { return identity->text() == "connected as commander (TLS, CN=commander)"; }, 5.0))
+      << identity->text().toStdString();
   ASSERT_TRUE(ProcessUntil([&] { return window.map_view()->track_length() > 0 && estimate.has_value(); }, 5.0));
   EXPECT_FALSE(window.stereo_view()->has_images());
   const proto::Pose2D start = *estimate;
@@ -333,6 +340,8 @@ TEST(GroundStationTest, ReplayPlaysAnArchiveIntoTheViewsAndSeeksBack) {
 int main(int argc, char** argv) {
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
+  // The console's links present the test PKI's commander to the TLS loopback servers.
+  rover::gui::LinkBridge::SetTlsFiles(rover::testing::GetTestPki().commander);
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }

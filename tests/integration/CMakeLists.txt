@@ -20,3 +20,13 @@ if(ROVER_LONG_TESTS)
 endif()
 
 rover_add_test(NAME segment_command_test SOURCES segment_command_test.cc LIBS test_support LABELS integration)
+
+# TLS, roles by certificate, refusals and the network hazards (docs/security.md). The refusal loop
+# at the issue's 1,000 attempts: -DROVER_LONG_TESTS=ON, then ctest -L long.
+rover_add_test(NAME security_test SOURCES security_test.cc LIBS test_support LABELS integration security)
+if(ROVER_LONG_TESTS)
+  add_test(NAME security_refusals_1000 COMMAND security_test
+           --gtest_filter=SecurityTest.RefusedAttemptsNeverGetPastTheHandshakeOrRunACommandAndEachIsLogged)
+  set_tests_properties(security_refusals_1000 PROPERTIES ENVIRONMENT ROVER_SECURITY_ATTEMPTS=1000
+                       LABELS "long;security" TIMEOUT 900)
+endif()

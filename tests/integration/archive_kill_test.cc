@@ -15,6 +15,7 @@
 #include "rover_server/archive/archive_reader.h"
 #include "rover_server/archive/archive_writer.h"
 #include "tests/support/child_process.h"
+#include "tests/support/test_pki.h"
 #include "tests/support/wait_for.h"
 
 namespace rover {
@@ -41,15 +42,18 @@ struct Heard {
 // One run: start the server on `archive`, command it from a client until the client has heard
 // `kill_after_acks` acks, kill -9 it, and return what the client heard.
 void RunAndKill(const std::string& archive, std::size_t kill_after_acks, std::uint32_t seed, Heard* heard) {
+  const testing::TestPki& pki = testing::GetTestPki();
   ChildProcess server({std::string(ROVER_BIN_DIR) + "/rover_server", "--port", "0", "--log-level", "error",
                        "--real-time", "0", "--archive", archive, "--config",
                        std::string(ROVER_SOURCE_DIR) + "/tests/data/archive/fast_start.textproto", "--world",
-                       std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"});
+                       std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto", "--ca",
+                       pki.server.ca_file, "--cert", pki.server.cert_file, "--key", pki.server.key_file});
   const std::string line = server.WaitForLine("listening on", 20.0);
   ASSERT_FALSE(line.empty()) << "rover_server did not start";
   LinkOptions options;
   options.port = static_cast<std::uint16_t>(testing::PortFromListeningLine(line));
   options.client_name = "kill-test";
+  options.tls = pki.commander;
   RoverLink link(options);
   link.OnAck([heard](const proto::CommandAck& a) {
     std::lock_guard<std::mutex> lock(heard->mutex);

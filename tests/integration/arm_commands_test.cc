@@ -9,6 +9,7 @@
 
 #include "ground_station/link/rover_link.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 #include "tests/support/wait_for.h"
 
 namespace rover {
@@ -20,6 +21,7 @@ using testing::WaitFor;
 LinkOptions Options(std::uint16_t port) {
   LinkOptions o;
   o.port = port;
+  o.tls = testing::GetTestPki().commander;
   o.client_name = "arm-test";
   o.request_authority = true;
   o.connect_timeout_s = 3.0;

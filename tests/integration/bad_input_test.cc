@@ -21,7 +21,7 @@ bool IsRefusal(const proto::Envelope& e) { return e.has_refusal(); }
 class BadInputTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    LinkOptions o;
+    LinkOptions o;  // plain TCP: the raw peers below write the framing by hand
     o.port = server_.port();
     o.client_name = "bystander";
     bystander_ = std::make_unique<RoverLink>(o);
@@ -42,7 +42,7 @@ class BadInputTest : public ::testing::Test {
     return e->ack();
   }
 
-  LoopbackServer server_;
+  LoopbackServer server_{testing::TestPlainConfig()};
   std::unique_ptr<RoverLink> bystander_;
 };
 
@@ -158,7 +158,7 @@ TEST_F(BadInputTest, OutOfRangeArgumentsAreRejectedWithTheLimit) {
 }
 
 TEST_F(BadInputTest, ASequenceStillInUseIsRejected) {
-  proto::RoverConfig config = testing::TestConfig();
+  proto::RoverConfig config = testing::TestPlainConfig();
   config.mutable_sim()->set_real_time_factor(50.0);  // 5 s increments take 0.1 s: time to collide
   LoopbackServer slow_server(config);
   RawClient raw(slow_server.port());

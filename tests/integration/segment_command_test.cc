@@ -10,6 +10,7 @@
 #include "ground_station/link/rover_link.h"
 #include "rover_server/manipulation/cache_file.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 #include "tests/support/wait_for.h"
 
 namespace rover {
@@ -20,6 +21,7 @@ using testing::LoopbackServer;
 LinkOptions Options(std::uint16_t port) {
   LinkOptions o;
   o.port = port;
+  o.tls = testing::GetTestPki().commander;
   o.client_name = "segment-test";
   o.request_authority = true;
   o.connect_timeout_s = 3.0;

@@ -26,12 +26,10 @@ using testing::LoopbackServer;
 using testing::RawClient;
 using testing::WaitFor;
 
-LinkOptions Options(std::uint16_t port, const std::string& name, bool authority = true) {
-  LinkOptions o;
-  o.port = port;
-  o.client_name = name;
-  o.request_authority = authority;
-  o.connect_timeout_s = 3.0;
+// `tls` false: plain TCP, for the servers on TestPlainConfig that a RawClient talks to.
+LinkOptions Options(std::uint16_t port, const std::string& name, bool authority = true, bool tls = true) {
+  LinkOptions o = testing::TestLinkOptions(port, name, authority);
+  if (!tls) o.tls = {};
   return o;
 }
 
@@ -160,7 +158,7 @@ TEST(ServerLinkTest, EveryClientSeesEveryAckAndEvent) {
 }
 
 TEST(ServerLinkTest, HeartbeatsArriveAtTheConfiguredPeriod) {
-  LoopbackServer server;  // heartbeat period 0.2 s in tests
+  LoopbackServer server(testing::TestPlainConfig());  // heartbeat period 0.2 s in tests
   const double period_s = server.config().server().heartbeat_period_s();
   ASSERT_GT(period_s, 0.0);
   RawClient raw(server.port());
@@ -193,8 +191,8 @@ TEST(ServerLinkTest, HeartbeatsArriveAtTheConfiguredPeriod) {
 }
 
 TEST(ServerLinkTest, ASilentClientIsCutOffAsLinkLostAndOthersAreTold) {
-  LoopbackServer server;
-  RoverLink watcher(Options(server.port(), "watcher", false));
+  LoopbackServer server(testing::TestPlainConfig());
+  RoverLink watcher(Options(server.port(), "watcher", false, false));
   std::mutex mutex;
   std::vector<std::string> texts;
   watcher.OnEvent([&](const proto::Event& e) {
@@ -221,9 +219,19 @@ TEST(ServerLinkTest, ASilentClientIsCutOffAsLinkLostAndOthersAreTold) {
 }
 
 // A server that welcomes and then says nothing more, to see the link notice.
+proto::Welcome MuteWelcome() {
+  proto::Welcome w;
+  w.set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
+  w.set_client_id(1);
+  w.set_heartbeat_period_s(0.2);
+  w.set_heartbeats_until_lost(3);
+  w.set_max_frame_bytes(1u << 20);
+  return w;
+}
+
 class MuteServer {
  public:
-  MuteServer() {
+  explicit MuteServer(proto::Welcome said = MuteWelcome()) {
     fd_ = socket(AF_INET, SOCK_STREAM, 0);
     sockaddr_in addr{};
     addr.sin_family = AF_INET;
@@ -233,13 +241,10 @@ class MuteServer {
     socklen_t len = sizeof(addr);
     getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
     port_ = ntohs(addr.sin_port);
-    thread_ = std::thread([this] {
+    thread_ = std::thread([this, said] {
       client_ = accept(fd_, nullptr, nullptr);
       proto::Envelope welcome = NewEnvelope();
-      welcome.mutable_welcome()->set_protocol_version(proto::PROTOCOL_VERSION_CURRENT);
-      welcome.mutable_welcome()->set_client_id(1);
-      welcome.mutable_welcome()->set_heartbeat_period_s(0.2);
-      welcome.mutable_welcome()->set_heartbeats_until_lost(3);
+      *welcome.mutable_welcome() = said;
       const std::string frame = EncodeFrame(welcome);
       send(client_, frame.data(), frame.size(), MSG_NOSIGNAL);
     });
@@ -259,11 +264,26 @@ class MuteServer {
 
 TEST(ServerLinkTest, TheLinkNoticesASilentServer) {
   MuteServer mute;
-  RoverLink link(Options(mute.port(), "link"));
+  RoverLink link(Options(mute.port(), "link", true, false));
   ASSERT_TRUE(link.Connect().ok());
   ASSERT_TRUE(WaitFor([&] { return link.state() == LinkState::kDisconnected; }, 3.0));
   EXPECT_NE(link.state_detail().find("link lost"), std::string::npos) << link.state_detail();
   EXPECT_FALSE(link.Send(Drive(0.2)).ok());
+}
+
+// The welcome's heartbeat period drives the link's timer and its loss test: one the link cannot
+// live with (a microsecond would spin, NaN or an hour would never notice a loss) ends the attempt
+// with the reason, instead of being taken as given.
+TEST(ServerLinkTest, TheLinkRefusesAWelcomeWithAnUnusableHeartbeatPeriod) {
+  for (double period : {1e-6, 0.0, std::nan(""), 3600.0}) {
+    proto::Welcome w = MuteWelcome();
+    w.set_heartbeat_period_s(period);
+    MuteServer mute(w);
+    RoverLink link(Options(mute.port(), "link", true, false));
+    const Status status = link.Connect();
+    ASSERT_FALSE(status.ok()) << "period " << period;
+    EXPECT_NE(status.message().find("heartbeat period"), std::string::npos) << status.message();
+  }
 }
 
 TEST(ServerLinkTest, TheLinkReconnectsByItselfWhenTheServerReturns) {
@@ -283,12 +303,12 @@ TEST(ServerLinkTest, TheLinkReconnectsByItselfWhenTheServerReturns) {
 }
 
 TEST(ServerLinkTest, ASlowReaderDoesNotStallOtherClients) {
-  proto::RoverConfig config = testing::TestConfig();
+  proto::RoverConfig config = testing::TestPlainConfig();
   config.mutable_server()->set_telemetry_period_s(0.002);  // flood the slow reader
   LoopbackServer server(config);
   RawClient slow(server.port());
   slow.SendHello(false);  // then never reads (it keeps heartbeating so it is not "lost")
-  RoverLink link(Options(server.port(), "fast"));
+  RoverLink link(Options(server.port(), "fast", true, false));
   std::atomic<int> telemetry{0};
   link.OnTelemetry([&](const proto::Telemetry&) { ++telemetry; });
   ASSERT_TRUE(link.Connect().ok());

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/options/options_loader.h"
+#include "tests/support/test_pki.h"
 #include "rover_server/estimation/estimation_options.h"
 
 namespace rover::testing {
@@ -25,7 +26,29 @@ proto::RoverConfig TestConfig() {
   config.mutable_sim()->set_ideal_drive(true);
   // Looks cost a render each; the tests that want them ask (the `look` command works regardless).
   config.mutable_perception()->set_look_after_motion(false);
+  const TestPki& pki = GetTestPki();
+  config.mutable_server()->mutable_tls()->set_ca_file(pki.server.ca_file);
+  config.mutable_server()->mutable_tls()->set_cert_file(pki.server.cert_file);
+  config.mutable_server()->mutable_tls()->set_key_file(pki.server.key_file);
   return config;
+}
+
+proto::RoverConfig TestPlainConfig() {
+  proto::RoverConfig config = TestConfig();
+  config.mutable_server()->clear_tls();
+  config.mutable_server()->mutable_tls()->set_plain_tcp(true);
+  return config;
+}
+
+LinkOptions TestLinkOptions(std::uint16_t port, const std::string& name, bool request_authority,
+                            bool observer_certificate) {
+  LinkOptions o;
+  o.port = port;
+  o.client_name = name;
+  o.request_authority = request_authority;
+  o.connect_timeout_s = 3.0;
+  o.tls = observer_certificate ? GetTestPki().observer : GetTestPki().commander;
+  return o;
 }
 
 std::string TestWorldPath() { return std::string(ROVER_SOURCE_DIR) + "/tests/data/worlds/flat_test_yard.textproto"; }

@@ -7,6 +7,7 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include "ground_station/link/rover_link.h"
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
@@ -19,7 +20,17 @@ namespace rover::testing {
 // The deploy/config defaults with quicker heartbeats (so link-loss tests finish in seconds), on
 // the flat test yard (tests/data/worlds) with the ideal drive: the rover starts at (0.5, 3.0),
 // facing east, and goes exactly where it is told. No look after each motion (see the .cc).
+// The server runs TLS with the test PKI's server certificate (tests/support/test_pki.h): links
+// connect with TestLinkOptions, or set LinkOptions.tls from GetTestPki() themselves.
 proto::RoverConfig TestConfig();
+// TestConfig on plain TCP (server.tls.plain_tcp, loopback): for tests that write the framing by
+// hand (RawClient) to test what lies past the transport.
+proto::RoverConfig TestPlainConfig();
+
+// Options of a link to a TestConfig server on `port`, presenting the test PKI's commander
+// certificate (the observer's with `observer_certificate`).
+LinkOptions TestLinkOptions(std::uint16_t port, const std::string& name = "test",
+                            bool request_authority = true, bool observer_certificate = false);
 
 // The flat test yard's path.
 std::string TestWorldPath();
