@@ -13,6 +13,8 @@ packages=(
   libboost-dev libboost-system-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev libssl-dev libcli11-dev libspdlog-dev libfmt-dev
+  # TLS: OpenSSL 3's library (libssl-dev, above) and its tool, which deploy/pki/make-dev-pki.sh runs
+  openssl
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # GUI tests and the console under a virtual display

@@ -470,6 +470,8 @@ class RoverLink::Impl {
     // certificate; the server's verdict arrives as an alert on the first read.
     if (refusal_.empty() && tls_ && reason.find("alert") != std::string::npos) {
       why = "the server refused this client's certificate: " + reason;
+    } else if (refusal_.empty() && tls_ && reason.rfind("TLS handshake failed", 0) == 0) {
+      why = "this client refused the server's certificate: " + reason;
     } else if (refusal_.empty() && tls_ && during_hello) {
       why = "the server closed the connection before the hello was answered (did it refuse this client's "
             "certificate?): " + reason;

@@ -313,6 +313,7 @@ void RoverServer::OnHello(Session& session, const proto::Hello& hello, proto::We
   welcome->set_tls(session.peer().tls);
   welcome->set_peer_identity(session.peer().tls ? session.peer().common_name : "plain TCP");
   *welcome->mutable_telemetry() = BuildTelemetry();
+  welcome->mutable_telemetry()->set_connected_clients(welcome->telemetry().connected_clients() + 1);  // this one
   PublishEvent(proto::SEVERITY_ACTIVITY_HI, "server",
                Describe(id) + " joined as " + (commander ? "commander" : "observer") + " (" +
                    session.peer().Describe() + ")");

@@ -1,5 +1,6 @@
 // The real binaries: rover_server announces its port, rover_cli drives it, exit codes and JSON
 // mean what --help says, and SIGTERM shuts the server down cleanly.
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <filesystem>
@@ -10,7 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include "common/net/dev_pki.h"
 #include "tests/support/child_process.h"
+#include "tests/support/test_pki.h"
 
 namespace rover {
 namespace {
@@ -105,10 +108,12 @@ TEST_F(CliProcessTest, ARejectedCommandExitsOneWithTheReason) {
   EXPECT_NE(r.out.find("REASON_OUT_OF_RANGE"), std::string::npos) << r.out;
 }
 
+// --observe connects with the development PKI's observer certificate: the server takes the role
+// from it, so a drive is refused for the role, not merely for the authority.
 TEST_F(CliProcessTest, AnObserverIsRejectedButCanStop) {
   ProcessResult r = Cli({"--observe", "drive", "forward", "0.2"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("REASON_NO_AUTHORITY"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("REASON_ROLE_FORBIDS"), std::string::npos) << r.out;
   r = Cli({"--observe", "stop"});
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
 }
@@ -121,6 +126,27 @@ TEST_F(CliProcessTest, UsageErrorsExitTwoWithoutConnecting) {
   const ProcessResult help = RunProcess({kBin + "/rover_cli", "--help"}, 10.0);
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("script FILE"), std::string::npos);
+}
+
+// With no --ca/--cert/--key both sides use the development PKI (made on first use); the status
+// says who the rover takes this client for.
+TEST_F(CliProcessTest, StatusSaysTheLinkIsTlsAndWhoThisClientIs) {
+  ProcessResult r = Cli({"status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(commander, TLS as commander)"), std::string::npos) << r.out;
+  r = Cli({"--observe", "status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(observer, TLS as observer)"), std::string::npos) << r.out;
+}
+
+// A certificate the rover's CA did not sign: exit 3, the reason in one line.
+TEST_F(CliProcessTest, ARefusedCertificateIsExitThreeWithTheReasonInOneLine) {
+  const testing::TestPki& foreign = testing::GetTestPki();  // another CA than var/pki's
+  const ProcessResult r = Cli({"--ca", DevPkiDir() + "/ca.crt", "--cert", foreign.commander.cert_file, "--key",
+                               foreign.commander.key_file, "status"});
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.err.find("refused this client's certificate"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
 TEST_F(CliProcessTest, NoServerExitsThree) {
