@@ -160,6 +160,8 @@ TEST_F(BadInputTest, OutOfRangeArgumentsAreRejectedWithTheLimit) {
 TEST_F(BadInputTest, ASequenceStillInUseIsRejected) {
   proto::RoverConfig config = testing::TestPlainConfig();
   config.mutable_sim()->set_real_time_factor(50.0);  // 5 s increments take 0.1 s: time to collide
+  // The raw client sends no heartbeats: on a busy machine the drive can outlast 3 periods.
+  config.mutable_server()->set_heartbeats_until_lost(50);
   LoopbackServer slow_server(config);
   RawClient raw(slow_server.port());
   raw.SendHello(true);
