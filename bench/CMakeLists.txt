@@ -32,3 +32,5 @@ rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
 
 # Planning: one velocity query of the flow with 50 obstacles, one step of each planner.
 rover_add_bench(NAME planning_bench SOURCES planning_bench.cc LIBS rover_planning)
+# TLS against plain TCP through the transport seam: handshake and one frame's round trip.
+rover_add_bench(NAME security_bench SOURCES security_bench.cc LIBS common_net)
