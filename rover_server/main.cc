@@ -28,6 +28,7 @@
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/estimation/estimation_options.h"
 #include "rover_server/manipulation/manipulation_options.h"
+#include "rover_server/planning/planning_options.h"
 #include "rover_server/server/rover_server.h"
 #include "rover_server/server/server_options.h"
 #include "rover_server/sim/sim_options.h"
@@ -44,6 +45,7 @@ rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
   if (auto s = rover::ValidateDriveOptions(config.drive()); !s.ok()) return s;
   if (auto s = rover::ValidateEstimationOptions(config.estimation()); !s.ok()) return s;
+  if (auto s = rover::ValidatePlanningOptions(config.planning()); !s.ok()) return s;
   if (auto s = rover::ValidateManipulationOptions(rover::ResolveManipulationOptions(config.manipulation())); !s.ok()) {
     return s;
   }
@@ -122,6 +124,7 @@ int main(int argc, char** argv) {
   rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
   *config.mutable_perception() = rover::DefaultPerceptionOptions();
   *config.mutable_estimation() = rover::DefaultEstimationOptions();
+  *config.mutable_planning() = rover::DefaultPlanningOptions();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;
@@ -227,6 +230,8 @@ int main(int argc, char** argv) {
   rover::RoverStateStore state(start, config.estimation());
   boost::asio::io_context io;
   rover::RoverServer server(io, config, &hardware, &state, perception->get(), persistence);
+  // The navigation routines keep inside the simulated yard; the Welcome tells consoles its size.
+  server.SetYard({yard.world().size_x_m(), yard.world().size_y_m(), yard.world().spec().name()});
   if (archive) {
     archive->SetFailureSink([&server](const std::string& why) {
       server.PublishEvent(rover::proto::SEVERITY_WARNING_HI, "archive",

@@ -85,6 +85,13 @@ std::string CliStepHelp() {
          "  abrade ID|X,Y,Z        hold the rotary abrader on the rock in its force band\n"
          "  deploy ID|X,Y,Z        drive over the sample and lower the instrument tray onto it\n"
          "  trench X,Y LENGTH DEPTH  dig a trench from rover-frame X,Y towards the arm (metres)\n"
+         "  goto X Y [--tolerance M] [--planner thesis|improved] [--max-steps N]\n"
+         "                         drive to the yard point X,Y (m): look, plan round the obstacles, step,\n"
+         "                         until the estimate is within M (default 0.3 m); prints a line a step\n"
+         "  roam --steps N         roam with reactive obstacle avoidance for N steps (1..2000)\n"
+         "  obstacle add X Y RADIUS  designate an obstacle (yard frame, m) the planner goes round\n"
+         "  obstacle clear         forget the designated obstacles\n"
+         "  obstacle list          print the designated obstacles\n"
          "  watch                  print telemetry, events and acks until Ctrl-C (or --count)\n"
          "  script FILE            run FILE: one command a line, '#' comments, stop at first failure\n";
 }
@@ -190,6 +197,80 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
     t->set_length_m(*length);
     t->set_depth_m(*depth);
     return step;
+  }
+  if (verb == "goto") {
+    const char* usage = "goto X Y [--tolerance M] [--planner thesis|improved] [--max-steps N]";
+    if (words.size() < 3 || words.size() % 2 == 0) return Status::Error(std::string("usage: ") + usage);
+    StatusOr<double> x = ParseNumber(words[1], "X");
+    if (!x.ok()) return x.status();
+    StatusOr<double> y = ParseNumber(words[2], "Y");
+    if (!y.ok()) return y.status();
+    proto::GoTo* g = step.command.mutable_goto_();
+    g->set_x_m(*x);
+    g->set_y_m(*y);
+    for (std::size_t i = 3; i + 1 < words.size(); i += 2) {
+      const std::string& flag = words[i];
+      const std::string& value = words[i + 1];
+      if (flag == "--tolerance") {
+        StatusOr<double> m = ParseNumber(value, "--tolerance");
+        if (!m.ok()) return m.status();
+        if (*m <= 0.0) return Status::Error("--tolerance must be positive, got '" + value + "'");
+        g->set_tolerance_m(*m);
+      } else if (flag == "--planner") {
+        if (value != "thesis" && value != "improved") {
+          return Status::Error("--planner takes thesis or improved, got '" + value + "'");
+        }
+        g->set_planner(value == "thesis" ? proto::PLANNER_THESIS : proto::PLANNER_IMPROVED);
+      } else if (flag == "--max-steps") {
+        StatusOr<double> n = ParseNumber(value, "--max-steps");
+        if (!n.ok()) return n.status();
+        if (*n < 1 || *n > 2000 || *n != std::floor(*n)) {
+          return Status::Error("--max-steps takes a whole number 1..2000, got '" + value + "'");
+        }
+        g->set_max_steps(static_cast<std::uint32_t>(*n));
+      } else {
+        return Status::Error(std::string("usage: ") + usage + " (got '" + flag + "')");
+      }
+    }
+    return step;
+  }
+  if (verb == "roam") {
+    if (words.size() != 3 || words[1] != "--steps") return Status::Error("usage: roam --steps N");
+    StatusOr<double> n = ParseNumber(words[2], "N");
+    if (!n.ok()) return n.status();
+    if (*n < 1 || *n > 2000 || *n != std::floor(*n)) {
+      return Status::Error("roam --steps takes a whole number 1..2000, got '" + words[2] + "'");
+    }
+    step.command.mutable_roam()->set_steps(static_cast<std::uint32_t>(*n));
+    return step;
+  }
+  if (verb == "obstacle") {
+    const char* usage = "obstacle add X Y RADIUS | obstacle clear | obstacle list";
+    if (words.size() < 2) return Status::Error(std::string("usage: ") + usage);
+    if (words[1] == "add") {
+      if (words.size() != 5) return Status::Error("usage: obstacle add X Y RADIUS");
+      StatusOr<double> x = ParseNumber(words[2], "X");
+      if (!x.ok()) return x.status();
+      StatusOr<double> y = ParseNumber(words[3], "Y");
+      if (!y.ok()) return y.status();
+      StatusOr<double> r = ParseNumber(words[4], "RADIUS");
+      if (!r.ok()) return r.status();
+      if (*r <= 0.0) return Status::Error("RADIUS must be positive, got '" + words[4] + "'");
+      auto* add = step.command.mutable_obstacle()->mutable_add();
+      add->set_x_m(*x);
+      add->set_y_m(*y);
+      add->set_radius_m(*r);
+      return step;
+    }
+    if (words[1] == "clear" && words.size() == 2) {
+      step.command.mutable_obstacle()->mutable_clear();
+      return step;
+    }
+    if (words[1] == "list" && words.size() == 2) {
+      step.command.mutable_obstacle()->mutable_list();
+      return step;
+    }
+    return Status::Error(std::string("usage: ") + usage + " (got '" + Join(words) + "')");
   }
   if (verb == "release-authority") {
     if (auto s = want(1, "release-authority"); !s.ok()) return s;

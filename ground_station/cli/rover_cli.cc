@@ -1,6 +1,7 @@
 // rover_cli: drives rover_server from the shell and from scripts.
 // Exit codes: 0 done, 1 a command failed or was rejected, 2 usage, 3 no connection, 130 interrupted.
 #include <atomic>
+#include <cstdint>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -116,6 +117,55 @@ int RunStatus(const CliContext& cli, const rover::CliStep& step) {
 std::atomic<bool> g_watching{false};
 std::atomic<int> g_printed{0};
 std::atomic<int> g_print_limit{0};  // watch --count: print no more than this many (0: no limit)
+// While a goto or roam runs: a line each time the navigator takes a new step.
+std::atomic<bool> g_routine_progress{false};
+std::int64_t g_last_progress_step = -1;  // under g_output_mutex
+
+std::string DescribeNavigationStep(const rover::proto::NavigationStatus& n) {
+  char text[200];
+  if (n.has_goal()) {
+    std::snprintf(text, sizeof(text), "%s step %u/%u: %.2f m to go, %d obstacle(s): ", n.routine().c_str(), n.step(),
+                  n.max_steps(), n.distance_to_goal_m(), n.obstacles_size());
+  } else {
+    std::snprintf(text, sizeof(text), "%s step %u/%u: ", n.routine().c_str(), n.step(), n.max_steps());
+  }
+  return text + n.last_decision();
+}
+
+void PrintRoutineProgress(const rover::proto::Telemetry& t, bool json) {
+  if (!g_routine_progress || t.navigation().routine().empty()) return;
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  if (static_cast<std::int64_t>(t.navigation().step()) == g_last_progress_step) return;
+  g_last_progress_step = t.navigation().step();
+  if (json) {
+    std::cout << "{\"progress\":" << ToJson(t.navigation()) << "}" << std::endl;
+  } else {
+    std::cout << DescribeNavigationStep(t.navigation()) << std::endl;
+  }
+}
+
+std::string DescribeNavigationResult(const rover::proto::NavigationResult& r) {
+  std::string out;
+  char text[200];
+  if (r.routine() == "obstacle") {
+    for (const auto& o : r.obstacles()) {
+      std::snprintf(text, sizeof(text), "\n  obstacle %u at (%.3f, %.3f) m, radius %.3f m", o.id(), o.center().x_m(),
+                    o.center().y_m(), o.radius_m());
+      out += text;
+    }
+    return out;
+  }
+  std::snprintf(text, sizeof(text), "\n  %u steps (%u forward, %u turns), %.2f m driven", r.steps(), r.forwards(),
+                r.turns(), r.distance_m());
+  out += text;
+  if (r.routine() == "goto") {
+    std::snprintf(text, sizeof(text), "; estimate %.3f m from the goal (%.3f, %.3f)", r.final_error_m(), r.goal().x_m(),
+                  r.goal().y_m());
+    out += text;
+  }
+  if (r.routine() == "roam") out += "; " + std::to_string(r.oscillation_breaks()) + " oscillation break(s)";
+  return out;
+}
 
 void InstallHandlers(rover::RoverLink& link, bool json) {
   auto print = [json](const std::string& json_key, const google::protobuf::Message& m, const std::string& human) {
@@ -131,8 +181,9 @@ void InstallHandlers(rover::RoverLink& link, bool json) {
     }
     ++g_printed;
   };
-  link.OnTelemetry([print](const rover::proto::Telemetry& t) {
+  link.OnTelemetry([print, json](const rover::proto::Telemetry& t) {
     ++g_telemetry_count;
+    PrintRoutineProgress(t, json);
     print("telemetry", t, DescribeTelemetry(t));
   });
   link.OnEvent([print](const rover::proto::Event& e) {
@@ -169,6 +220,15 @@ int RunWatch(const CliContext& cli) {
 }
 
 int RunCommand(const CliContext& cli, const rover::CliStep& step) {
+  const bool routine = step.command.has_goto_() || step.command.has_roam();
+  {
+    std::lock_guard<std::mutex> lock(g_output_mutex);
+    g_last_progress_step = -1;
+  }
+  g_routine_progress = routine;
+  struct ProgressOff {
+    ~ProgressOff() { g_routine_progress = false; }
+  } progress_off;
   rover::StatusOr<std::uint32_t> sequence = cli.link->Send(step.command);
   if (!sequence.ok()) {
     std::cerr << "rover_cli: " << sequence.status().message() << "\n";
@@ -213,6 +273,7 @@ int RunCommand(const CliContext& cli, const rover::CliStep& step) {
         std::cout << " (" << rover::proto::Reason_Name(ack->reason()) << ")";
       }
       if (!ack->message().empty()) std::cout << ": " << ack->message();
+      if (ack->has_navigation_result()) std::cout << DescribeNavigationResult(ack->navigation_result());
       std::cout << std::endl;
     }
   }
@@ -244,6 +305,11 @@ int main(int argc, char** argv) {
   app.add_option("--count", cli.watch_count, "watch: stop after this many messages")->check(CLI::NonNegativeNumber);
   app.add_option("--duration", cli.watch_duration_s, "watch: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
+  std::string tolerance, roam_steps, planner, max_steps;
+  app.add_option("--tolerance", tolerance, "goto: arrive within this many metres of the goal (default 0.3)");
+  app.add_option("--planner", planner, "goto: thesis or improved (default: the server's, improved)");
+  app.add_option("--max-steps", max_steps, "goto: give up after this many steps (default 400)");
+  app.add_option("--steps", roam_steps, "roam: how many steps to roam");
   app.add_option("--image-out", cli.image_out, "image: write the micro-camera's close-up (PNG) to this file");
   rover::ArchiveCliOptions archive;
   app.add_option("--format", archive.format, "archive export: json, csv or tum")->capture_default_str();
@@ -266,6 +332,13 @@ int main(int argc, char** argv) {
   }
   options.request_authority = !observe;
   cli.wait_s = options.connect_timeout_s;
+  // The routines' options belong to the command's words (a script line carries them the same way).
+  for (const auto& [flag, value] : {std::pair{"--tolerance", &tolerance}, std::pair{"--planner", &planner},
+                                    std::pair{"--max-steps", &max_steps}, std::pair{"--steps", &roam_steps}}) {
+    if (value->empty()) continue;
+    words.push_back(flag);
+    words.push_back(*value);
+  }
 
   std::vector<rover::CliStep> steps;
   if (words[0] == "script") {

@@ -21,6 +21,9 @@ struct Outcome {
   // segment's result (blobs, 3-D locations, interest, stage images), carried in the final ack.
   bool has_segment_result = false;
   proto::SegmentResult segment_result;
+  // goto's and roam's result (steps, turns, the track), carried in the final ack.
+  bool has_navigation_result = false;
+  proto::NavigationResult navigation_result;
 
   static Outcome Completed(std::string message) { return Make(proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)); }
   static Outcome Failed(proto::Reason reason, std::string message) {

@@ -18,7 +18,8 @@ CommandExecutor::~CommandExecutor() { Shutdown(); }
 void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t progress_pct,
                            proto::Reason reason, const std::string& message,
                            const proto::ArmRoutineResult* arm_result,
-                           const proto::SegmentResult* segment_result) const {
+                           const proto::SegmentResult* segment_result,
+                           const proto::NavigationResult* navigation_result) const {
   proto::CommandAck ack;
   ack.set_sequence(job.sequence);
   ack.set_client_id(job.client_id);
@@ -29,6 +30,7 @@ void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t 
   ack.set_command_name(job.name);
   if (arm_result) *ack.mutable_arm_result() = *arm_result;
   if (segment_result) *ack.mutable_segment_result() = *segment_result;
+  if (navigation_result) *ack.mutable_navigation_result() = *navigation_result;
   sink_(ack);
 }
 
@@ -82,6 +84,16 @@ bool CommandExecutor::IsPending(std::uint32_t client_id, std::uint32_t sequence)
     if (job.client_id == client_id && job.sequence == sequence) return true;
   }
   return false;
+}
+
+std::string CommandExecutor::PendingNavigationRoutine() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto is_routine = [](const std::string& name) { return name == "goto" || name == "roam"; };
+  if (active_ && is_routine(active_->name)) return active_->name;
+  for (const Job& job : queue_) {
+    if (is_routine(job.name)) return job.name;
+  }
+  return "";
 }
 
 CommandExecutor::Activity CommandExecutor::Current() const {
@@ -153,7 +165,8 @@ void CommandExecutor::WorkerLoop() {
     }
     Emit(job, outcome.state, outcome.state == proto::ACK_COMPLETED ? 100 : last_pct,
          outcome.reason, outcome.message, outcome.has_arm_result ? &outcome.arm_result : nullptr,
-         outcome.has_segment_result ? &outcome.segment_result : nullptr);
+         outcome.has_segment_result ? &outcome.segment_result : nullptr,
+         outcome.has_navigation_result ? &outcome.navigation_result : nullptr);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       active_.reset();

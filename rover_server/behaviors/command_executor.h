@@ -47,6 +47,9 @@ class CommandExecutor {
 
   Activity Current() const;
 
+  // The name of a navigation routine (goto, roam) that is executing or queued, or empty.
+  std::string PendingNavigationRoutine() const;
+
   // Cancels everything and joins the worker. Idempotent; the destructor calls it.
   void Shutdown();
 
@@ -62,7 +65,8 @@ class CommandExecutor {
   void Emit(const Job& job, proto::AckState state, std::uint32_t progress_pct,
             proto::Reason reason, const std::string& message,
             const proto::ArmRoutineResult* arm_result = nullptr,
-            const proto::SegmentResult* segment_result = nullptr) const;
+            const proto::SegmentResult* segment_result = nullptr,
+            const proto::NavigationResult* navigation_result = nullptr) const;
 
   RoverHardware* hardware_;
   RoverStateStore* state_;

@@ -8,6 +8,7 @@
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/drive_behaviors.h"
 #include "rover_server/behaviors/look_behavior.h"
+#include "rover_server/behaviors/navigation_behaviors.h"
 #include "rover_server/behaviors/segment_behavior.h"
 
 namespace rover {
@@ -32,7 +33,8 @@ std::string CommandName(const proto::Command& command) {
   return field ? field->name() : "unknown";
 }
 
-BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive, ArmServices* arm) {
+BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive, ArmServices* arm,
+                                 const NavigationSetup* navigation) {
   switch (command.kind_case()) {
     case proto::Command::kDriveForward: {
       const double d = command.drive_forward().distance_m();
@@ -62,6 +64,10 @@ BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::Dri
       return {std::make_unique<LookBehavior>(), proto::REASON_NONE, ""};
     case proto::Command::kSegment:
       return {std::make_unique<SegmentBehavior>(arm, !command.segment().skip_stage_images()), proto::REASON_NONE, ""};
+    case proto::Command::kGoto:
+    case proto::Command::kRoam:
+      if (!navigation) return Reject(proto::REASON_INTERNAL, "navigation is not configured on this server");
+      return MakeNavigationBehavior(command, *navigation);
     case proto::Command::KIND_NOT_SET:
       return Reject(proto::REASON_UNKNOWN_COMMAND,
                     "command kind not recognized by this server (empty, or from a newer protocol)");

@@ -20,11 +20,12 @@ struct BehaviorOrRejection {
 std::string CommandName(const proto::Command& command);
 
 struct ArmServices;
+struct NavigationSetup;
 
 // Validates a motion command's arguments at the boundary and builds its behavior. Session-level
 // commands (stop, authority) are not behaviors; they are the server's to handle. Arm commands
-// need `arm` (rejected without one).
+// need `arm` (rejected without one); goto and roam need `navigation` (likewise).
 BehaviorOrRejection MakeBehavior(const proto::Command& command, const proto::DriveOptions& drive,
-                                 ArmServices* arm = nullptr);
+                                 ArmServices* arm = nullptr, const NavigationSetup* navigation = nullptr);
 
 }  // namespace rover

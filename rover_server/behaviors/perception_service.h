@@ -41,6 +41,9 @@ class PerceptionService {
     RegistrationReport registration;  // what the estimator made of the map
     double registration_map_ms = 0.0;  // the estimator's own map, when it has one
     double feature_tracking_ms = 0.0;  // when features are tracked
+    // The left image's grey-level standard deviation: near 0 when the camera sees nothing (black,
+    // saturated, a blank frame), so an empty map can be told from plain ground.
+    double left_stddev = 0.0;
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the

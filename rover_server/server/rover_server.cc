@@ -8,6 +8,7 @@
 
 #include "common/framing/frame_codec.h"
 #include "rover_server/behaviors/command_factory.h"
+#include "rover_server/planning/planning_options.h"
 
 namespace rover {
 
@@ -26,6 +27,9 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   } else {
     spdlog::error("MicroArm-I disabled: {}", arm.status().message());
   }
+  navigation_ = std::make_unique<NavigationServices>();
+  navigation_setup_.planning = config_.has_planning() ? config_.planning() : DefaultPlanningOptions();
+  navigation_setup_.services = navigation_.get();
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
       [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
@@ -228,6 +232,7 @@ void RoverServer::OnHello(Session& session, const proto::Hello& hello, proto::We
   const std::uint32_t id = session.client_id();
   const bool commander = hello.request_authority() && authority_.RequestIfFree(id);
   welcome->set_role(commander ? proto::ROLE_COMMANDER : proto::ROLE_OBSERVER);
+  *welcome->mutable_yard() = navigation_->yard().ToProto();
   PublishEvent(proto::SEVERITY_ACTIVITY_HI, "server",
                Describe(id) + " joined as " + (commander ? "commander" : "observer"));
 }
@@ -287,15 +292,41 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
                : Describe(holder) + " holds command authority; this client observes");
     return;
   }
+  if (command.kind_case() == proto::Command::kObstacle) {
+    // The operator's obstacles change what the planner sees, not the rover: handled at once, so
+    // an obstacle designated during a goto reaches its next step.
+    ObstacleCommandOutcome outcome = HandleObstacleCommand(command.obstacle(), *navigation_);
+    proto::CommandAck ack;
+    ack.set_sequence(command.sequence());
+    ack.set_client_id(id);
+    ack.set_state(outcome.accepted ? proto::ACK_COMPLETED : proto::ACK_REJECTED);
+    ack.set_progress_pct(outcome.accepted ? 100 : 0);
+    ack.set_reason(outcome.reason);
+    ack.set_message(outcome.message);
+    ack.set_command_name(CommandName(command));
+    *ack.mutable_navigation_result() = outcome.result;
+    BroadcastAck(ack);
+    return;
+  }
+  if (IsNavigationRoutine(command)) {
+    // One routine at a time: a second goto or roam behind the first would start from wherever the
+    // first left the rover, which the operator did not plan for.
+    if (const std::string running = executor_->PendingNavigationRoutine(); !running.empty()) {
+      AckNow(session, command, proto::ACK_REJECTED, proto::REASON_ROUTINE_RUNNING,
+             "a navigation routine (" + running + ") is already running or queued; stop it first");
+      return;
+    }
+  }
   if (IsArmCommand(command)) {
     const CommandExecutor::Activity activity = executor_->Current();
-    if (activity.active_command == "drive_forward" || activity.active_command == "rotate") {
+    if (activity.active_command == "drive_forward" || activity.active_command == "rotate" ||
+        activity.active_command == "goto" || activity.active_command == "roam") {
       AckNow(session, command, proto::ACK_REJECTED, proto::REASON_BUSY,
              "the rover is driving (" + activity.active_command + "); arm commands are refused until it stops");
       return;
     }
   }
-  BehaviorOrRejection made = MakeBehavior(command, config_.drive(), arm_.get());
+  BehaviorOrRejection made = MakeBehavior(command, config_.drive(), arm_.get(), &navigation_setup_);
   if (!made.behavior) {
     AckNow(session, command, proto::ACK_REJECTED, made.reason, made.message);
     return;
@@ -377,6 +408,7 @@ void RoverServer::PublishTelemetry() {
   t->set_queued_commands(static_cast<std::uint32_t>(activity.queued));
   t->set_commander_client_id(authority_.Holder());
   if (arm_) *t->mutable_arm() = arm_->controller->Telemetry();
+  *t->mutable_navigation() = navigation_->Status();
 
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   std::size_t welcomed = 0;

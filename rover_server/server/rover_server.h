@@ -18,6 +18,8 @@
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/command_executor.h"
+#include "rover_server/behaviors/navigation_behaviors.h"
+#include "rover_server/behaviors/navigation_services.h"
 #include "rover_server/behaviors/publisher.h"
 #include "rover_server/behaviors/persistent_state.h"
 #include "rover_server/behaviors/rover_state.h"
@@ -68,6 +70,11 @@ class RoverServer : public SessionHost, public PublisherInterface {
 
   std::size_t session_count() const;
 
+  // The yard the navigation routines keep inside and the Welcome tells every client (the
+  // composition root knows it from the hardware backend). Call before Listen.
+  void SetYard(const YardBounds& yard) { navigation_->SetYard(yard); }
+  NavigationServices& navigation() { return *navigation_; }
+
   // PublisherInterface: stereo pairs, maps and sky images to every client, newest only.
   void PublishData(const proto::Envelope& envelope) override;
 
@@ -114,6 +121,10 @@ class RoverServer : public SessionHost, public PublisherInterface {
 
   // MicroArm-I's autonomy, when the hardware has an arm; outlives the executor that runs its behaviors.
   std::unique_ptr<ArmServices> arm_;
+
+  // The operator's obstacles, the yard and the navigator's status; outlives the executor.
+  std::unique_ptr<NavigationServices> navigation_;
+  NavigationSetup navigation_setup_;  // the planners' options (config.planning) and navigation_
 
   // Last, so it is destroyed first: its final acks still find the sessions above.
   std::unique_ptr<CommandExecutor> executor_;

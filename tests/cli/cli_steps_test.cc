@@ -56,5 +56,59 @@ TEST(CliStepsTest, TrenchAndDesignate) {
   EXPECT_DOUBLE_EQ(designate->command.designate_sample().size_m(), 0.04);
 }
 
+TEST(CliStepsTest, GotoTakesAGoalAndOptionalToleranceAndPlanner) {
+  auto step = ParseCliStep({"goto", "3.5", "4", "--tolerance", "0.2", "--planner", "thesis", "--max-steps", "50"});
+  ASSERT_TRUE(step.ok()) << step.status().message();
+  const proto::GoTo& g = step->command.goto_();
+  EXPECT_DOUBLE_EQ(g.x_m(), 3.5);
+  EXPECT_DOUBLE_EQ(g.y_m(), 4.0);
+  EXPECT_DOUBLE_EQ(g.tolerance_m(), 0.2);
+  EXPECT_EQ(g.planner(), proto::PLANNER_THESIS);
+  EXPECT_EQ(g.max_steps(), 50u);
+  auto plain = ParseCliStep({"goto", "1", "2"});
+  ASSERT_TRUE(plain.ok());
+  EXPECT_DOUBLE_EQ(plain->command.goto_().tolerance_m(), 0.0);  // the server's default
+  EXPECT_EQ(plain->command.goto_().planner(), proto::PLANNER_DEFAULT);
+  for (const std::vector<std::string>& bad :
+       std::vector<std::vector<std::string>>{{"goto"}, {"goto", "1"}, {"goto", "1", "nan"}, {"goto", "x", "2"},
+                                             {"goto", "1", "2", "--tolerance"}, {"goto", "1", "2", "--tolerance", "-1"},
+                                             {"goto", "1", "2", "--tolerance", "0"}, {"goto", "1", "2", "--speed", "3"},
+                                             {"goto", "1", "2", "--planner", "astar"},
+                                             {"goto", "1", "2", "--max-steps", "2.5"},
+                                             {"goto", "1", "2", "--max-steps", "0"}}) {
+    EXPECT_FALSE(ParseCliStep(bad).ok()) << bad.size();
+  }
+}
+
+TEST(CliStepsTest, RoamTakesAWholeNumberOfSteps) {
+  auto step = ParseCliStep({"roam", "--steps", "200"});
+  ASSERT_TRUE(step.ok()) << step.status().message();
+  EXPECT_EQ(step->command.roam().steps(), 200u);
+  for (const char* bad : {"0", "-3", "2.5", "2001", "many"}) {
+    EXPECT_FALSE(ParseCliStep({"roam", "--steps", bad}).ok()) << bad;
+  }
+  EXPECT_FALSE(ParseCliStep({"roam"}).ok());
+  EXPECT_FALSE(ParseCliStep({"roam", "200"}).ok());
+}
+
+TEST(CliStepsTest, ObstacleAddClearList) {
+  auto add = ParseCliStep({"obstacle", "add", "2", "3.5", "0.25"});
+  ASSERT_TRUE(add.ok()) << add.status().message();
+  EXPECT_DOUBLE_EQ(add->command.obstacle().add().x_m(), 2.0);
+  EXPECT_DOUBLE_EQ(add->command.obstacle().add().y_m(), 3.5);
+  EXPECT_DOUBLE_EQ(add->command.obstacle().add().radius_m(), 0.25);
+  EXPECT_TRUE(ParseCliStep({"obstacle", "clear"})->command.obstacle().has_clear());
+  EXPECT_TRUE(ParseCliStep({"obstacle", "list"})->command.obstacle().has_list());
+  for (const std::vector<std::string>& bad :
+       std::vector<std::vector<std::string>>{{"obstacle"}, {"obstacle", "add", "1", "2"}, {"obstacle", "add", "1", "2", "0"},
+                                             {"obstacle", "add", "1", "2", "-1"}, {"obstacle", "add", "1", "inf", "1"},
+                                             {"obstacle", "remove"}, {"obstacle", "clear", "all"}}) {
+    EXPECT_FALSE(ParseCliStep(bad).ok()) << bad.size();
+  }
+  EXPECT_NE(CliStepHelp().find("goto X Y [--tolerance M]"), std::string::npos);
+  EXPECT_NE(CliStepHelp().find("roam --steps N"), std::string::npos);
+  EXPECT_NE(CliStepHelp().find("obstacle add X Y RADIUS"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rover

@@ -20,3 +20,5 @@ if(ROVER_LONG_TESTS)
 endif()
 
 rover_add_test(NAME segment_command_test SOURCES segment_command_test.cc LIBS test_support LABELS integration)
+
+rover_add_test(NAME navigation_commands_test SOURCES navigation_commands_test.cc LIBS test_support LABELS integration)
