@@ -29,3 +29,8 @@ rover_add_bench(NAME estimation_bench SOURCES estimation_bench.cc LIBS rover_est
 
 rover_add_bench(NAME segmentation_bench SOURCES segmentation_bench.cc
                 LIBS rover_segmentation rover_sim_cameras common_options)
+
+# One navigation cycle (terrain map, registration, EKF, map obstacles, flow decision), rendering excluded.
+rover_add_bench(NAME navigation_cycle_bench SOURCES navigation_cycle_bench.cc
+                LIBS rover_behaviors rover_planning rover_sim_rover common_options)
+target_compile_definitions(navigation_cycle_bench PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

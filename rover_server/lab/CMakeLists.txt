@@ -13,14 +13,17 @@ target_link_libraries(rover_arm_eval PUBLIC rover_manipulation rover_perception 
 add_library(rover_localization_eval localization_eval.cc localization_plots.cc ply_reader.cc)
 target_link_libraries(rover_localization_eval PUBLIC rover_behaviors rover_estimation rover_sim_rover common_options
                       opencv_imgproc opencv_imgcodecs)
+# The navigation routines closed-loop (rover_lab eval navigation | roaming) and their A* reference.
+add_library(rover_navigation_eval navigation_eval.cc astar_reference.cc shard_argument.cc)
+target_link_libraries(rover_navigation_eval PUBLIC rover_localization_eval rover_behaviors rover_planning rover_sim_rover)
 # Sample segmentation graded against the renderer's truth (rover_lab eval segmentation).
 add_library(rover_segmentation_eval segmentation_eval.cc)
 target_link_libraries(rover_segmentation_eval PUBLIC rover_segmentation rover_sim_cameras rover_sim
                       PRIVATE opencv_imgproc opencv_imgcodecs)
 
 add_executable(rover_lab rover_lab.cc estimation_commands.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
-               eval_segmentation_command.cc
+               eval_segmentation_command.cc eval_navigation_command.cc
                calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_localization_eval rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
+target_link_libraries(rover_lab PRIVATE rover_navigation_eval rover_localization_eval rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
                       rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
                       opencv_imgcodecs opencv_imgproc)

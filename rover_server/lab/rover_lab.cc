@@ -8,6 +8,7 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/lab/arm_command.h"
+#include "rover_server/lab/eval_navigation_command.h"
 #include "rover_server/lab/eval_segmentation_command.h"
 #include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/calibrate_command.h"
@@ -40,6 +41,7 @@ int main(int argc, char** argv) {
   rover::AddEvalLocalizationCommand(*eval);
   rover::AddRegisterCommand(app);
   rover::AddEvalSegmentationCommand(*eval);
+  rover::AddEvalNavigationCommands(*eval);
   rover::AddArmCommands(app);  // ik, fk and eval arm
   rover::AddCalibrateCommand(app);
   rover::AddSkyCommand(app);

@@ -11,3 +11,5 @@ rover_add_test(NAME eval_stereo_command_test
                SOURCES eval_stereo_command_test.cc ${CMAKE_SOURCE_DIR}/rover_server/lab/eval_stereo_command.cc
                LIBS rover_lab_args rover_lab_eval rover_behaviors common_options rover_proto CLI11::CLI11)
 rover_add_test(NAME arm_eval_test SOURCES arm_eval_test.cc LIBS rover_arm_eval)
+# The navigation evaluation's A* reference, shard argument and obstructed yards.
+rover_add_test(NAME navigation_eval_test SOURCES navigation_eval_test.cc LIBS rover_navigation_eval)
