@@ -309,10 +309,15 @@ Outcome GotoBehavior::Run(BehaviorContext& context) {
     // The obstacles: the operator's (read each step: one designated on the way counts at once)
     // and what the world map has found so far.
     const std::vector<Obstacle> operator_obstacles = ToPlannerObstacles(services.OperatorObstacles());
-    std::vector<Eigen::Vector3f> world_points;
-    std::size_t maps = 0;
-    for (const WorldMap::Voxel& v : context.perception->WorldMapVoxels(&maps)) world_points.push_back(v.mean_m());
-    const std::vector<Obstacle> map_obstacles = finder->FromWorldPoints(world_points, s.T_world_rover);
+    std::vector<Obstacle> map_obstacles;
+    if (limits.obstacles_from_world_map) {
+      std::vector<Eigen::Vector3f> world_points;
+      std::size_t maps = 0;
+      for (const WorldMap::Voxel& v : context.perception->WorldMapVoxels(&maps)) world_points.push_back(v.mean_m());
+      map_obstacles = finder->FromWorldPoints(world_points, s.T_world_rover);
+    } else {
+      map_obstacles = finder->FromTerrainMap(look.points_rover_m, s.T_world_rover);
+    }
     const std::vector<Obstacle> obstacles = MergeObstacleSources(
         operator_obstacles, map_obstacles, setup_.planning.map_obstacles().same_obstacle_m());
     navigator->SetObstacles(obstacles);

@@ -33,6 +33,10 @@ struct NavigationRoutineLimits {
   // empty_maps_to_stop > 0 it also stops after that many empty maps in a row.
   std::uint32_t empty_maps_to_stop = 0;
   double blank_image_stddev = 2.0;
+  // Where goto's map obstacles come from: the world map (every look so far, placed by the
+  // estimate: remembers rocks out of view, smeared by the estimate's error) or only the latest
+  // terrain map (sharp and current, forgets what left the view).
+  bool obstacles_from_world_map = true;
   // roam: the yard's edge is a wall the cameras do not see; the avoider sees it as a fence of
   // points this far inside the edge (from the estimate, so the inset covers its error).
   double yard_fence_inset_m = 0.3;

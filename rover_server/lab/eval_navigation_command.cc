@@ -24,7 +24,7 @@ struct NavigationArgs {
   int worlds = 10;
   std::uint64_t seed = 1;
   std::string trial;  // unobstructed | obstructed: the thesis's world files
-  std::string shard, out_dir, planner = "improved", planning_file;
+  std::string shard, out_dir, planner = "improved", planning_file, obstacles = "world";
   std::vector<std::string> config_files;
   double tolerance_m = 0.0;
   int max_steps = 0;
@@ -112,6 +112,7 @@ int RunNavigation(const NavigationArgs& args) {
   options.max_steps = static_cast<std::uint32_t>(args.max_steps);
   options.verbose = args.verbose;
   options.ideal_drive = args.ideal_drive;
+  options.obstacles_from_world_map = args.obstacles == "world";
   if (!args.trial.empty()) return RunTrial(args, options);
   StatusOr<Shard> shard = ParseShard(args.shard);
   if (!shard.ok()) return Fail("navigation", shard.status().message());
@@ -219,6 +220,9 @@ void AddEvalNavigationCommands(CLI::App& eval) {
   cmd->add_option("--out", args->out_dir, "write TUM tracks (truth, estimate) and PNG plots here");
   cmd->add_flag("--json", args->json, "print the summary (and with --per-run each run) as JSON");
   cmd->add_flag("--per-run", args->per_run, "print a line a yard");
+  cmd->add_option("--obstacles", args->obstacles, "where goto's map obstacles come from: world (map) or terrain (the latest map)")
+      ->check(CLI::IsMember({"world", "terrain"}))
+      ->capture_default_str();
   cmd->add_flag("--ideal-drive", args->ideal_drive,
                 "no slip or drift: the estimate is the truth, so the planner is measured apart from the estimator");
   cmd->add_flag("--verbose", args->verbose, "a line a step on stderr");

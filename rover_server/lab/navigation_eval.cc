@@ -282,6 +282,7 @@ StatusOr<NavigationRun> RunGotoTrial(const proto::World& world, const Navigation
   NavigationSetup setup;
   setup.planning = planning;
   setup.services = loop.services.get();
+  setup.limits.obstacles_from_world_map = options.obstacles_from_world_map;
   setup.observer = [&](const NavigationStepRecord& r) {
     look_ms.push_back(r.look_ms);
     decide_ms.push_back(r.decide_ms);

@@ -32,6 +32,7 @@ struct NavigationEvalOptions {
   // The drive goes exactly where it is told (no slip, no drift): the estimate is the truth, so
   // the planner is measured apart from the estimator.
   bool ideal_drive = false;
+  bool obstacles_from_world_map = true;  // else from the latest terrain map only
 };
 
 struct NavigationRun {
