@@ -165,6 +165,22 @@ void AddYardFence(const YardBounds& yard, const Pose2& T_world_rover, double ins
   }
 }
 
+// Whether the world map has an obstacle inside the circle the rover sweeps turning in place.
+bool RockInsideTurn(const PerceptionService& perception, const MapObstacleFinder& finder, const Pose2& T_world_rover,
+                    double radius_m) {
+  std::size_t maps = 0;
+  std::vector<Eigen::Vector3f> points;
+  for (const WorldMap::Voxel& v : perception.WorldMapVoxels(&maps)) {
+    const Eigen::Vector3f p = v.mean_m();
+    if (std::hypot(p.x() - T_world_rover.x_m, p.y() - T_world_rover.y_m) < radius_m + 0.5) points.push_back(p);
+  }
+  const Eigen::Vector2d c(T_world_rover.x_m, T_world_rover.y_m);
+  for (const Obstacle& o : finder.FromWorldPoints(points, T_world_rover)) {
+    if (o.SignedDistance(c) < radius_m) return true;
+  }
+  return false;
+}
+
 Outcome NoEstimate() {
   return Outcome::Failed(proto::REASON_NO_ESTIMATE,
                          "the pose estimate is missing or not finite: the rover stopped rather than drive blind");
@@ -418,6 +434,10 @@ Outcome RoamBehavior::Run(BehaviorContext& context) {
     *result.add_track() = MakeTrackPoint(s.T_world_rover, TruePose(context));
   }
   std::uint32_t empty_maps = 0;
+  auto finder = MapObstacleFinder::Create(setup_.planning.map_obstacles(), setup_.planning.rover());
+  if (!finder.ok()) return finish(Outcome::Failed(proto::REASON_INTERNAL, "planner options: " + finder.status().message()));
+  const double turn_radius_m = RoverRadiusM(setup_.planning.rover());
+  bool last_forward = false;
   context.report_progress(0.0);
   for (std::uint32_t step = 0; step < steps_; ++step) {
     if (context.cancelled()) return finish(Outcome::Cancelled("stopped at step " + std::to_string(step)));
@@ -448,10 +468,24 @@ Outcome RoamBehavior::Run(BehaviorContext& context) {
     if (decision.action == StepDecision::Action::kStop || decision.action == StepDecision::Action::kArrived) {
       return finish(Outcome::Failed(proto::REASON_BLOCKED, "the avoider stopped the rover: " + decision.why));
     }
-    const StepResult driven = DriveStep(context, decision);
+    StepResult driven;
+    bool backed_up = false;
+    if (decision.action == StepDecision::Action::kTurn && last_forward && setup_.limits.back_up_before_blocked_turns &&
+        RockInsideTurn(*context.perception, *finder, s.T_world_rover, turn_radius_m)) {
+      // The way back is the way the last forward step came: free.
+      DriveInterface* drive = context.hardware->drive;
+      driven.drive = drive->Backward(setup_.planning.reactive().step_m() / drive->NominalSpeedMPerS());
+      context.state->ApplyOdometry(driven.drive);
+      backed_up = true;
+      status.set_last_decision("backward: a rock inside the turning circle; " + status.last_decision());
+      services.SetStatus(status);
+    } else {
+      driven = DriveStep(context, decision);
+    }
+    last_forward = !backed_up && decision.action == StepDecision::Action::kForward;
     if (decision.action == StepDecision::Action::kForward) {
       result.set_forwards(result.forwards() + 1);
-    } else {
+    } else if (!backed_up) {
       result.set_turns(result.turns() + 1);
     }
     result.set_steps(step + 1);

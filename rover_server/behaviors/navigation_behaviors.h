@@ -37,6 +37,10 @@ struct NavigationRoutineLimits {
   // estimate: remembers rocks out of view, smeared by the estimate's error) or only the latest
   // terrain map (sharp and current, forgets what left the view).
   bool obstacles_from_world_map = true;
+  // roam: a turn in place sweeps the rover's radius; when the world map has a rock inside that
+  // circle and the last step was forward (so the way back is the way it came), back up one step
+  // instead of turning.
+  bool back_up_before_blocked_turns = true;
   // roam: the yard's edge is a wall the cameras do not see; the avoider sees it as a fence of
   // points this far inside the edge (from the estimate, so the inset covers its error).
   double yard_fence_inset_m = 0.3;
