@@ -30,3 +30,4 @@ if(ROVER_LONG_TESTS)
   set_tests_properties(security_refusals_1000 PROPERTIES ENVIRONMENT ROVER_SECURITY_ATTEMPTS=1000
                        LABELS "long;security" TIMEOUT 900)
 endif()
+rover_add_test(NAME navigation_commands_test SOURCES navigation_commands_test.cc LIBS test_support LABELS integration)
