@@ -15,6 +15,8 @@ packages=(
   libsqlite3-dev libssl-dev libcli11-dev libspdlog-dev libfmt-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # fuzzing (deploy/fuzz.sh): clang with libFuzzer's runtime, llvm-symbolizer for the reports
+  clang libclang-rt-14-dev llvm
   # GUI tests and the console under a virtual display
   xvfb xauth libgl1-mesa-dri
 )
