@@ -4,6 +4,14 @@
 # executables through rover_add_test().
 include(GoogleTest)
 
+# Under ROVER_SANITIZE every test runs with the checked-in leak suppressions (Qt, VTK and Mesa
+# keep allocations until exit; the file says which and why). One variable only: a list would not
+# survive gtest_discover_tests' PROPERTIES.
+set(ROVER_TEST_ENVIRONMENT "")
+if(ROVER_SANITIZE)
+  set(ROVER_TEST_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/deploy/sanitizers/lsan.supp:print_suppressions=0")
+endif()
+
 # rover_add_test(NAME name SOURCES a.cc ... LIBS lib ... [LABELS l ...])
 function(rover_add_test)
   cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS;LABELS" ${ARGN})
@@ -11,6 +19,9 @@ function(rover_add_test)
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   set_target_properties(${T_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   set(properties TIMEOUT 300)
+  if(ROVER_TEST_ENVIRONMENT)
+    list(APPEND properties ENVIRONMENT "${ROVER_TEST_ENVIRONMENT}")
+  endif()
   if(T_LABELS)
     list(APPEND properties LABELS "${T_LABELS}")
   endif()
@@ -32,6 +43,7 @@ add_subdirectory(sim)
 add_subdirectory(manipulation)
 add_subdirectory(lab)
 add_subdirectory(segmentation)
+add_subdirectory(fuzz)
 if(ROVER_BUILD_GUI)
   add_subdirectory(gui)
 endif()

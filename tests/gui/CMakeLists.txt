@@ -8,7 +8,7 @@ target_compile_definitions(ground_station_test PRIVATE
   ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
 add_test(NAME gui.ground_station
          COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:ground_station_test>)
-set_tests_properties(gui.ground_station PROPERTIES LABELS gui TIMEOUT 180)
+set_tests_properties(gui.ground_station PROPERTIES LABELS gui TIMEOUT 180 ENVIRONMENT "${ROVER_TEST_ENVIRONMENT}")
 
 add_executable(estimation_view_test estimation_view_test.cc)
 target_link_libraries(estimation_view_test PRIVATE ground_gui test_support GTest::gtest)
@@ -17,4 +17,4 @@ target_compile_definitions(estimation_view_test PRIVATE
   ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
 add_test(NAME gui.estimation_view
          COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:estimation_view_test>)
-set_tests_properties(gui.estimation_view PROPERTIES LABELS gui TIMEOUT 180)
+set_tests_properties(gui.estimation_view PROPERTIES LABELS gui TIMEOUT 180 ENVIRONMENT "${ROVER_TEST_ENVIRONMENT}")
