@@ -15,6 +15,10 @@ Status CheckFinite(double v, const std::string& what) {
   return std::isfinite(v) ? Status::Ok() : Status::Error(what + " must be finite");
 }
 
+constexpr std::uint32_t kMaxReliefWaves = 64;
+constexpr std::uint32_t kMaxSoilPatches = 1000;
+constexpr int kMaxRandomRocks = 2000;  // the thesis's yards hold tens
+
 Status ValidateWorld(const proto::World& w) {
   if (!(w.size_x_m() > 0.5 && w.size_x_m() <= 200.0) || !(w.size_y_m() > 0.5 && w.size_y_m() <= 200.0)) {
     return Status::Error("world size_x_m and size_y_m must be in (0.5, 200] m");
@@ -24,6 +28,15 @@ Status ValidateWorld(const proto::World& w) {
   }
   if (w.relief().amplitude_m() > 0.0 && !(w.relief().wavelength_m() > 0.1)) {
     return Status::Error("relief.wavelength_m must be > 0.1 m when there is relief");
+  }
+  // Every height sample sums the waves, and the fill places its rocks one overlap test against all
+  // placed before: bounded here so that no world file can make the simulator hang or run out of
+  // memory while it builds.
+  if (w.relief().waves() > kMaxReliefWaves) {
+    return Status::Error("relief.waves must be at most " + std::to_string(kMaxReliefWaves));
+  }
+  if (w.random().soil_patches() > kMaxSoilPatches) {
+    return Status::Error("random.soil_patches must be at most " + std::to_string(kMaxSoilPatches));
   }
   if (w.base_softness() < 0.0 || w.base_softness() > 1.0) return Status::Error("base_softness must be in [0, 1]");
   for (const auto& s : w.soils()) {
@@ -55,6 +68,12 @@ Status ValidateWorld(const proto::World& w) {
   if (f.obstacle_rocks_per_m2() < 0 || f.obstacle_rocks_per_m2() > 20 || f.sample_rocks_per_m2() < 0 ||
       f.sample_rocks_per_m2() > 50) {
     return Status::Error("random fill densities must be in [0, 20] obstacles and [0, 50] samples per m^2");
+  }
+  const double fill_rocks = (f.obstacle_rocks_per_m2() + f.sample_rocks_per_m2()) * w.size_x_m() * w.size_y_m();
+  if (fill_rocks > kMaxRandomRocks) {
+    return Status::Error("the random fill would place about " + std::to_string(static_cast<long>(fill_rocks)) +
+                         " rocks; at most " + std::to_string(kMaxRandomRocks) +
+                         " (lower the densities or the yard's size)");
   }
   if (f.obstacle_rocks_per_m2() > 0 &&
       !(f.obstacle_radius_min_m() > 0 && f.obstacle_radius_max_m() >= f.obstacle_radius_min_m())) {
@@ -262,10 +281,12 @@ void SimWorld::BuildGrid() {
   for (int i = 0; i < static_cast<int>(rocks_.size()); ++i) {
     const RockModel& r = rocks_[i];
     const double rad = r.footprint_radius_m();
-    const int c0 = std::clamp(static_cast<int>((r.center_m.x() - rad) / grid_cell_m_), 0, grid_cols_ - 1);
-    const int c1 = std::clamp(static_cast<int>((r.center_m.x() + rad) / grid_cell_m_), 0, grid_cols_ - 1);
-    const int r0 = std::clamp(static_cast<int>((r.center_m.y() - rad) / grid_cell_m_), 0, grid_rows_ - 1);
-    const int r1 = std::clamp(static_cast<int>((r.center_m.y() + rad) / grid_cell_m_), 0, grid_rows_ - 1);
+    // Clamped before the cast: a rock listed far outside the yard must not overflow an int.
+    const auto cell = [this](double v_m, int count) {
+      return static_cast<int>(std::clamp(std::floor(v_m / grid_cell_m_), 0.0, static_cast<double>(count - 1)));
+    };
+    const int c0 = cell(r.center_m.x() - rad, grid_cols_), c1 = cell(r.center_m.x() + rad, grid_cols_);
+    const int r0 = cell(r.center_m.y() - rad, grid_rows_), r1 = cell(r.center_m.y() + rad, grid_rows_);
     for (int row = r0; row <= r1; ++row) {
       for (int col = c0; col <= c1; ++col) grid_[row * grid_cols_ + col].push_back(i);
     }
@@ -309,15 +330,15 @@ double SimWorld::Softness(double x, double y) const {
 double SimWorld::SurfaceHeight(double x, double y, std::uint32_t* rock_id) const {
   double best = GroundHeight(x, y);
   std::uint32_t id = 0;
-  if (x >= 0 && y >= 0) {
-    const int col = static_cast<int>(x / grid_cell_m_), row = static_cast<int>(y / grid_cell_m_);
-    if (col < grid_cols_ && row < grid_rows_) {
-      for (int i : grid_[row * grid_cols_ + col]) {
-        const double top = rocks_[i].TopAt(x, y);
-        if (top > best) {
-          best = top;
-          id = rocks_[i].id;
-        }
+  // Compared as doubles first: a point far outside (or NaN) must not overflow the int cast.
+  const double col_f = x / grid_cell_m_, row_f = y / grid_cell_m_;
+  if (col_f >= 0.0 && row_f >= 0.0 && col_f < grid_cols_ && row_f < grid_rows_) {
+    const int col = static_cast<int>(col_f), row = static_cast<int>(row_f);
+    for (int i : grid_[row * grid_cols_ + col]) {
+      const double top = rocks_[i].TopAt(x, y);
+      if (top > best) {
+        best = top;
+        id = rocks_[i].id;
       }
     }
   }
