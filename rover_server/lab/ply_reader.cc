@@ -1,8 +1,11 @@
 #include "rover_server/lab/ply_reader.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace rover {
@@ -86,6 +89,9 @@ StatusOr<std::vector<Eigen::Vector3f>> ReadPlyVertices(const std::string& path) 
         p.list = true;
         words >> p.count_type >> p.type >> p.name;
         if (!TypeSize(p.count_type) || !TypeSize(p.type)) return fail("unknown list type in '" + line + "'");
+        if (p.count_type.find("float") != std::string::npos || p.count_type == "double") {
+          return fail("a list's length must be an integer type in '" + line + "'");
+        }
       } else {
         p.type = type;
         words >> p.name;
@@ -100,9 +106,16 @@ StatusOr<std::vector<Eigen::Vector3f>> ReadPlyVertices(const std::string& path) 
   if (!header_done) return fail("the header never ends (no end_header)");
   if (!have_format) return fail("the header has no format line");
 
+  // What is left of the file bounds what the header may make us reserve: a count is only a claim.
+  const std::streampos body_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::size_t body_bytes = static_cast<std::size_t>(std::max<std::streamoff>(in.tellg() - body_start, 0));
+  in.seekg(body_start);
+
   std::vector<Eigen::Vector3f> points;
   const bool swap = format == Format::kBinaryBig;
   for (const Element& e : elements) {
+    if (e.properties.empty()) continue;  // nothing to read, however large its count
     int ix = -1, iy = -1, iz = -1;
     for (int k = 0; k < static_cast<int>(e.properties.size()); ++k) {
       if (e.properties[k].name == "x") ix = k;
@@ -111,7 +124,7 @@ StatusOr<std::vector<Eigen::Vector3f>> ReadPlyVertices(const std::string& path) 
     }
     const bool vertex = e.name == "vertex";
     if (vertex && (ix < 0 || iy < 0 || iz < 0)) return fail("the vertex element lacks x, y or z");
-    if (vertex) points.reserve(e.count);
+    if (vertex) points.reserve(std::min(e.count, body_bytes));
     std::vector<double> values(e.properties.size());
     for (std::size_t i = 0; i < e.count; ++i) {
       for (std::size_t k = 0; k < e.properties.size(); ++k) {
@@ -143,7 +156,12 @@ StatusOr<std::vector<Eigen::Vector3f>> ReadPlyVertices(const std::string& path) 
         }
       }
       if (vertex) {
-        points.emplace_back(static_cast<float>(values[ix]), static_cast<float>(values[iy]), static_cast<float>(values[iz]));
+        const Eigen::Vector3d p(values[ix], values[iy], values[iz]);
+        // Beyond float's range the conversion is undefined; NaN would reach registration.
+        if (!p.allFinite() || p.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max()) {
+          return fail("vertex " + std::to_string(i) + " has a non-finite or out-of-range coordinate");
+        }
+        points.push_back(p.cast<float>());
       }
     }
     if (vertex) break;  // the vertices are all we need
