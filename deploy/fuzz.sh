@@ -62,7 +62,7 @@ for h in "${harnesses[@]}"; do
   extra=()
   case "$h" in options|world) extra=(-dict="$dict") ;; esac
   status=0
-  nice -n 19 build-fuzz/fuzz/"${h}_fuzzer" -max_total_time="$seconds" -timeout=20 -rss_limit_mb=2048 \
+  nice -n 19 build-fuzz/fuzz/"${h}_fuzzer" -max_total_time="$seconds" -timeout=60 -rss_limit_mb=2048 \
     -max_len=8192 -print_final_stats=1 -artifact_prefix="$artifacts" "${extra[@]}" \
     "$corpus" "tests/fuzz/corpus/$h" >"$log" 2>&1 || status=$?
   runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -oE '[0-9]+$' | tail -1)

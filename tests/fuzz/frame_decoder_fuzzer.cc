@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <string>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "common/framing/frame_codec.h"
 
 namespace {
@@ -36,6 +38,13 @@ void CheckRoundTrip(const rover::proto::Envelope& envelope) {
 }
 
 }  // namespace
+
+// Protobuf logs every string field of invalid UTF-8 it parses; at thousands of inputs a second
+// that is most of the time spent, and says nothing the checks do not.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;

@@ -25,6 +25,8 @@
 #include <boost/asio/write.hpp>
 #include <spdlog/spdlog.h>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "common/framing/frame_codec.h"
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
@@ -102,6 +104,13 @@ void Drain(asio::ip::tcp::socket& client, std::array<char, 4096>& buffer) {
 }
 
 }  // namespace
+
+// Protobuf logs every string field of invalid UTF-8 it parses; at thousands of inputs a second
+// that is most of the time spent, and says nothing the checks do not.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  google::protobuf::SetLogHandler(nullptr);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
