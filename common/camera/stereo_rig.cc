@@ -22,10 +22,25 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
   return out;
 }
 
+// OpenCV allocates the rows x cols an opencv-matrix node declares before it reads the data, so a
+// damaged header could ask for gigabytes: the declared size is checked against the largest this
+// file may hold first. Plain sequences are bounded by the file itself.
+bool DeclaredSizeFits(const cv::FileNode& node, int max_elements) {
+  if (!node.isMap()) return true;
+  const cv::FileNode rows = node["rows"], cols = node["cols"];
+  if (!rows.isInt() || !cols.isInt()) return false;
+  const long long r = static_cast<int>(rows), c = static_cast<int>(cols);
+  return r >= 1 && c >= 1 && r * c <= max_elements;
+}
+
 Status ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char* key, int rows, int cols,
                   Eigen::MatrixXd* out) {
   const cv::FileNode node = fs[key];
   if (node.empty()) return Status::Error(path + ": missing key '" + key + "'");
+  if (!DeclaredSizeFits(node, rows * cols)) {
+    return Status::Error(path + ": key '" + key + "' must hold a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                         " matrix");
+  }
   cv::Mat m;
   node >> m;
   if (m.empty()) return Status::Error(path + ": key '" + key + "' is not a matrix");
@@ -43,6 +58,9 @@ Status ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char
 StatusOr<DistortionCoefficients> ReadDistortion(const cv::FileStorage& fs, const std::string& path, const char* key) {
   const cv::FileNode node = fs[key];
   if (node.empty()) return Status::Error(path + ": missing key '" + key + "'");
+  if (!DeclaredSizeFits(node, 14)) {
+    return Status::Error(path + ": key '" + key + "' must hold 4, 5, 8, 12 or 14 coefficients");
+  }
   cv::Mat m;
   node >> m;
   if (m.empty() || m.channels() != 1 || (m.rows != 1 && m.cols != 1)) {
