@@ -26,17 +26,28 @@ Session::Session(asio::ip::tcp::socket socket, const proto::ServerOptions& optio
 
 void Session::Start() {
   auto self = shared_from_this();
+  // The channel's handlers hold the session weakly: the session owns the channel, so a strong
+  // hold would be a cycle that only the channel's close breaks, and a server stopped with
+  // clients still connected (its io_context stopped before their goodbyes went out) would leak
+  // every such session. Whoever owns the session (the server's table) keeps it alive.
+  std::weak_ptr<Session> weak = self;
   channel_->Start(
-      [self](std::string payload) { self->OnFrame(std::move(payload)); },
-      [self](const std::string& reason) {
-        self->closing_ = true;
-        self->hello_timer_.cancel();
-        self->heartbeat_timer_.cancel();
-        self->host_->OnSessionClosed(*self, reason, self->link_lost_);
+      [weak](std::string payload) {
+        if (auto session = weak.lock()) session->OnFrame(std::move(payload));
       },
-      [self](const std::string& reason) {
-        spdlog::warn("client {} ({}): {}", self->client_id_, self->remote_endpoint(), reason);
-        self->Refuse(proto::REASON_FRAME_TOO_LARGE, reason);
+      [weak](const std::string& reason) {
+        auto session = weak.lock();
+        if (!session) return;
+        session->closing_ = true;
+        session->hello_timer_.cancel();
+        session->heartbeat_timer_.cancel();
+        session->host_->OnSessionClosed(*session, reason, session->link_lost_);
+      },
+      [weak](const std::string& reason) {
+        auto session = weak.lock();
+        if (!session) return;
+        spdlog::warn("client {} ({}): {}", session->client_id_, session->remote_endpoint(), reason);
+        session->Refuse(proto::REASON_FRAME_TOO_LARGE, reason);
       });
   asio::dispatch(channel_->strand(), [self] {
     self->hello_timer_.expires_after(Seconds(self->options_.hello_timeout_s()));
