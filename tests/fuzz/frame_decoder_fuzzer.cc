@@ -49,7 +49,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
   const std::uint8_t control = data[0];
-  // Limits from 16 bytes to 64 KiB: small enough that inputs reach them.
+  // Limits from 16 bytes to 512 KiB: the small ones are what inputs reach.
   const std::uint32_t limit = 16u << (control & 0x0f);
   const std::size_t piece = 1 + (control >> 4) * 7;
   const char* stream = reinterpret_cast<const char*>(data + 1);
