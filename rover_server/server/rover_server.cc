@@ -1,6 +1,7 @@
 #include "rover_server/server/rover_server.h"
 
 #include <chrono>
+#include <set>
 
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/dispatch.hpp>
@@ -376,7 +377,26 @@ void RoverServer::PublishTelemetry() {
   t->set_active_progress_pct(activity.progress_pct);
   t->set_queued_commands(static_cast<std::uint32_t>(activity.queued));
   t->set_commander_client_id(authority_.Holder());
-  if (arm_) *t->mutable_arm() = arm_->controller->Telemetry();
+  if (arm_) {
+    *t->mutable_arm() = arm_->controller->Telemetry();
+    *t->mutable_sample_cache() = arm_->controller->cache().record();
+    for (proto::CachedSampleRecord& s : *t->mutable_sample_cache()->mutable_samples()) s.clear_close_up_png();
+    // An acquire deposits before it takes the sample off the catalog: a sample in the cache is
+    // not listed as designated too.
+    std::set<std::uint32_t> cached;
+    for (const proto::CachedSampleRecord& s : t->sample_cache().samples()) cached.insert(s.sample_id());
+    for (const CatalogedSample& s : arm_->catalog.All()) {
+      if (cached.count(s.id)) continue;
+      proto::CachedSampleRecord* d = t->add_designated_samples();
+      *d = s.details;
+      d->clear_close_up_png();
+      d->set_sample_id(s.id);
+      d->mutable_found_world_m()->set_x(s.position_world_m.x());
+      d->mutable_found_world_m()->set_y(s.position_world_m.y());
+      d->mutable_found_world_m()->set_z(s.position_world_m.z());
+      if (d->diameter_m() <= 0.0) d->set_diameter_m(s.size_m);
+    }
+  }
 
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   std::size_t welcomed = 0;

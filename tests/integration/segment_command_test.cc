@@ -1,8 +1,10 @@
 // The segment command through the server and the link: the blobs with their 3-D locations and
 // interest in the final ack, a located sample designated under an id a routine can use, the cache's
 // record surviving a restart, and plain soil giving "no sample", not a phantom one.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -78,6 +80,24 @@ TEST(SegmentCommandTest, ASampleAheadComesBackLocatedAndDesignated) {
   EXPECT_EQ(samples, 1) << ack->message();
   EXPECT_FALSE(r.kept_points_png().empty());  // the console's overlays
   EXPECT_NE(ack->message().find("interest 1.00"), std::string::npos) << ack->message();
+  // The telemetry lists the designated sample for the console, in the world frame: the stone at
+  // (1.0, 3.03), with what segmentation measured of it.
+  std::uint32_t id = 0;
+  for (const proto::SampleBlob& b : r.blobs()) id = std::max(id, b.catalog_id());
+  std::optional<proto::CachedSampleRecord> listed;
+  ASSERT_TRUE(testing::WaitFor([&] {
+    auto t = link.latest_telemetry();
+    if (!t) return false;
+    for (const auto& d : t->designated_samples()) {
+      if (d.sample_id() == id) listed = d;
+    }
+    return listed.has_value();
+  }, 10.0)) << "sample " << id << " is not in the telemetry's designated samples";
+  EXPECT_NEAR(listed->found_world_m().x(), 1.0, 0.04);
+  EXPECT_NEAR(listed->found_world_m().y(), 3.03, 0.03);
+  EXPECT_GT(listed->area_px(), 0u);
+  EXPECT_GT(listed->diameter_m(), 0.0);
+  EXPECT_GT(listed->h() + listed->v() + listed->d(), 0.0);
 }
 
 TEST(SegmentCommandTest, PlainSoilCompletesWithNoSample) {
@@ -117,6 +137,23 @@ TEST(SegmentCommandTest, ASegmentedSampleIsAcquiredAndItsRecordSurvivesARestart)
     auto acquired = link.Execute(acquire, 60.0);
     ASSERT_TRUE(acquired.ok());
     ASSERT_EQ(acquired->state(), proto::ACK_COMPLETED) << acquired->message();
+    // The telemetry now carries the sample in the cache's record, with its signature, area and
+    // where it was found, and no longer among the designated ones. (A telemetry sent between the
+    // deposit and the record's details may show it bare: the acquire's ack comes after both.)
+    std::optional<proto::Telemetry> seen;
+    ASSERT_TRUE(testing::WaitFor([&] {
+      auto t = link.latest_telemetry();
+      if (t && t->sample_cache().samples_size() == 1 && t->sample_cache().samples(0).area_px() > 0) seen = *t;
+      return seen.has_value();
+    }, 10.0)) << "no telemetry with the cached sample's record";
+    const proto::CachedSampleRecord& cached = seen->sample_cache().samples(0);
+    EXPECT_EQ(cached.sample_id(), id);
+    EXPECT_GT(cached.area_px(), 0u);
+    EXPECT_GT(cached.h() + cached.v() + cached.d(), 0.0);
+    EXPECT_NEAR(cached.found_world_m().x(), 1.0, 0.04);
+    EXPECT_GT(seen->sample_cache().used_m3(), 0.0);
+    EXPECT_GT(seen->sample_cache().volume_m3(), seen->sample_cache().used_m3());
+    for (const auto& d : seen->designated_samples()) EXPECT_NE(d.sample_id(), id) << "a cached sample is still listed as designated";
   }
   // The record on disk holds what segmentation measured of it.
   auto record = ReadCacheFile(cache_file);
