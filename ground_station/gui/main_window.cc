@@ -14,6 +14,9 @@
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/micro_camera_view.h"
 #include "ground_station/gui/routines_panel.h"
+#include "ground_station/gui/sample_book.h"
+#include "ground_station/gui/sample_list.h"
+#include "ground_station/gui/samples_panel.h"
 #include "ground_station/gui/sky_view.h"
 #include "ground_station/gui/stereo_view.h"
 #include "ground_station/gui/terrain_view.h"
@@ -31,6 +34,8 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   routines_ = new RoutinesPanel(link_);
   event_log_ = new EventLog;
   error_plot_ = new ErrorPlot;
+  sample_book_ = new SampleBook(this);
+  samples_panel_ = new SamplesPanel(sample_book_);
   registration_label_ = new QLabel("registration: no telemetry yet");
   registration_label_->setTextInteractionFlags(Qt::TextSelectableByMouse);
   registration_label_->setWordWrap(true);
@@ -55,8 +60,9 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   top->setStretchFactor(1, 1);
   auto* bottom = new QSplitter(Qt::Horizontal);
   bottom->addWidget(routines_);
+  bottom->addWidget(samples_panel_);
   bottom->addWidget(event_log_);
-  bottom->setSizes({700, 580});
+  bottom->setSizes({470, 700, 260});
   auto* vertical = new QSplitter(Qt::Vertical);
   vertical->addWidget(top);
   vertical->addWidget(bottom);
@@ -75,7 +81,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   connect(link_, &LinkBridge::eventReceived, event_log_, &EventLog::AddEvent);
   connect(link_, &LinkBridge::ackReceived, micro_camera_view_, &MicroCameraView::OnAck);
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
-  connect(stereo_view_, &StereoView::leftImageClicked, routines_, &RoutinesPanel::DesignateAt);
+  ConnectSamples();
   connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
   connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);
   connect(link_, &LinkBridge::worldMapReceived, terrain_view_, &TerrainView::SetWorldMap);
@@ -93,6 +99,41 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
                         proto::SEVERITY_COMMAND);
   });
   if (connect_now) connection_bar_->ConnectNow();
+}
+
+void MainWindow::ConnectSamples() {
+  connect(link_, &LinkBridge::telemetryReceived, sample_book_, &SampleBook::OnTelemetry);
+  connect(link_, &LinkBridge::ackReceived, sample_book_, &SampleBook::OnAck);
+  connect(link_, &LinkBridge::ackReceived, this, [this](const proto::CommandAck& ack) {
+    if (ack.state() == proto::ACK_COMPLETED && ack.has_segment_result()) stereo_view_->SetSegmentation(ack.segment_result());
+  });
+  connect(stereo_view_, &StereoView::segmentationProblem, this, [this](const QString& why) {
+    event_log_->AddNote("segmentation overlay: " + why, proto::SEVERITY_WARNING_LO);
+  });
+  // A click (or a blob's centroid) designates through the routines panel; the book remembers
+  // where, to mark the sample in that frame once the rover names it.
+  connect(stereo_view_, &StereoView::leftImageClicked, this, [this](quint64 frame_id, double u, double v) {
+    const quint32 sequence = routines_->DesignateAt(frame_id, u, v);
+    sample_book_->NoteClick(link_->welcome().client_id(), sequence, frame_id, u, v);
+  });
+  auto redraw = [this] {
+    std::vector<KnownSample> all = sample_book_->designated();
+    for (const KnownSample& s : sample_book_->cached()) all.push_back(s);
+    stereo_view_->SetSamples(all, routines_->selected_sample());
+    map_view_->SetSamples(all, routines_->selected_sample());
+  };
+  connect(sample_book_, &SampleBook::changed, this, redraw);
+  connect(routines_, &RoutinesPanel::sampleSelected, this, [this, redraw](quint32 id) {
+    samples_panel_->list()->SetPicked(id);
+    redraw();
+  });
+  connect(samples_panel_->list(), &SampleList::samplePicked, this, [this](quint32 id) {
+    const std::optional<KnownSample> s = sample_book_->Find(id);
+    if (!s) return;
+    routines_->SelectSample(id, QString("at (%1, %2) m in the yard (picked from the list)")
+                                    .arg(s->record.found_world_m().x(), 0, 'f', 2)
+                                    .arg(s->record.found_world_m().y(), 0, 'f', 2));
+  });
 }
 
 bool MainWindow::ShowViewTab(const QString& title) {

@@ -19,6 +19,8 @@ class LinkBridge;
 class MapView;
 class MicroCameraView;
 class RoutinesPanel;
+class SampleBook;
+class SamplesPanel;
 class SkyView;
 class StereoView;
 class TerrainView;
@@ -47,6 +49,8 @@ class MainWindow : public QMainWindow {
   EventLog* event_log() const { return event_log_; }
   ErrorPlot* error_plot() const { return error_plot_; }
   QLabel* registration_label() const { return registration_label_; }
+  SampleBook* sample_book() const { return sample_book_; }
+  SamplesPanel* samples_panel() const { return samples_panel_; }
 
   // Brings the view tab with this title to the front; false (and nothing changes) when there is
   // no such tab. `ViewTabTitles` lists them.
@@ -58,6 +62,8 @@ class MainWindow : public QMainWindow {
   void ShowTelemetry(const rover::proto::Telemetry& telemetry);
 
  private:
+  void ConnectSamples();
+
   LinkBridge* link_;
   ConnectionBar* connection_bar_;
   MapView* map_view_;
@@ -69,6 +75,8 @@ class MainWindow : public QMainWindow {
   EventLog* event_log_;
   ErrorPlot* error_plot_;
   QLabel* registration_label_;
+  SampleBook* sample_book_;
+  SamplesPanel* samples_panel_;
   QTabWidget* views_;
   QVBoxLayout* layout_;
 };

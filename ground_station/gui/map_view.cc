@@ -7,6 +7,7 @@
 #include <QPainter>
 #include <QFontMetrics>
 #include <QPainterPath>
+#include <QStringList>
 
 namespace rover::gui {
 namespace {
@@ -58,6 +59,55 @@ void MapView::SetPose(const Pose2& estimate, const std::optional<Pose2>& truth,
 std::optional<CovarianceEllipse> MapView::ellipse() const {
   if (!estimate_ || !covariance_) return std::nullopt;
   return EllipseOf(*covariance_, kEllipseSigmas);
+}
+
+void MapView::SetSamples(const std::vector<KnownSample>& samples, quint32 picked) {
+  samples_ = samples;
+  picked_sample_ = picked;
+  update();
+}
+
+QColor MapView::SampleColor() { return QColor(255, 225, 0); }
+
+void MapView::DrawSamples(QPainter& painter) const {
+  const double s = Scale();
+  // Samples a few centimetres apart share one label, or the labels would overprint.
+  struct Label {
+    QPointF at;
+    QStringList ids;
+  };
+  std::vector<Label> labels;
+  constexpr double kLabelMergePx = 16.0;
+  for (const KnownSample& sample : samples_) {
+    const auto& w = sample.record.found_world_m();
+    const QPointF at = ToWidget(w.x(), w.y());
+    // The stone's size when known, and never smaller than a few pixels.
+    const double radius_px = std::max(4.0, 0.5 * std::max(sample.record.diameter_m(), 0.03) * s);
+    if (sample.cached) {
+      painter.setPen(QPen(QColor(90, 90, 90), 2));
+      painter.setBrush(Qt::NoBrush);
+    } else {
+      painter.setPen(QPen(QColor(60, 50, 0), 1));
+      painter.setBrush(SampleColor());
+    }
+    painter.drawEllipse(at, radius_px, radius_px);
+    if (sample.id == picked_sample_) {
+      painter.setPen(QPen(SampleColor(), 2));
+      painter.setBrush(Qt::NoBrush);
+      painter.drawEllipse(at, radius_px + 5, radius_px + 5);
+    }
+    const QString id = QString("s%1%2").arg(sample.id).arg(sample.cached ? " (cached)" : "");
+    auto near = std::find_if(labels.begin(), labels.end(), [&](const Label& l) {
+      return std::hypot(l.at.x() - at.x(), l.at.y() - at.y()) < kLabelMergePx;
+    });
+    if (near == labels.end()) {
+      labels.push_back({at, {id}});
+    } else {
+      near->ids << id;
+    }
+  }
+  painter.setPen(QColor(20, 20, 20));
+  for (const Label& l : labels) painter.drawText(l.at + QPointF(8, -8), l.ids.join(", "));
 }
 
 QColor MapView::EstimateColor() { return QColor(30, 90, 200); }
@@ -132,6 +182,7 @@ void MapView::paintEvent(QPaintEvent*) {
   draw_track(truth_track_, truth_line);
   draw_track(dead_reckoned_track_, DeadReckonedColor());
   draw_track(track_, EstimateColor());
+  DrawSamples(painter);
   if (goal_m_) {
     const QPointF g = ToWidget(goal_m_->x(), goal_m_->y());
     painter.setPen(QPen(QColor(220, 30, 30), 3));
@@ -199,6 +250,7 @@ void MapView::DrawHeader(QPainter& painter) const {
   item(DeadReckonedColor(), "dead reckoning", false);
   if (!truth_track_.empty()) item(TruthColor(), "truth", false);
   item(EllipseColor(), "EKF 2σ", true);
+  if (!samples_.empty()) item(SampleColor(), "samples", true);
 }
 
 void MapView::mousePressEvent(QMouseEvent* event) {

@@ -9,6 +9,7 @@
 
 #include "common/geometry/pose2.h"
 #include "ground_station/gui/estimation_readout.h"
+#include "ground_station/gui/sample_book.h"
 
 namespace rover::gui {
 
@@ -27,6 +28,11 @@ class MapView : public QWidget {
   // telemetry has them (the ellipse follows the latest covariance; none drawn without one).
   void SetPose(const Pose2& estimate, const std::optional<Pose2>& truth, const std::optional<Pose2>& dead_reckoned,
                const std::optional<PositionCovariance>& covariance);
+  // The samples the rover knows (designated: filled, cached: where they were found, hollow), the
+  // one the routines work on ringed.
+  void SetSamples(const std::vector<KnownSample>& samples, quint32 picked);
+  std::size_t sample_count() const { return samples_.size(); }
+  static QColor SampleColor();
   std::optional<QPointF> goal_m() const { return goal_m_; }
   std::size_t track_length() const { return track_.size(); }
   std::size_t dead_reckoned_track_length() const { return dead_reckoned_track_.size(); }
@@ -61,6 +67,7 @@ class MapView : public QWidget {
   void DrawRover(class QPainter& painter, const Pose2& pose, const QColor& color, bool filled) const;
   void DrawEllipse(QPainter& painter) const;
   void DrawHeader(QPainter& painter) const;
+  void DrawSamples(QPainter& painter) const;
 
   double size_x_m_ = 6.0;
   double size_y_m_ = 6.0;
@@ -72,6 +79,8 @@ class MapView : public QWidget {
   std::vector<QPointF> truth_track_;
   std::vector<QPointF> dead_reckoned_track_;
   std::optional<QPointF> goal_m_;
+  std::vector<KnownSample> samples_;
+  quint32 picked_sample_ = 0;
 };
 
 }  // namespace rover::gui

@@ -48,11 +48,21 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   auto* stop = new QPushButton("STOP");
   stop->setStyleSheet("QPushButton { background: #c62828; color: white; font-weight: bold; padding: 4px 18px; }");
   stop->setToolTip("Stops the rover and cancels every queued command (any client may stop)");
-  auto* take = new QPushButton("Take authority");
   auto* look = new QPushButton("Look");
   look->setToolTip("Take a stereo pair and build its terrain map");
+  auto* take = new QPushButton("Take authority");
   auto* home_arm = new QPushButton("Home arm");
   home_arm->setToolTip("Home MicroArm-I on its IR sensors and stow it");
+  auto* segment = new QPushButton("Segment");
+  segment->setToolTip("Take a stereo pair and segment the arm's workspace for samples (overlaid on the left image)");
+  auto* looks = new QWidget;
+  auto* looks_row = new QHBoxLayout(looks);
+  looks_row->setContentsMargins(0, 0, 0, 0);
+  looks_row->addWidget(look);
+  looks_row->addWidget(segment);
+  looks_row->addWidget(home_arm);
+  looks_row->addWidget(take);
+  looks_row->addStretch(1);
 
   layout->addWidget(new QLabel("Drive"), 0, 0);
   layout->addWidget(distance_m_, 0, 1);
@@ -60,10 +70,8 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   layout->addWidget(new QLabel("Rotate (CCW +)"), 0, 3);
   layout->addWidget(angle_deg_, 0, 4);
   layout->addWidget(rotate, 0, 5);
-  layout->addWidget(look, 0, 6);
-  layout->addWidget(home_arm, 0, 7);
-  layout->addWidget(take, 0, 8);
-  layout->addWidget(stop, 0, 9);
+  layout->addWidget(stop, 0, 6);
+  layout->addWidget(looks, 1, 0, 1, 7);
 
   table_ = new QTableWidget(0, kColumns);
   table_->setHorizontalHeaderLabels({"client #seq", "command", "state", "progress", "message"});
@@ -71,11 +79,12 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->setSelectionMode(QAbstractItemView::NoSelection);
-  layout->addWidget(table_, 2, 0, 1, 10);
+  layout->addWidget(table_, 3, 0, 1, 7);
 
   // MicroArm-I on the designated sample (click it in the left stereo image).
   sample_label_ = new QLabel("no sample: click one in the left stereo image");
-  layout->addWidget(sample_label_, 1, 0, 1, 3);
+  sample_label_->setWordWrap(true);
+  layout->addWidget(sample_label_, 2, 0, 1, 3);
   sample_buttons_ = new QWidget;
   auto* arm_row = new QHBoxLayout(sample_buttons_);
   arm_row->setContentsMargins(0, 0, 0, 0);
@@ -103,7 +112,7 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
   }
   arm_row->addStretch(1);
   sample_buttons_->setEnabled(false);
-  layout->addWidget(sample_buttons_, 1, 3, 1, 7);
+  layout->addWidget(sample_buttons_, 2, 3, 1, 4);
 
   connect(drive, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -124,6 +133,11 @@ RoutinesPanel::RoutinesPanel(LinkBridge* link, QWidget* parent) : QWidget(parent
     proto::Command c;
     c.mutable_look();
     Request(c, "look");
+  });
+  connect(segment, &QPushButton::clicked, this, [this] {
+    proto::Command c;
+    c.mutable_segment();
+    Request(c, "segment");
   });
   connect(home_arm, &QPushButton::clicked, this, [this] {
     proto::Command c;
@@ -199,14 +213,9 @@ void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
   const int row = RowFor(ack.client_id(), ack.sequence(), QString::fromStdString(ack.command_name()));
   if (ack.state() == proto::ACK_COMPLETED && ack.has_arm_result() && ack.arm_result().routine() == "designate_sample" &&
       ack.arm_result().sample_id() != 0) {
-    selected_sample_ = ack.arm_result().sample_id();
     const auto& p = ack.arm_result().target_rover_m();
-    sample_label_->setText(QString("sample %1 at (%2, %3, %4) m")
-                               .arg(selected_sample_)
-                               .arg(p.x_m(), 0, 'f', 3)
-                               .arg(p.y_m(), 0, 'f', 3)
-                               .arg(p.z_m(), 0, 'f', 3));
-    sample_buttons_->setEnabled(true);
+    SelectSample(ack.arm_result().sample_id(),
+                 QString("at (%1, %2, %3) m").arg(p.x_m(), 0, 'f', 3).arg(p.y_m(), 0, 'f', 3).arg(p.z_m(), 0, 'f', 3));
   }
   auto* state = table_->item(row, kState);
   state->setText(StateName(ack.state()));
@@ -221,6 +230,16 @@ void RoutinesPanel::OnAck(const proto::CommandAck& ack) {
     table_->item(row, kMessage)->setText(text);
   }
 }
+
+void RoutinesPanel::SelectSample(quint32 id, const QString& description) {
+  if (id == 0) return;
+  selected_sample_ = id;
+  sample_label_->setText(QString("sample %1 %2").arg(id).arg(description));
+  sample_buttons_->setEnabled(true);
+  emit sampleSelected(id);
+}
+
+QString RoutinesPanel::selected_sample_text() const { return sample_label_->text(); }
 
 QString RoutinesPanel::StateOf(quint32 sequence) const {
   auto it = rows_.find({link_->welcome().client_id(), sequence});

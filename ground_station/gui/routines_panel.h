@@ -27,17 +27,22 @@ class RoutinesPanel : public QWidget {
   int row_count() const;
   // The state text shown for this client's command `sequence`, e.g. "COMPLETED"; for tests.
   QString StateOf(quint32 sequence) const;
-  // The sample the arm routine buttons work on: the last one designated (0: none yet).
+  // The sample the arm routine buttons work on: the last one designated or picked (0: none yet).
   quint32 selected_sample() const { return selected_sample_; }
+  QString selected_sample_text() const;
 
  public slots:
   // Asks the rover to designate a sample at a pixel of the left image of stereo frame `frame_id`.
   quint32 DesignateAt(quint64 frame_id, double u_px, double v_px);
 
   void OnAck(const rover::proto::CommandAck& ack);
+  // Makes `id` the sample the arm's routines work on (picked again from the sample list);
+  // `description` says what it is, e.g. where it lies.
+  void SelectSample(quint32 id, const QString& description);
 
  signals:
   void requestFailed(const QString& why);
+  void sampleSelected(quint32 id);
 
  private:
   int RowFor(quint32 client_id, quint32 sequence, const QString& description);

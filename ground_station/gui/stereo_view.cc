@@ -50,6 +50,72 @@ StereoView::StereoView(QWidget* parent) : QWidget(parent) {
   bar->addWidget(caption_);
   layout->addLayout(bar);
   connect(overlay_, &QCheckBox::toggled, this, [this] { Rescale(); });
+  // The segmentation's stages, each in its own colour (the boxes say which).
+  auto* stages = new QHBoxLayout;
+  stages->addWidget(new QLabel("segmentation:"));
+  struct StageBox {
+    const char* text;
+    unsigned stage;
+    QColor colour;
+    bool on;
+  };
+  const StageBox boxes[] = {
+      {"texture points", SegmentationOverlay::kTexturePoints, SegmentationOverlay::TextureColor(), true},
+      {"raw edges", SegmentationOverlay::kRawEdges, SegmentationOverlay::RawEdgeColor(), false},
+      {"edges", SegmentationOverlay::kEdges, SegmentationOverlay::EdgeColor(), true},
+      {"kept points", SegmentationOverlay::kKeptPoints, SegmentationOverlay::KeptColor(), true},
+      {"blobs", SegmentationOverlay::kBlobs, SegmentationOverlay::OfferedBlobColor(), true},
+  };
+  for (const StageBox& b : boxes) {
+    auto* box = new QCheckBox(b.text);
+    box->setChecked(b.on);
+    QColor c = b.colour;
+    c.setAlpha(255);
+    box->setStyleSheet(QString("QCheckBox { color: %1; font-weight: bold; }").arg(c.darker(130).name()));
+    stages->addWidget(box);
+    stage_boxes_.emplace_back(box, b.stage);
+    connect(box, &QCheckBox::toggled, this, [this] { Rescale(); });
+  }
+  zoom_ = new QCheckBox("zoom to the workspace");
+  zoom_->setToolTip("show the arm's workspace (blue) and round it, enlarged, while a segmentation is shown");
+  zoom_->setChecked(true);
+  stages->addWidget(zoom_);
+  connect(zoom_, &QCheckBox::toggled, this, [this] { Rescale(); });
+  stages->addStretch(1);
+  layout->addLayout(stages);
+}
+
+bool StereoView::SetSegmentation(const proto::SegmentResult& result) {
+  QString why;
+  if (!segmentation_.Set(result, &why)) {
+    caption_->setText("segmentation not shown: " + why);
+    emit segmentationProblem(why);
+    Rescale();
+    return false;
+  }
+  Rescale();
+  return true;
+}
+
+void StereoView::SetSamples(const std::vector<KnownSample>& samples, quint32 picked) {
+  samples_ = samples;
+  picked_ = picked;
+  Rescale();
+}
+
+void StereoView::SetStages(unsigned stages) {
+  for (auto& [box, stage] : stage_boxes_) box->setChecked((stages & stage) != 0);
+}
+
+unsigned StereoView::stages() const {
+  unsigned out = 0;
+  for (const auto& [box, stage] : stage_boxes_) out |= box->isChecked() ? stage : 0u;
+  return out;
+}
+
+bool StereoView::showing_segmentation() const {
+  return has_images_ && !segmentation_.empty() && segmentation_.frame_id() == frame_id_ &&
+         segmentation_.size() == left_image_.size();
 }
 
 void StereoView::SetImages(const QImage& left, const QImage& right) {
@@ -109,18 +175,37 @@ Fit FitOf(const QSize& image, const QSize& label) {
 }
 }  // namespace
 
+QRect StereoView::LeftViewRect() const {
+  const QRect whole(QPoint(0, 0), left_image_.size());
+  if (!zoom_->isChecked() || !showing_segmentation()) return whole;
+  // The workspace with a margin of a third of its size round it, inside the image.
+  const auto& r = segmentation_.result();
+  const int w = static_cast<int>(r.workspace_x1_px()) - static_cast<int>(r.workspace_x0_px());
+  const int h = static_cast<int>(r.workspace_y1_px()) - static_cast<int>(r.workspace_y0_px());
+  if (w <= 0 || h <= 0) return whole;
+  const QRect zoomed = QRect(r.workspace_x0_px() - w / 3, r.workspace_y0_px() - h / 3, w + 2 * (w / 3), h + 2 * (h / 3)) & whole;
+  return zoomed.isEmpty() ? whole : zoomed;
+}
+
 std::optional<QPointF> StereoView::LeftImageToLabel(double u, double v) const {
-  const Fit f = FitOf(left_image_.size(), left_->size());
-  if (!has_images_ || f.scale <= 0.0 || u < 0 || v < 0 || u >= left_image_.width() || v >= left_image_.height()) return std::nullopt;
+  const QRect view = LeftViewRect();
+  const Fit f = FitOf(view.size(), left_->size());
+  if (!has_images_ || f.scale <= 0.0 || u < view.left() || v < view.top() || u >= view.left() + view.width() ||
+      v >= view.top() + view.height()) {
+    return std::nullopt;
+  }
   // Pixel centres: pixel u spans [u, u + 1) in image coordinates.
-  return QPointF(f.x0 + (u + 0.5) * f.scale, f.y0 + (v + 0.5) * f.scale);
+  return QPointF(f.x0 + (u - view.left() + 0.5) * f.scale, f.y0 + (v - view.top() + 0.5) * f.scale);
 }
 
 std::optional<QPointF> StereoView::LeftLabelToImage(const QPointF& at) const {
-  const Fit f = FitOf(left_image_.size(), left_->size());
+  const QRect view = LeftViewRect();
+  const Fit f = FitOf(view.size(), left_->size());
   if (!has_images_ || f.scale <= 0.0) return std::nullopt;
-  const double u = (at.x() - f.x0) / f.scale - 0.5, v = (at.y() - f.y0) / f.scale - 0.5;
-  if (u < -0.5 || v < -0.5 || u > left_image_.width() - 0.5 || v > left_image_.height() - 0.5) return std::nullopt;
+  const double u = view.left() + (at.x() - f.x0) / f.scale - 0.5, v = view.top() + (at.y() - f.y0) / f.scale - 0.5;
+  if (u < view.left() - 0.5 || v < view.top() - 0.5 || u > view.left() + view.width() - 0.5 || v > view.top() + view.height() - 0.5) {
+    return std::nullopt;
+  }
   return QPointF(u, v);
 }
 
@@ -129,7 +214,13 @@ bool StereoView::eventFilter(QObject* watched, QEvent* event) {
     const auto* mouse = static_cast<QMouseEvent*>(event);
     if (mouse->button() == Qt::LeftButton) {
       if (const std::optional<QPointF> uv = LeftLabelToImage(mouse->localPos())) {
-        emit leftImageClicked(frame_id_, uv->x(), uv->y());
+        std::optional<proto::SampleBlob> blob;
+        if (showing_segmentation() && (stages() & SegmentationOverlay::kBlobs)) blob = segmentation_.BlobAt(uv->x(), uv->y());
+        if (blob) {
+          emit leftImageClicked(frame_id_, blob->u_px(), blob->v_px());
+        } else {
+          emit leftImageClicked(frame_id_, uv->x(), uv->y());
+        }
         return true;
       }
     }
@@ -137,10 +228,51 @@ bool StereoView::eventFilter(QObject* watched, QEvent* event) {
   return QWidget::eventFilter(watched, event);
 }
 
+QPixmap StereoView::Decorated(const QImage& overlaid, const QSize& label, bool left) const {
+  const QRect view = left ? LeftViewRect() : QRect(QPoint(0, 0), overlaid.size());
+  QPixmap pixmap = QPixmap::fromImage(overlaid.copy(view)).scaled(label, Qt::KeepAspectRatio, Qt::SmoothTransformation);
+  if (pixmap.isNull() || view.width() <= 0) return pixmap;
+  const double scale = static_cast<double>(pixmap.width()) / view.width();
+  QPainter painter(&pixmap);
+  painter.setRenderHint(QPainter::Antialiasing);
+  painter.scale(scale, scale);
+  painter.translate(-view.left(), -view.top());
+  if (left && showing_segmentation()) segmentation_.Paint(painter, left_image_, stages());
+  // The designated samples of this frame: a ring and the id, the picked one thicker and yellow.
+  painter.resetTransform();
+  QFont font = painter.font();
+  font.setBold(true);
+  font.setPixelSize(12);
+  painter.setFont(font);
+  for (const KnownSample& s : samples_) {
+    if (!s.mark || s.mark->frame_id != frame_id_) continue;
+    QPointF at(s.mark->u_px, s.mark->v_px);
+    if (!left) {
+      if (!s.mark->right_px) continue;
+      at = QPointF(s.mark->right_px->first, s.mark->right_px->second);
+    }
+    const QPointF p((at.x() - view.left() + 0.5) * scale, (at.y() - view.top() + 0.5) * scale);
+    const bool picked = s.id == picked_;
+    const QColor colour = s.cached ? QColor(170, 170, 170) : picked ? QColor(255, 225, 0) : QColor(255, 255, 255);
+    painter.setPen(QPen(QColor(0, 0, 0, 160), picked ? 5 : 4));
+    painter.setBrush(Qt::NoBrush);
+    painter.drawEllipse(p, 9, 9);
+    painter.setPen(QPen(colour, picked ? 3 : 2));
+    painter.drawEllipse(p, 9, 9);
+    // A blob drawn with its number already names its sample.
+    bool named = false;
+    if (left && showing_segmentation() && (stages() & SegmentationOverlay::kBlobs)) {
+      for (const auto& b : segmentation_.result().blobs()) named = named || b.catalog_id() == s.id;
+    }
+    if (!named) painter.drawText(p + QPointF(-24, -12), QString("s%1").arg(s.id));
+  }
+  return pixmap;
+}
+
 void StereoView::Rescale() {
   if (!has_images_) return;
-  left_->setPixmap(QPixmap::fromImage(Overlaid(left_image_, true)).scaled(left_->size(), Qt::KeepAspectRatio, Qt::SmoothTransformation));
-  right_->setPixmap(QPixmap::fromImage(Overlaid(right_image_, false)).scaled(right_->size(), Qt::KeepAspectRatio, Qt::SmoothTransformation));
+  left_->setPixmap(Decorated(Overlaid(left_image_, true), left_->size(), true));
+  right_->setPixmap(Decorated(Overlaid(right_image_, false), right_->size(), false));
 }
 
 }  // namespace rover::gui

@@ -18,3 +18,12 @@ target_compile_definitions(estimation_view_test PRIVATE
 add_test(NAME gui.estimation_view
          COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:estimation_view_test>)
 set_tests_properties(gui.estimation_view PROPERTIES LABELS gui TIMEOUT 180)
+
+add_executable(segmentation_view_test segmentation_view_test.cc)
+target_link_libraries(segmentation_view_test PRIVATE ground_gui test_support GTest::gtest)
+set_target_properties(segmentation_view_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_compile_definitions(segmentation_view_test PRIVATE
+  ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
+add_test(NAME gui.segmentation_view
+         COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:segmentation_view_test>)
+set_tests_properties(gui.segmentation_view PROPERTIES LABELS gui TIMEOUT 240)
