@@ -13,6 +13,8 @@
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/micro_camera_view.h"
+#include "ground_station/gui/nav_field.h"
+#include "ground_station/gui/nav_panel.h"
 #include "ground_station/gui/routines_panel.h"
 #include "ground_station/gui/sample_book.h"
 #include "ground_station/gui/sample_list.h"
@@ -52,6 +54,8 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   map_layout->setContentsMargins(0, 0, 0, 0);
   map_layout->setSpacing(0);
   map_layout->addWidget(map_view_, 1);
+  nav_panel_ = new NavPanel(map_view_, routines_);
+  map_layout->addWidget(nav_panel_);
   map_layout->addWidget(registration_label_);
   auto* top = new QSplitter(Qt::Horizontal);
   top->addWidget(map_column);
@@ -82,6 +86,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   connect(link_, &LinkBridge::ackReceived, micro_camera_view_, &MicroCameraView::OnAck);
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
   ConnectSamples();
+  ConnectNavigation();
   connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
   connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);
   connect(link_, &LinkBridge::worldMapReceived, terrain_view_, &TerrainView::SetWorldMap);
@@ -99,6 +104,21 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
                         proto::SEVERITY_COMMAND);
   });
   if (connect_now) connection_bar_->ConnectNow();
+}
+
+void MainWindow::ConnectNavigation() {
+  connect(link_, &LinkBridge::linkStateChanged, this, [this](LinkState state, const QString&) {
+    if (state != LinkState::kConnected) return;
+    yard_ = link_->welcome().yard();
+    map_view_->SetYardOutline(yard_);
+  });
+  connect(link_, &LinkBridge::worldMapReceived, map_view_, &MapView::SetWorldMap);
+  connect(link_, &LinkBridge::telemetryReceived, this, [this](const proto::Telemetry& t) {
+    if (!t.has_navigation()) return;
+    const Pose2 rover{t.estimate().x_m(), t.estimate().y_m(), t.estimate().yaw_rad()};
+    map_view_->SetNavigation(t.navigation(), ComputeNavField(t.navigation(), yard_, rover));
+    nav_panel_->ShowStatus(t.navigation());
+  });
 }
 
 void MainWindow::ConnectSamples() {

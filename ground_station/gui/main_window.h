@@ -3,6 +3,7 @@
 #include <QMainWindow>
 #include <QStringList>
 
+#include "proto/navigation.pb.h"
 #include "proto/telemetry.pb.h"
 
 class QLabel;
@@ -18,6 +19,7 @@ class EventLog;
 class LinkBridge;
 class MapView;
 class MicroCameraView;
+class NavPanel;
 class RoutinesPanel;
 class SampleBook;
 class SamplesPanel;
@@ -51,6 +53,7 @@ class MainWindow : public QMainWindow {
   QLabel* registration_label() const { return registration_label_; }
   SampleBook* sample_book() const { return sample_book_; }
   SamplesPanel* samples_panel() const { return samples_panel_; }
+  NavPanel* nav_panel() const { return nav_panel_; }
 
   // Brings the view tab with this title to the front; false (and nothing changes) when there is
   // no such tab. `ViewTabTitles` lists them.
@@ -63,6 +66,7 @@ class MainWindow : public QMainWindow {
 
  private:
   void ConnectSamples();
+  void ConnectNavigation();
 
   LinkBridge* link_;
   ConnectionBar* connection_bar_;
@@ -77,6 +81,8 @@ class MainWindow : public QMainWindow {
   QLabel* registration_label_;
   SampleBook* sample_book_;
   SamplesPanel* samples_panel_;
+  NavPanel* nav_panel_;
+  proto::YardOutline yard_;
   QTabWidget* views_;
   QVBoxLayout* layout_;
 };

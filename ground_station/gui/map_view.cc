@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <QMouseEvent>
 #include <QPainter>
 #include <QFontMetrics>
 #include <QPainterPath>
+#include <QPolygonF>
 #include <QStringList>
 
 namespace rover::gui {
@@ -35,6 +37,115 @@ void MapView::SetYardSize(double size_x_m, double size_y_m) {
   size_x_m_ = size_x_m;
   size_y_m_ = size_y_m;
   update();
+}
+
+void MapView::SetYardOutline(const proto::YardOutline& yard) {
+  if (!(yard.size_x_m() > 0 && yard.size_y_m() > 0 && std::isfinite(yard.size_x_m()) && std::isfinite(yard.size_y_m()))) return;
+  outline_.clear();
+  for (const auto& p : yard.outline()) {
+    if (std::isfinite(p.x_m()) && std::isfinite(p.y_m())) outline_.emplace_back(p.x_m(), p.y_m());
+  }
+  SetYardSize(yard.size_x_m(), yard.size_y_m());
+}
+
+void MapView::SetNavigation(const proto::NavigationStatus& status, const NavField& field) {
+  navigation_ = status;
+  field_ = field;
+  update();
+}
+
+void MapView::SetWorldMap(const proto::WorldMapData& map) {
+  // Highest and lowest point per cell, then a rock where a cell stands above its neighbourhood's floor.
+  std::map<std::pair<int, int>, std::pair<float, float>> cells;  // (ix, iy) -> (lowest, highest)
+  const auto& xyz = map.points_xyz_m();
+  for (int i = 0; i + 2 < xyz.size(); i += 3) {
+    if (!std::isfinite(xyz[i]) || !std::isfinite(xyz[i + 1]) || !std::isfinite(xyz[i + 2])) continue;
+    const std::pair<int, int> key(static_cast<int>(std::floor(xyz[i] / kRockCellM)), static_cast<int>(std::floor(xyz[i + 1] / kRockCellM)));
+    auto [it, fresh] = cells.try_emplace(key, xyz[i + 2], xyz[i + 2]);
+    if (!fresh) it->second = {std::min(it->second.first, xyz[i + 2]), std::max(it->second.second, xyz[i + 2])};
+  }
+  rocks_.clear();
+  constexpr int kReach = 4;            // 20 cm round the cell
+  constexpr float kHalfWheelM = 0.0325f;
+  for (const auto& [key, range] : cells) {
+    float floor = range.first;
+    for (int dx = -kReach; dx <= kReach; ++dx) {
+      for (int dy = -kReach; dy <= kReach; ++dy) {
+        auto it = cells.find({key.first + dx, key.second + dy});
+        if (it != cells.end()) floor = std::min(floor, it->second.first);
+      }
+    }
+    if (range.second - floor > kHalfWheelM) rocks_.emplace_back((key.first + 0.5) * kRockCellM, (key.second + 0.5) * kRockCellM);
+  }
+  update();
+}
+
+void MapView::SetClickMode(ClickMode mode, double obstacle_radius_m) {
+  click_mode_ = mode;
+  obstacle_radius_m_ = obstacle_radius_m;
+  setCursor(mode == ClickMode::kObstacle ? Qt::CrossCursor : Qt::ArrowCursor);
+  setToolTip(mode == ClickMode::kObstacle ? "Click to designate an obstacle" : "Click to designate a goal");
+}
+
+QColor MapView::StreamlineColor() { return QColor(120, 200, 255); }
+QColor MapView::ObstacleColor() { return QColor(200, 30, 30); }
+QColor MapView::RockColor() { return QColor(70, 55, 45); }
+
+void MapView::DrawNavigation(QPainter& painter) const {
+  const double s = Scale();
+  // The world map's rocks, cell by cell.
+  painter.setPen(Qt::NoPen);
+  painter.setBrush(RockColor());
+  const double cell = std::max(2.0, kRockCellM * s);
+  for (const QPointF& r : rocks_) {
+    const QPointF c = ToWidget(r.x(), r.y());
+    painter.drawRect(QRectF(c.x() - cell / 2, c.y() - cell / 2, cell, cell));
+  }
+  // The flow's bodies (grown) faint, the obstacles themselves solid.
+  auto polyline = [&](const std::vector<QPointF>& line, bool closed) {
+    QPainterPath path;
+    if (line.empty()) return path;
+    path.moveTo(ToWidget(line[0].x(), line[0].y()));
+    for (std::size_t i = 1; i < line.size(); ++i) path.lineTo(ToWidget(line[i].x(), line[i].y()));
+    if (closed) path.closeSubpath();
+    return path;
+  };
+  painter.setBrush(Qt::NoBrush);
+  painter.setPen(QPen(QColor(200, 30, 30, 110), 1, Qt::DashLine));
+  for (const auto& b : field_.boundaries) painter.drawPath(polyline(b, true));
+  painter.setPen(QPen(StreamlineColor(), 1.2));
+  for (const auto& line : field_.streamlines) painter.drawPath(polyline(line, false));
+  for (const proto::NavObstacle& o : navigation_.obstacles()) {
+    const QPointF c = ToWidget(o.center().x_m(), o.center().y_m());
+    const bool ellipse = o.semi_major_m() > 0 && o.semi_minor_m() > 0;
+    const double a = (ellipse ? o.semi_major_m() : o.radius_m()) * s, b = (ellipse ? o.semi_minor_m() : o.radius_m()) * s;
+    const bool mine = o.source() != proto::OBSTACLE_SOURCE_MAP;
+    painter.save();
+    painter.translate(c);
+    painter.rotate(-RadToDeg(o.orientation_rad()));
+    QColor fill = mine ? ObstacleColor() : RockColor();
+    fill.setAlpha(70);
+    painter.setBrush(fill);
+    painter.setPen(QPen(mine ? ObstacleColor() : RockColor(), 2));
+    painter.drawEllipse(QPointF(0, 0), a, b);
+    painter.restore();
+  }
+  // The goal the rover is going to, and the way the planner wants to go now.
+  if (navigation_.has_goal()) {
+    const QPointF g = ToWidget(navigation_.goal().x_m(), navigation_.goal().y_m());
+    painter.setPen(QPen(QColor(20, 160, 60), 2));
+    painter.setBrush(Qt::NoBrush);
+    painter.drawEllipse(g, navigation_.tolerance_m() * s, navigation_.tolerance_m() * s);
+  }
+  if (estimate_ && !navigation_.routine().empty() && std::isfinite(navigation_.planned_heading_rad())) {
+    const QPointF from = ToWidget(estimate_->x_m, estimate_->y_m);
+    const double h = navigation_.planned_heading_rad();
+    const QPointF to = ToWidget(estimate_->x_m + 0.6 * std::cos(h), estimate_->y_m + 0.6 * std::sin(h));
+    painter.setPen(QPen(QColor(230, 0, 200), 3));
+    painter.drawLine(from, to);
+    const double back = std::atan2(from.y() - to.y(), from.x() - to.x());
+    for (double side : {-0.5, 0.5}) painter.drawLine(to, to + QPointF(10 * std::cos(back + side), 10 * std::sin(back + side)));
+  }
 }
 
 void MapView::SetPose(const Pose2& estimate, const std::optional<Pose2>& truth) {
@@ -157,7 +268,15 @@ void MapView::paintEvent(QPaintEvent*) {
   painter.setRenderHint(QPainter::Antialiasing);
   painter.fillRect(rect(), QColor(40, 36, 34));
   const QRectF yard(ToWidget(0, size_y_m_), ToWidget(size_x_m_, 0));
-  painter.fillRect(yard, QColor(176, 140, 110));
+  if (outline_.size() >= 3) {
+    QPolygonF polygon;
+    for (const QPointF& p : outline_) polygon << ToWidget(p.x(), p.y());
+    painter.setPen(QPen(QColor(230, 230, 230), 2));
+    painter.setBrush(QColor(176, 140, 110));
+    painter.drawPolygon(polygon);
+  } else {
+    painter.fillRect(yard, QColor(176, 140, 110));
+  }
   // A 1 m grid, labelled along the edges.
   painter.setPen(QPen(QColor(150, 118, 92), 1));
   for (int i = 0; i <= static_cast<int>(size_x_m_); ++i) {
@@ -182,6 +301,7 @@ void MapView::paintEvent(QPaintEvent*) {
   draw_track(truth_track_, truth_line);
   draw_track(dead_reckoned_track_, DeadReckonedColor());
   draw_track(track_, EstimateColor());
+  DrawNavigation(painter);
   DrawSamples(painter);
   if (goal_m_) {
     const QPointF g = ToWidget(goal_m_->x(), goal_m_->y());
@@ -251,11 +371,18 @@ void MapView::DrawHeader(QPainter& painter) const {
   if (!truth_track_.empty()) item(TruthColor(), "truth", false);
   item(EllipseColor(), "EKF 2σ", true);
   if (!samples_.empty()) item(SampleColor(), "samples", true);
+  if (!field_.streamlines.empty()) item(StreamlineColor(), "streamlines", false);
+  if (navigation_.obstacles_size() > 0) item(ObstacleColor(), "obstacles", true);
+  if (!rocks_.empty()) item(RockColor(), "rocks (world map)", false);
 }
 
 void MapView::mousePressEvent(QMouseEvent* event) {
   if (event->button() != Qt::LeftButton) return;
   const QPointF p = ToYard(event->pos());
+  if (click_mode_ == ClickMode::kObstacle) {
+    if (p.x() >= 0 && p.y() >= 0 && p.x() <= size_x_m_ && p.y() <= size_y_m_) emit obstacleDesignated(p.x(), p.y(), obstacle_radius_m_);
+    return;
+  }
   SetGoal(p.x(), p.y());
 }
 

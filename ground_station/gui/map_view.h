@@ -9,6 +9,9 @@
 
 #include "common/geometry/pose2.h"
 #include "ground_station/gui/estimation_readout.h"
+#include "ground_station/gui/nav_field.h"
+#include "proto/imagery.pb.h"
+#include "proto/navigation.pb.h"
 #include "ground_station/gui/sample_book.h"
 
 namespace rover::gui {
@@ -23,6 +26,29 @@ class MapView : public QWidget {
   explicit MapView(QWidget* parent = nullptr);
 
   void SetYardSize(double size_x_m, double size_y_m);
+  // The yard as the Welcome tells it: its size and its boundary polygon (drawn; the size alone
+  // draws a rectangle).
+  void SetYardOutline(const proto::YardOutline& yard);
+  double yard_size_x_m() const { return size_x_m_; }
+  double yard_size_y_m() const { return size_y_m_; }
+  // The navigator's state from the telemetry (goal, obstacles, planned heading) and the field
+  // the console computed from it (streamlines, the flow's grown bodies).
+  void SetNavigation(const proto::NavigationStatus& status, const NavField& field);
+  std::size_t streamline_count() const { return field_.streamlines.size(); }
+  const std::vector<std::vector<QPointF>>& streamlines() const { return field_.streamlines; }
+  int obstacle_count() const { return navigation_.obstacles_size(); }
+  // The rocks the world map has found: its points binned on a 5 cm grid, a cell a rock where the
+  // highest point stands more than half a wheel (3.25 cm) above the lowest of the cells round it.
+  void SetWorldMap(const proto::WorldMapData& map);
+  std::size_t rock_cells() const { return rocks_.size(); }
+  static constexpr double kRockCellM = 0.05;
+  // What a left click does: designate the goal (default) or an obstacle of `obstacle_radius_m`.
+  enum class ClickMode { kGoal, kObstacle };
+  void SetClickMode(ClickMode mode, double obstacle_radius_m = 0.2);
+  ClickMode click_mode() const { return click_mode_; }
+  static QColor StreamlineColor();
+  static QColor ObstacleColor();
+  static QColor RockColor();
   void SetPose(const Pose2& estimate, const std::optional<Pose2>& truth);
   // As above, with the dead-reckoned pose and the estimate's position covariance when the
   // telemetry has them (the ellipse follows the latest covariance; none drawn without one).
@@ -57,6 +83,7 @@ class MapView : public QWidget {
 
  signals:
   void goalDesignated(double x_m, double y_m);
+  void obstacleDesignated(double x_m, double y_m, double radius_m);
 
  protected:
   void paintEvent(QPaintEvent* event) override;
@@ -68,6 +95,7 @@ class MapView : public QWidget {
   void DrawEllipse(QPainter& painter) const;
   void DrawHeader(QPainter& painter) const;
   void DrawSamples(QPainter& painter) const;
+  void DrawNavigation(QPainter& painter) const;
 
   double size_x_m_ = 6.0;
   double size_y_m_ = 6.0;
@@ -79,6 +107,12 @@ class MapView : public QWidget {
   std::vector<QPointF> truth_track_;
   std::vector<QPointF> dead_reckoned_track_;
   std::optional<QPointF> goal_m_;
+  std::vector<QPointF> outline_;
+  proto::NavigationStatus navigation_;
+  NavField field_;
+  std::vector<QPointF> rocks_;  // cell centres
+  ClickMode click_mode_ = ClickMode::kGoal;
+  double obstacle_radius_m_ = 0.2;
   std::vector<KnownSample> samples_;
   quint32 picked_sample_ = 0;
 };

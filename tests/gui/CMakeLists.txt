@@ -27,3 +27,12 @@ target_compile_definitions(segmentation_view_test PRIVATE
 add_test(NAME gui.segmentation_view
          COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:segmentation_view_test>)
 set_tests_properties(gui.segmentation_view PROPERTIES LABELS gui TIMEOUT 240)
+
+add_executable(navigation_view_test navigation_view_test.cc)
+target_link_libraries(navigation_view_test PRIVATE ground_gui test_support GTest::gtest)
+set_target_properties(navigation_view_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+target_compile_definitions(navigation_view_test PRIVATE
+  ROVER_SCREENSHOT_DIR="${CMAKE_BINARY_DIR}/tests/screenshots")
+add_test(NAME gui.navigation_view
+         COMMAND ${XVFB_RUN} -a -s "-screen 0 1600x1200x24" $<TARGET_FILE:navigation_view_test>)
+set_tests_properties(gui.navigation_view PROPERTIES LABELS gui TIMEOUT 300)
