@@ -40,7 +40,10 @@ proto::PerceptionOptions DefaultPerceptionOptions() {
   o.set_publish_sky_image(true);
   o.set_world_map_voxel_m(0.02);
   o.set_world_map_max_voxels(1000000);
-  o.set_near_m(0.2);
+  // Coming up to a rock (the approach views, and segmentation's workspace 0.38-0.62 m ahead) parts
+  // of it lie nearer than 0.2 m along the ray; 0.15 m measured better on both evaluations
+  // (docs/terrain_maps.md, docs/segmentation.md).
+  o.set_near_m(0.15);
   o.set_far_m(6.0);
   o.set_sky_calibration_file("calibration/sim_sky.textproto");
   proto::FeatureTrackOptions* tracks = o.mutable_feature_tracks();

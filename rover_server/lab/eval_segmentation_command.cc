@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/options/options_loader.h"
+#include "rover_server/behaviors/perception_service.h"
 #include "rover_server/lab/segmentation_eval.h"
 #include "rover_server/segmentation/segmentation_options.h"
 
@@ -60,6 +61,7 @@ int Run(const EvalSegmentationArgs& args) {
   }
   auto rig = ReadStereoRigYaml(args.calib);
   if (!rig.ok()) return Fail(rig.status().message());
+  eval.near_m = DefaultPerceptionOptions().near_m();  // as the rover's segment command locates
   auto result = EvaluateSegmentationOnSim(*rig, options, eval);
   if (!result.ok()) return Fail(result.status().message());
   const SegmentationEvalResult& r = *result;

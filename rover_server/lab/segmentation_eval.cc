@@ -225,7 +225,8 @@ StatusOr<SegmentationEvalResult> EvaluateSegmentationOnSim(const StereoRig& cali
   if (eval.shard_count < 1 || eval.shard_index < 0 || eval.shard_index >= eval.shard_count) {
     return Status::Error("the shard must be K/N with 1 <= K <= N");
   }
-  CalibratedGeometry geometry(calibration);
+  if (!(eval.near_m > 0.0)) return Status::Error("the locator's near_m must be > 0");
+  CalibratedGeometry geometry(calibration, eval.near_m);
   geometry.CacheWholePixelRays();
   auto segmenter = SampleSegmenter::Create(options, &geometry);
   if (!segmenter.ok()) return segmenter.status();

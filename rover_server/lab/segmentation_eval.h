@@ -28,6 +28,9 @@ struct SegmentationEvalOptions {
   double correct_error_m = 0.02;       // centroid within this: correct
   double questionable_error_m = 0.05;  // ... within this: questionable; beyond, a blob where no sample is
   int images_per_world = 50;           // a new random yard every so many images
+  // The nearest depth the pixel locator searches along a ray: the rover's PerceptionOptions.near_m
+  // (rover_lab passes DefaultPerceptionOptions()'s).
+  double near_m = 0.15;
 };
 
 // One image's truth and offered blobs, as the grading sees them.
