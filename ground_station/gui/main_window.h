@@ -3,6 +3,7 @@
 #include <QMainWindow>
 #include <QStringList>
 
+#include "proto/navigation.pb.h"
 #include "proto/telemetry.pb.h"
 
 class QLabel;
@@ -18,7 +19,10 @@ class EventLog;
 class LinkBridge;
 class MapView;
 class MicroCameraView;
+class NavPanel;
 class RoutinesPanel;
+class SampleBook;
+class SamplesPanel;
 class SkyView;
 class StereoView;
 class TerrainView;
@@ -47,6 +51,9 @@ class MainWindow : public QMainWindow {
   EventLog* event_log() const { return event_log_; }
   ErrorPlot* error_plot() const { return error_plot_; }
   QLabel* registration_label() const { return registration_label_; }
+  SampleBook* sample_book() const { return sample_book_; }
+  SamplesPanel* samples_panel() const { return samples_panel_; }
+  NavPanel* nav_panel() const { return nav_panel_; }
 
   // Brings the view tab with this title to the front; false (and nothing changes) when there is
   // no such tab. `ViewTabTitles` lists them.
@@ -58,6 +65,9 @@ class MainWindow : public QMainWindow {
   void ShowTelemetry(const rover::proto::Telemetry& telemetry);
 
  private:
+  void ConnectSamples();
+  void ConnectNavigation();
+
   LinkBridge* link_;
   ConnectionBar* connection_bar_;
   MapView* map_view_;
@@ -69,6 +79,10 @@ class MainWindow : public QMainWindow {
   EventLog* event_log_;
   ErrorPlot* error_plot_;
   QLabel* registration_label_;
+  SampleBook* sample_book_;
+  SamplesPanel* samples_panel_;
+  NavPanel* nav_panel_;
+  proto::YardOutline yard_;
   QTabWidget* views_;
   QVBoxLayout* layout_;
 };
