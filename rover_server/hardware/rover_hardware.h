@@ -3,6 +3,7 @@
 #include "rover_server/hardware/arm.h"
 #include "rover_server/hardware/clock.h"
 #include "rover_server/hardware/drive.h"
+#include "rover_server/hardware/fault_injection.h"
 #include "rover_server/hardware/ground_truth.h"
 #include "rover_server/hardware/sky_camera.h"
 #include "rover_server/hardware/stereo_camera.h"
@@ -21,6 +22,7 @@ struct RoverHardware {
   InstrumentTrayInterface* tray = nullptr;
   SkyCameraInterface* sky = nullptr;
   GroundTruthInterface* ground_truth = nullptr;
+  FaultInjectionInterface* faults = nullptr;  // a simulator's fault injection; null on real hardware
 };
 
 }  // namespace rover

@@ -4,7 +4,7 @@ target_link_libraries(rover_sim PUBLIC rover_hardware rover_proto common_status 
                       Eigen3::Eigen Threads::Threads)
 # Physics of the yard: slipping skid-steered drive, MicroArm-I with strain gauges, cache and tray.
 target_sources(rover_sim PRIVATE sim_drive.cc roaming_eval.cc sim_arm_options.cc sim_rover_pose.cc sim_arm.cc
-               sample_cache.cc excavation_map.cc sim_instrument_tray.cc)
+               sample_cache.cc excavation_map.cc sim_instrument_tray.cc sim_faults.cc)
 target_link_libraries(rover_sim PUBLIC common_kinematics)
 # Dead-reckoning error of the drive on seeded roaming runs (tuning against thesis table 4.1).
 add_executable(sim_drive_eval sim_drive_eval.cc)

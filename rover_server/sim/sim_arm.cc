@@ -91,8 +91,14 @@ SimArm::SimArm(SimWorld* world, SimClock* clock, RoverPoseProvider T_world_rover
 
 JointAngles SimArm::Encoder(const JointAngles& q) const {
   JointAngles e;
-  for (int i = 0; i < kArmJoints; ++i) e[i] = q[i] + offset_rad_[i];
+  for (int i = 0; i < kArmJoints; ++i) e[i] = q[i] + offset_rad_[i] + FaultOffsetRad(i);
   return e;
+}
+
+double SimArm::FaultOffsetRad(int joint) const {
+  if (!faults_ || !faults_->Active(proto::FAULT_ARM_ENCODER)) return 0.0;
+  const auto& o = faults_->options();
+  return static_cast<int>(o.arm_encoder_joint()) == joint + 1 ? DegToRad(o.arm_encoder_offset_deg()) : 0.0;
 }
 
 JointAngles SimArm::ReadJoints() const {
@@ -345,7 +351,7 @@ ArmMotionResult SimArm::MoveTo(const JointAngles& target_rad) {
     }
     const auto& j = options_.joints(i);
     const double lo = DegToRad(j.min_deg()), hi = DegToRad(j.max_deg());
-    target[i] = target_rad[i] - offset_rad_[i];
+    target[i] = target_rad[i] - offset_rad_[i] - FaultOffsetRad(i);
     if (target[i] < lo || target[i] > hi) {
       if (limit_fault.empty()) {
         limit_fault = "joint " + std::to_string(i + 1) + " stopped at its limit (" + Deg(lo) + " to " +

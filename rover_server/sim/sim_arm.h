@@ -22,6 +22,7 @@
 #include "rover_server/sim/sample_cache.h"
 #include "rover_server/sim/sim_arm_options.h"
 #include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_faults.h"
 #include "rover_server/sim/sim_instrument_tray.h"
 #include "rover_server/sim/sim_rover_pose.h"
 #include "rover_server/sim/world.h"
@@ -106,6 +107,9 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   bool abrader_on() const;
   // Rocks the abrader was switched on against (its face within 3 mm of the rock).
   std::vector<std::uint32_t> AbradedRockIds() const;
+  // The injected faults it obeys (arm-encoder: one encoder reads off by a fixed angle, so motions
+  // land off by it too); null: none. Must outlive the arm.
+  void SetFaults(const SimFaults* faults) { faults_ = faults; }
 
  private:
   struct Probe {
@@ -134,6 +138,7 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   // The scoop's mouth (end-effector centre to closed jaw tip), world frame.
   std::pair<Eigen::Vector3d, Eigen::Vector3d> MouthWorld(const JointAngles& q) const;
   JointAngles Encoder(const JointAngles& q_true) const;
+  double FaultOffsetRad(int joint) const;  // the injected encoder error of joint 0-4
 
   SimWorld* world_;
   SimClock* clock_;
@@ -160,6 +165,7 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   std::mt19937_64 image_rng_;
 
   std::atomic<unsigned> stop_generation_{0};
+  const SimFaults* faults_ = nullptr;
 };
 
 }  // namespace rover

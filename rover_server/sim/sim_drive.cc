@@ -395,6 +395,14 @@ DriveResult SimDrive::Move(double duration_s, int forward_sign, int turn_sign) {
     d.creep_y = sl.turn_creep_stddev_m_per_s() * normal(rng_);
   }
   snag_remaining_s_ = 0.0;  // a lodged rock works loose between motions
+  // Injected faults: a locked wheel holds its side still and the motor controller cuts the motion
+  // once it sees the stall (the report then says how long the motors ran); loose soil spins the
+  // wheels, which the odometry cannot see.
+  const bool stuck = faults_ && faults_->Active(proto::FAULT_STUCK_WHEEL);
+  const bool stuck_left = faults_ && faults_->options().stuck_wheel() < 3;
+  const double stall_s = faults_ ? faults_->options().stuck_stall_s() : 0.0;
+  const double fault_slip =
+      faults_ && faults_->Active(proto::FAULT_SOFT_SOIL) ? faults_->options().soft_soil_slip() : 0.0;
 
   Pose2 pose;
   {
@@ -409,18 +417,21 @@ DriveResult SimDrive::Move(double duration_s, int forward_sign, int turn_sign) {
       result.stopped = true;
       break;
     }
-    const double dt = std::min(options_.step_s(), duration_s - elapsed);
+    if (stuck && elapsed >= stall_s) break;
+    const double dt = std::min({options_.step_s(), duration_s - elapsed, stuck ? stall_s - elapsed : duration_s});
 
     // Body-frame velocity of this step.
     double v = 0.0, vy = 0.0, w = 0.0;
     if (forward_sign != 0) {
       auto side_speed = [&](bool left) {
         const double softness = SideSoftness(pose, left);
-        const double slip =
+        double slip =
             std::clamp(sl.forward_slip_at_softness_0() +
                            (sl.forward_slip_at_softness_1() - sl.forward_slip_at_softness_0()) * softness +
                            d.slip_common + (left ? d.slip_left : d.slip_right),
                        0.0, 0.95);
+        if (stuck && left == stuck_left) return 0.0;
+        slip = std::max(slip, fault_slip);
         double climb = 0.0;
         for (int i = left ? 0 : 3, end = i + 3; i < end; ++i) {
           climb = std::max(climb, contacts_.climb_height_m[i] / g.max_climb_height_m());
@@ -437,7 +448,8 @@ DriveResult SimDrive::Move(double duration_s, int forward_sign, int turn_sign) {
                          (sl.turn_slip_at_softness_1() - sl.turn_slip_at_softness_0()) * softness +
                          d.turn_slip,
                      -0.2, 0.95);
-      w = w_cmd * (1.0 - turn_slip);
+      // With one side held, only the other turns the body: half the rate, about the held side.
+      w = w_cmd * (1.0 - std::max(turn_slip, fault_slip)) * (stuck ? 0.5 : 1.0);
       v = d.creep_x;
       vy = d.creep_y;
     }

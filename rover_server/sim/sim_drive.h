@@ -14,6 +14,7 @@
 #include "rover_server/hardware/drive.h"
 #include "rover_server/hardware/ground_truth.h"
 #include "rover_server/sim/sim_clock.h"
+#include "rover_server/sim/sim_faults.h"
 #include "rover_server/sim/world.h"
 
 namespace rover {
@@ -81,6 +82,9 @@ class SimDrive : public DriveInterface, public GroundTruthInterface {
   bool ObstacleAhead(const Pose2& pose, double lookahead_m, double side_margin_m = 0.0) const;
   SimDriveStats stats() const;
   const proto::SimDriveOptions& options() const { return options_; }
+  // The injected faults it obeys (stuck-wheel, soft-soil), read at the start of each motion;
+  // null: none. Must outlive the drive.
+  void SetFaults(const SimFaults* faults) { faults_ = faults; }
 
  private:
   static constexpr int kWheels = 6;  // 0-2 left (front, middle, rear), 3-5 right
@@ -126,6 +130,7 @@ class SimDrive : public DriveInterface, public GroundTruthInterface {
   double snag_rate_rad_per_s_ = 0.0;
 
   std::atomic<unsigned> stop_generation_{0};
+  const SimFaults* faults_ = nullptr;
 };
 
 }  // namespace rover

@@ -31,6 +31,10 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
   rover->world_path_ = world_name;
   rover->world_ = std::make_unique<SimWorld>(std::move(world));
   rover->clock_ = std::make_unique<SimClock>(sim.real_time_factor());
+  proto::SimFaultOptions fault_options = DefaultSimFaultOptions();
+  fault_options.MergeFrom(sim.faults());
+  if (Status s = ValidateSimFaultOptions(fault_options); !s.ok()) return s;
+  rover->faults_ = std::make_unique<SimFaults>(fault_options);
 
   proto::SimDriveOptions drive_options = config.sim_drive();
   drive_options.set_seed(sim.seed());
@@ -43,6 +47,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
     rover->drive_ = std::move(ideal);
   } else {
     auto real = std::make_unique<SimDrive>(rover->world_.get(), rover->clock_.get(), drive_options, start);
+    real->SetFaults(rover->faults_.get());
     rover->truth_ = real.get();
     rover->drive_ = std::move(real);
   }
@@ -52,6 +57,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
   if (Status s = ValidateSimArmOptions(arm_options); !s.ok()) return Status::Error("sim_arm: " + s.message());
   const RoverPoseProvider pose = FollowTruePose(rover->world_.get(), rover->truth_);
   rover->arm_ = std::make_unique<SimArm>(rover->world_.get(), rover->clock_.get(), pose, arm_options);
+  rover->arm_->SetFaults(rover->faults_.get());
   rover->tray_ = std::make_unique<SimInstrumentTray>(rover->world_.get(), rover->clock_.get(), pose, arm_options);
 
   // Cameras: both render the one scene of the yard.
@@ -63,6 +69,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
   GroundTruthInterface* truth = rover->truth_;
   rover->stereo_ = std::make_unique<SimStereoCamera>(
       *rover->world_, rover->renderer_, [truth] { return truth->TruePose().value_or(Pose2{}); }, *rover->clock_);
+  rover->stereo_->SetFaults(rover->faults_.get());
   proto::SimSkyCameraOptions sky_options = config.sim_sky();
   sky_options.set_noise_seed(sim.seed() + 3);
   auto sky = SimSkyCamera::Create(*rover->world_, rover->renderer_->shared_scene(), sky_options,
@@ -80,6 +87,7 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
   hw.strain = rover->arm_.get();
   hw.home = rover->arm_.get();
   hw.tray = rover->tray_.get();
+  hw.faults = rover->faults_.get();
   return rover;
 }
 

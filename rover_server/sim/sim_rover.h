@@ -9,6 +9,7 @@
 #include "rover_server/sim/sim_arm.h"
 #include "rover_server/sim/sim_clock.h"
 #include "rover_server/sim/sim_drive.h"
+#include "rover_server/sim/sim_faults.h"
 #include "rover_server/sim/sim_sky_camera.h"
 #include "rover_server/sim/sim_stereo_camera.h"
 #include "rover_server/sim/stereo_renderer.h"
@@ -38,6 +39,7 @@ class SimRover {
   SimArm& arm() { return *arm_; }
   SimStereoCamera& stereo() { return *stereo_; }
   SimSkyCamera& sky() { return *sky_; }
+  SimFaults& faults() { return *faults_; }
   // The rig the cameras really have (the simulator's truth; the autonomy uses a calibration).
   const StereoRig& true_rig() const { return stereo_->rig(); }
   Pose2 start_pose() const { return world_->start_pose(); }
@@ -48,6 +50,7 @@ class SimRover {
   std::string world_path_;
   std::unique_ptr<SimWorld> world_;
   std::unique_ptr<SimClock> clock_;
+  std::unique_ptr<SimFaults> faults_;  // before the parts that read it
   std::unique_ptr<DriveInterface> drive_;
   GroundTruthInterface* truth_ = nullptr;
   std::unique_ptr<SimArm> arm_;

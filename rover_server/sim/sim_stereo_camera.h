@@ -9,6 +9,7 @@
 #include "common/camera/stereo_rig.h"
 #include "common/geometry/pose2.h"
 #include "rover_server/hardware/stereo_camera.h"
+#include "rover_server/sim/sim_faults.h"
 #include "rover_server/sim/stereo_renderer.h"
 
 namespace rover {
@@ -38,6 +39,8 @@ class SimStereoCamera : public StereoCameraInterface {
   StereoResolution resolution() const { return resolution_; }
   // The rig of the captured images (the subsampled rig unless capture_full_resolution is set).
   const StereoRig& rig() const { return renderer_->rig(resolution_); }
+  // The injected faults it obeys (camera-dropout, camera-noise); null: none. Must outlive it.
+  void SetFaults(const SimFaults* faults) { faults_ = faults; }
 
  private:
   const SimWorld& world_;
@@ -48,6 +51,7 @@ class SimStereoCamera : public StereoCameraInterface {
   mutable std::mutex mutex_;
   std::uint64_t frame_ = 0;
   std::optional<StereoRender> last_;
+  const SimFaults* faults_ = nullptr;
 };
 
 }  // namespace rover
