@@ -7,6 +7,7 @@
 
 #include "rover_server/behaviors/command_factory.h"
 #include "rover_server/behaviors/perception_service.h"
+#include "rover_server/behaviors/safety_monitor.h"
 #include "rover_server/manipulation/manipulation_options.h"
 
 namespace rover {
@@ -52,6 +53,30 @@ Outcome ToOutcome(const RoutineOutcome& r, const std::string& done) {
 
 proto::Reason RejectionReason(ArmErrorKind kind) {
   return kind == ArmErrorKind::kUnreachable ? proto::REASON_UNREACHABLE : proto::REASON_OUT_OF_RANGE;
+}
+
+// The arm's encoders against its home sensors before a routine moves it and after it ends
+// (safety_monitor.h): an arm fault stops it with the reason, as an event too.
+bool ArmSafetyOn(const BehaviorContext& context) { return context.safety && context.safety->enabled(); }
+
+std::optional<Outcome> ArmFault(BehaviorContext& context, const ArmController& arm) {
+  if (!ArmSafetyOn(context)) return std::nullopt;
+  const SafetyVerdict v = CheckArmEncoders(arm);
+  if (v.ok()) return std::nullopt;
+  if (context.publisher) context.publisher->PublishEvent(proto::SEVERITY_WARNING_HI, "safety", v.message);
+  return Outcome::Failed(v.reason, v.message);
+}
+
+// An outcome that ends on an arm fault says so, keeping the routine's result.
+Outcome CheckAfter(BehaviorContext& context, const ArmController& arm, Outcome outcome) {
+  if (std::optional<Outcome> fault = ArmFault(context, arm)) {
+    fault->message += " (the routine " + std::string(outcome.state == proto::ACK_COMPLETED ? "completed" : "ended: ") +
+                      (outcome.state == proto::ACK_COMPLETED ? "" : outcome.message) + ")";
+    fault->has_arm_result = outcome.has_arm_result;
+    fault->arm_result = outcome.arm_result;
+    return *fault;
+  }
+  return outcome;
 }
 
 RoutineControl ControlFor(BehaviorContext& context) {
@@ -187,6 +212,13 @@ class SampleRoutineBehavior : public Behavior {
     // Resolved again now: a drive queued ahead of this command moved the sample in the rover frame.
     StatusOr<RoutineTarget> target = Resolve(target_, *arm_);
     if (!target.ok()) return Outcome::Failed(proto::REASON_OUT_OF_RANGE, target.status().message());
+    ArmController& arm = *arm_->controller;
+    if (std::optional<Outcome> fault = ArmFault(context, arm)) return *fault;
+    return CheckAfter(context, arm, RunRoutine(context, target));
+  }
+
+ private:
+  Outcome RunRoutine(BehaviorContext& context, StatusOr<RoutineTarget>& target) {
     RoutineControl control = ControlFor(context);
     ArmController& arm = *arm_->controller;
     switch (routine_) {
@@ -224,7 +256,6 @@ class SampleRoutineBehavior : public Behavior {
     return Outcome::Failed(proto::REASON_INTERNAL, "unknown routine");
   }
 
- private:
   ArmServices* arm_;
   Routine routine_;
   proto::ArmTarget target_;
@@ -235,10 +266,11 @@ class TrenchBehavior : public Behavior {
   TrenchBehavior(ArmServices* arm, TrenchRequest request) : arm_(arm), request_(request) {}
   std::string Name() const override { return "dig_trench"; }
   Outcome Run(BehaviorContext& context) override {
+    if (std::optional<Outcome> fault = ArmFault(context, *arm_->controller)) return *fault;
     const RoutineOutcome r = DigTrench(*arm_->controller, request_, ControlFor(context));
-    return ToOutcome(r, Fmt("%.1f cm deep in %.0f passes, about %.0f cm^3 dug, peak strain %.0f microstrain", r.result.trench_depth_m() * 100,
+    return CheckAfter(context, *arm_->controller, ToOutcome(r, Fmt("%.1f cm deep in %.0f passes, about %.0f cm^3 dug, peak strain %.0f microstrain", r.result.trench_depth_m() * 100,
                             r.result.passes(), r.result.trench_volume_m3() * 1e6, r.result.peak_microstrain()) +
-                            Fmt("; %.0f s", r.result.duration_s()));
+                            Fmt("; %.0f s", r.result.duration_s())));
   }
 
  private:

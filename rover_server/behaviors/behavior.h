@@ -4,6 +4,7 @@
 #include <string>
 
 #include "proto/commands.pb.h"
+#include "proto/safety.pb.h"
 #include "rover_server/behaviors/publisher.h"
 #include "rover_server/behaviors/rover_state.h"
 #include "rover_server/hardware/rover_hardware.h"
@@ -45,6 +46,8 @@ struct BehaviorContext {
   RoverStateStore* state = nullptr;
   PerceptionService* perception = nullptr;  // null when the rover has no calibrated cameras
   PublisherInterface* publisher = nullptr;   // null when nobody listens (tools, tests)
+  // The safety monitor's options (safety_monitor.h); null or disabled: motions run unmonitored.
+  const proto::SafetyOptions* safety = nullptr;
   std::function<void(double fraction)> report_progress;
   std::function<bool()> cancelled;
 };
@@ -55,6 +58,11 @@ class Behavior {
   virtual ~Behavior() = default;
   virtual std::string Name() const = 0;
   virtual Outcome Run(BehaviorContext& context) = 0;
+  // A routine the rover carries out on its own (goto, roam, the executive) rather than a manual
+  // motion the operator watches step by step. On the commander's link loss a manual motion stops
+  // (ServerOptions.stop_on_commander_link_loss); an autonomous one follows the server's
+  // autonomous_link_loss_policy.
+  virtual bool Autonomous() const { return false; }
 };
 
 }  // namespace rover

@@ -32,6 +32,11 @@ void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t 
   sink_(ack);
 }
 
+void CommandExecutor::SetSafetyOptions(const proto::SafetyOptions& options) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  safety_ = options;
+}
+
 void CommandExecutor::Submit(std::uint32_t client_id, std::uint32_t sequence,
                              std::unique_ptr<Behavior> behavior) {
   Job job{client_id, sequence, std::move(behavior), ""};
@@ -89,6 +94,7 @@ CommandExecutor::Activity CommandExecutor::Current() const {
   Activity activity;
   if (active_) {
     activity.active_command = active_->name;
+    activity.autonomous = active_->behavior->Autonomous();
     activity.progress_pct = active_progress_pct_;
   }
   activity.queued = queue_.size();
@@ -127,6 +133,12 @@ void CommandExecutor::WorkerLoop() {
     context.state = state_;
     context.perception = perception_;
     context.publisher = publisher_;
+    proto::SafetyOptions safety;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      safety = safety_;
+    }
+    context.safety = &safety;
     context.cancelled = [this] { return cancel_active_.load(); };
     context.report_progress = [&](double fraction) {
       if (!std::isfinite(fraction)) return;

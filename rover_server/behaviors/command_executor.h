@@ -26,6 +26,7 @@ class CommandExecutor {
 
   struct Activity {
     std::string active_command;  // empty when idle
+    bool autonomous = false;     // the active command's Behavior::Autonomous()
     std::uint32_t progress_pct = 0;
     std::size_t queued = 0;
   };
@@ -38,6 +39,9 @@ class CommandExecutor {
   CommandExecutor& operator=(const CommandExecutor&) = delete;
 
   void Submit(std::uint32_t client_id, std::uint32_t sequence, std::unique_ptr<Behavior> behavior);
+
+  // The safety monitor's options for the behaviors from now on (validated; enabled false: none).
+  void SetSafetyOptions(const proto::SafetyOptions& options);
 
   // Cancels the active behavior (stopping the drive) and every queued one. `why` goes in the acks.
   void CancelAll(const std::string& why);
@@ -68,6 +72,7 @@ class CommandExecutor {
   RoverStateStore* state_;
   PerceptionService* perception_;
   PublisherInterface* publisher_;
+  proto::SafetyOptions safety_;  // read on the worker thread only, set before the first Submit
   std::size_t max_queued_;
   AckSink sink_;
 

@@ -184,6 +184,7 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   LookResult result;
   result.map = &map_;
   result.frame_id = next_frame_id_++;
+  result.left = frame->left;
   // The map in the rover frame, registered against the previous one and fused into the estimate
   // (thesis fig. 3.31: terrain map -> registration -> EKF) before anything is placed by the pose.
   const Eigen::Isometry3f T_rover_left = rig_.T_rover_leftcam.cast<float>();

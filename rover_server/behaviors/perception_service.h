@@ -41,6 +41,7 @@ class PerceptionService {
     RegistrationReport registration;  // what the estimator made of the map
     double registration_map_ms = 0.0;  // the estimator's own map, when it has one
     double feature_tracking_ms = 0.0;  // when features are tracked
+    cv::Mat left;  // the left image the map came from (shared, not copied), for the safety checks
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
@@ -80,6 +81,7 @@ class PerceptionService {
   void SetSkySource(SkySource source) { sky_source_ = std::move(source); }
 
   const StereoRig& rig() const { return rig_; }
+  const CalibratedGeometry& geometry() const { return geometry_; }
   const proto::PerceptionOptions& options() const { return options_; }
   // What the mapper runs with: terrain_map, the preset file merged over it, the measured band.
   const proto::TerrainMapOptions& terrain_map_options() const { return mapper_.options(); }

@@ -22,9 +22,16 @@ RoverStateSnapshot RoverStateStore::Snapshot() const {
 }
 
 void RoverStateStore::CopyEstimate() {
-  state_.T_world_rover = estimator_->estimate();
-  state_.covariance = estimator_->covariance();
-  state_.dead_reckoned = estimator_->dead_reckoned();
+  // The boundary: a pose that is not a number never leaves the estimator.
+  const Pose2 estimate = estimator_->estimate();
+  const Eigen::Matrix3d& covariance = estimator_->covariance();
+  if (estimate.IsFinite() && covariance.allFinite()) {
+    state_.T_world_rover = estimate;
+    state_.covariance = covariance;
+  } else if (state_.estimate_fault.empty()) {
+    state_.estimate_fault = "the estimator's pose or covariance is not a number; kept the last finite pose";
+  }
+  if (estimator_->dead_reckoned().IsFinite()) state_.dead_reckoned = estimator_->dead_reckoned();
   state_.registrations_accepted = estimator_->accepted();
   state_.registrations_refused = estimator_->refused();
 }
@@ -60,6 +67,10 @@ RegistrationReport RoverStateStore::ApplyTerrainMap(const std::vector<Eigen::Vec
   report.residual_m = step.registration.residual_m;
   report.time_ms = step.registration.time_ms;
   report.summary = step.summary;
+  report.accepted = step.registration.accepted;
+  report.correction_too_large = step.registration.correction_too_large;
+  report.measured_motion = step.motion;
+  report.odometry_motion = step.predicted;
   state_.registration = report;
   CopyEstimate();
   return report;

@@ -21,6 +21,12 @@ struct RegistrationReport {
   int pairs = 0, iterations = 0;
   double residual_m = 0.0, time_ms = 0.0;
   std::string summary;      // a sentence: what was found, or why it was refused
+  // For the safety monitor: the registration's own verdict before the filter's gate, the motion
+  // it measured and the odometry's since the previous map, (dx, dy, dyaw) in the previous frame.
+  bool accepted = false;
+  bool correction_too_large = false;  // refused as too far from the odometry
+  Eigen::Vector3d measured_motion = Eigen::Vector3d::Zero();
+  Eigen::Vector3d odometry_motion = Eigen::Vector3d::Zero();
 };
 
 struct RoverStateSnapshot {
@@ -30,6 +36,9 @@ struct RoverStateSnapshot {
   double odometer_m = 0.0; // |distance| driven, as the drive reports it
   RegistrationReport registration;
   int registrations_accepted = 0, registrations_refused = 0;
+  // Non-empty when the estimator produced a pose or covariance that is not a number: the store
+  // kept the last finite one and says why (the safety monitor stops on it).
+  std::string estimate_fault;
 };
 
 // The rover's belief about itself, shared between the behaviors that move the rover and look,

@@ -389,6 +389,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     char moved[96];
     std::snprintf(moved, sizeof(moved), "%.3f m and %.1f deg", correction.translation().norm(),
                   RotationAngleDeg(correction.linear()));
+    result.correction_too_large = true;
     return finish(std::string("the solution moved the guess by ") + moved + ", beyond the limits");
   }
   if (result.min_information < options_.min_information()) {

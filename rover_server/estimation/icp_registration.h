@@ -22,6 +22,9 @@ struct RegistrationResult {
   bool converged = false;          // the motion stopped changing before max_iterations
   bool accepted = false;           // passed every refusal test; only then is it a measurement
   std::string refusal;             // why it was refused, for events and logs
+  // Refused because it moved the guess beyond max_correction_*: the maps agree on a motion far
+  // from the odometry's (a stuck or slipping rover, when the maps are good).
+  bool correction_too_large = false;
   double resolution_m = 0.0;       // D, as used
   double max_distance_m = 0.0;     // the last D_max
   // Covariance of the planar motion (x, y, yaw) the pairs support, from the point-to-plane

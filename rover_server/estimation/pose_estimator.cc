@@ -59,6 +59,7 @@ PoseEstimator::VisionStep PoseEstimator::ApplyTerrainMap(const std::vector<Eigen
     step.registered = true;
     // The initial guess: the motion the filter predicts since the previous map (dead reckoning).
     const Eigen::Vector3d predicted = ekf_.PredictedIncrement();
+    step.predicted = predicted;
     Eigen::Isometry3d initial = Eigen::Isometry3d::Identity();
     initial.translation() = Eigen::Vector3d(predicted(0), predicted(1), 0.0);
     initial.linear() = Eigen::AngleAxisd(predicted(2), Eigen::Vector3d::UnitZ()).toRotationMatrix();

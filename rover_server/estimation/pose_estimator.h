@@ -33,6 +33,7 @@ class PoseEstimator {
     PoseEkf::UpdateOutcome update;
     bool fused = false;       // registration accepted and the innovation passed the gate
     Eigen::Vector3d motion = Eigen::Vector3d::Zero();  // registered (dx, dy, dyaw), previous frame
+    Eigen::Vector3d predicted = Eigen::Vector3d::Zero();  // the odometry's (dx, dy, dyaw) since the previous map
     bool from_features = false;  // registered from tracked features, not the terrain maps
     std::string summary;      // one line for logs and events
   };
