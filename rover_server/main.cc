@@ -26,6 +26,8 @@
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/ground_truth/sky_image_source.h"
 #include "rover_server/behaviors/rover_state.h"
+#include "rover_server/behaviors/safety_options.h"
+#include "rover_server/behaviors/stereo_target_tracker.h"
 #include "rover_server/estimation/estimation_options.h"
 #include "rover_server/manipulation/manipulation_options.h"
 #include "rover_server/server/rover_server.h"
@@ -44,6 +46,7 @@ rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateServerOptions(config.server()); !s.ok()) return s;
   if (auto s = rover::ValidateDriveOptions(config.drive()); !s.ok()) return s;
   if (auto s = rover::ValidateEstimationOptions(config.estimation()); !s.ok()) return s;
+  if (auto s = rover::ValidateSafetyOptions(config.safety()); !s.ok()) return s;
   if (auto s = rover::ValidateManipulationOptions(rover::ResolveManipulationOptions(config.manipulation())); !s.ok()) {
     return s;
   }
@@ -122,6 +125,7 @@ int main(int argc, char** argv) {
   rover::proto::RoverConfig config = rover::SimRover::DefaultConfig();
   *config.mutable_perception() = rover::DefaultPerceptionOptions();
   *config.mutable_estimation() = rover::DefaultEstimationOptions();
+  *config.mutable_safety() = rover::DefaultSafetyOptions();
   if (auto s = rover::LoadLayeredOptions(config_dir, config_files, &config); !s.ok()) {
     std::cerr << "rover_server: configuration error: " << s.message() << "\n";
     return kExitConfig;
@@ -227,6 +231,9 @@ int main(int argc, char** argv) {
   rover::RoverStateStore state(start, config.estimation());
   boost::asio::io_context io;
   rover::RoverServer server(io, config, &hardware, &state, perception->get(), persistence);
+  // The deployment re-locates its sample through the stereo cameras, as the arm evaluation measures it.
+  rover::StereoTargetTracker tracker(hardware.stereo, perception->get());
+  server.SetArmTracker(&tracker);
   if (archive) {
     archive->SetFailureSink([&server](const std::string& why) {
       server.PublishEvent(rover::proto::SEVERITY_WARNING_HI, "archive",

@@ -29,6 +29,8 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
       [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
+  // Validated with the rest of the configuration; disabled, the behaviors run unmonitored.
+  executor_->SetSafetyOptions(config_.safety());
   for (const std::string& note : persistence_.notes) {
     startup_events_.push_back(MakeEvent(proto::SEVERITY_ACTIVITY_HI, "archive", note));
   }
@@ -287,6 +289,10 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
                : Describe(holder) + " holds command authority; this client observes");
     return;
   }
+  if (command.kind_case() == proto::Command::kSimFault) {
+    HandleSimFault(session, command);
+    return;
+  }
   if (IsArmCommand(command)) {
     const CommandExecutor::Activity activity = executor_->Current();
     if (activity.active_command == "drive_forward" || activity.active_command == "rotate") {
@@ -301,6 +307,27 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
     return;
   }
   executor_->Submit(id, command.sequence(), std::move(made.behavior));
+}
+
+void RoverServer::HandleSimFault(const Session& session, const proto::Command& command) {
+  const proto::SimFaultRequest& request = command.sim_fault();
+  // Through the hardware seam, never a cast: only a simulator offers fault injection.
+  if (!hardware_->faults) {
+    AckNow(session, command, proto::ACK_REJECTED, proto::REASON_NOT_SIMULATED,
+           "this rover is not simulated: faults can only be injected into the simulator");
+    return;
+  }
+  const std::string name = FaultName(request.kind());
+  if (Status s = hardware_->faults->SetFault(request.kind(), !request.clear()); !s.ok()) {
+    AckNow(session, command, proto::ACK_REJECTED, proto::REASON_OUT_OF_RANGE, s.message());
+    return;
+  }
+  std::string active;
+  for (proto::FaultKind kind : hardware_->faults->ActiveFaults()) active += (active.empty() ? "" : ", ") + FaultName(kind);
+  const std::string said = (request.clear() ? "cleared " : "injected ") + name + "; active faults: " +
+                           (active.empty() ? "none" : active);
+  AckNow(session, command, proto::ACK_COMPLETED, proto::REASON_NONE, said);
+  PublishEvent(proto::SEVERITY_WARNING_LO, "sim", said + " (from " + Describe(session.client_id()) + ")");
 }
 
 void RoverServer::OnSessionClosed(Session& session, const std::string& reason, bool link_lost) {
@@ -322,8 +349,29 @@ void RoverServer::OnSessionClosed(Session& session, const std::string& reason, b
   PublishEvent(link_lost ? proto::SEVERITY_WARNING_HI : proto::SEVERITY_ACTIVITY_HI, "server",
                who + (link_lost ? " lost: " : " left: ") + reason +
                    (was_commander ? "; command authority is free" : ""));
-  if (was_commander && link_lost && config_.server().stop_on_commander_link_loss()) {
-    executor_->CancelAll("the commander's link was lost");
+  if (was_commander && link_lost) ApplyLinkLossPolicy(who);
+}
+
+void RoverServer::ApplyLinkLossPolicy(const std::string& who) {
+  const CommandExecutor::Activity activity = executor_->Current();
+  const std::string why = "the commander's link was lost (" + who + ")";
+  if (activity.active_command.empty() && activity.queued == 0) {
+    PublishEvent(proto::SEVERITY_WARNING_HI, "server", why + "; the rover was idle and stays so");
+    return;
+  }
+  const bool stop = activity.autonomous
+                        ? config_.server().autonomous_link_loss_policy() == proto::LINK_LOSS_STOP
+                        : config_.server().stop_on_commander_link_loss();
+  const std::string what = activity.active_command.empty() ? "the queued commands" : activity.active_command;
+  if (stop) {
+    executor_->CancelAll(why);
+    PublishEvent(proto::SEVERITY_WARNING_HI, "server",
+                 why + "; stopped " + what + (activity.autonomous ? " (autonomous: policy stop)" : " (a manual motion)"));
+  } else {
+    PublishEvent(proto::SEVERITY_WARNING_HI, "server",
+                 why + "; carrying on with " + what +
+                     (activity.autonomous ? " (autonomous: policy carry on)"
+                                          : " (stop_on_commander_link_loss is off)"));
   }
 }
 
@@ -377,6 +425,10 @@ void RoverServer::PublishTelemetry() {
   t->set_queued_commands(static_cast<std::uint32_t>(activity.queued));
   t->set_commander_client_id(authority_.Holder());
   if (arm_) *t->mutable_arm() = arm_->controller->Telemetry();
+  if (hardware_->faults) {
+    proto::ActiveFaults* faults = t->mutable_faults();
+    for (proto::FaultKind kind : hardware_->faults->ActiveFaults()) faults->add_active(kind);
+  }
 
   std::lock_guard<std::mutex> lock(sessions_mutex_);
   std::size_t welcomed = 0;

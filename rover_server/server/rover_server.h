@@ -68,6 +68,12 @@ class RoverServer : public SessionHost, public PublisherInterface {
 
   std::size_t session_count() const;
 
+  // The instrument deployment's visual fixes (stereo_target_tracker.h), wired by the composition
+  // root before Listen; null: the deployment drives open loop. Must outlive the server.
+  void SetArmTracker(TargetTracker* tracker) {
+    if (arm_) arm_->tracker = tracker;
+  }
+
   // PublisherInterface: stereo pairs, maps and sky images to every client, newest only.
   void PublishData(const proto::Envelope& envelope) override;
 
@@ -87,6 +93,11 @@ class RoverServer : public SessionHost, public PublisherInterface {
   void BroadcastAck(const proto::CommandAck& ack);
   void AckNow(const Session& session, const proto::Command& command, proto::AckState state,
               proto::Reason reason, const std::string& message);
+  // rover_cli sim fault: through RoverHardware::faults, refused by a rover without it.
+  void HandleSimFault(const Session& session, const proto::Command& command);
+  // The commander's link is lost: a manual motion stops (stop_on_commander_link_loss), an
+  // autonomous routine follows autonomous_link_loss_policy; an event says which.
+  void ApplyLinkLossPolicy(const std::string& who);
   std::shared_ptr<Session> FindSession(std::uint32_t client_id) const;
   std::string Describe(std::uint32_t client_id) const;
   proto::Envelope MakeEvent(proto::Severity severity, const std::string& source, const std::string& text) const;

@@ -20,6 +20,10 @@ Status ValidateServerOptions(const proto::ServerOptions& o) {
   if (o.max_pending_reliable() < 16) return Status::Error("server.max_pending_reliable must be >= 16");
   if (o.max_queued_commands() < 1) return Status::Error("server.max_queued_commands must be >= 1");
   if (!positive(o.hello_timeout_s())) return Status::Error("server.hello_timeout_s must be > 0");
+  if (o.autonomous_link_loss_policy() != proto::LINK_LOSS_POLICY_UNSPECIFIED &&
+      o.autonomous_link_loss_policy() != proto::LINK_LOSS_CARRY_ON && o.autonomous_link_loss_policy() != proto::LINK_LOSS_STOP) {
+    return Status::Error("server.autonomous_link_loss_policy must be LINK_LOSS_CARRY_ON or LINK_LOSS_STOP");
+  }
   return Status::Ok();
 }
 

@@ -21,7 +21,7 @@ Session::Session(asio::ip::tcp::socket socket, const proto::ServerOptions& optio
     : options_(options), client_id_(client_id), host_(host),
       channel_(std::make_shared<FramedChannel>(
           std::move(socket), ChannelOptions{options.max_frame_bytes(), options.max_pending_reliable()})),
-      hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()),
+      hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()), link_timer_(channel_->strand()),
       last_heard_(std::chrono::steady_clock::now()) {}
 
 void Session::Start() {
@@ -32,6 +32,7 @@ void Session::Start() {
         self->closing_ = true;
         self->hello_timer_.cancel();
         self->heartbeat_timer_.cancel();
+        self->link_timer_.cancel();
         self->host_->OnSessionClosed(*self, reason, self->link_lost_);
       },
       [self](const std::string& reason) {
@@ -134,13 +135,14 @@ void Session::OnHelloFrame(const proto::Envelope& envelope) {
   welcomed_ = true;
   host_->OnWelcomed(*this);
   OnHeartbeatTick();
+  ArmLinkWatchdog();
 }
 
-void Session::OnHeartbeatTick() {
+void Session::ArmLinkWatchdog() {
   if (closing_) return;
+  const auto limit = Seconds(options_.heartbeat_period_s() * options_.heartbeats_until_lost());
   const auto silence = std::chrono::steady_clock::now() - last_heard_;
-  const double period = options_.heartbeat_period_s();
-  if (silence > Seconds(period * options_.heartbeats_until_lost())) {
+  if (silence > limit) {
     link_lost_ = true;
     closing_ = true;
     const double silent_s = std::chrono::duration<double>(silence).count();
@@ -148,6 +150,16 @@ void Session::OnHeartbeatTick() {
     Refuse(proto::REASON_LINK_LOST, "link lost: no message for " + std::to_string(silent_s) + " s");
     return;
   }
+  // A millisecond past the deadline, so the check above sees the silence exceed it.
+  link_timer_.expires_at(last_heard_ + limit + std::chrono::milliseconds(1));
+  link_timer_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec) self->ArmLinkWatchdog();
+  });
+}
+
+void Session::OnHeartbeatTick() {
+  if (closing_) return;
+  const double period = options_.heartbeat_period_s();
   proto::Envelope envelope = NewEnvelope();
   envelope.mutable_heartbeat()->set_count(++heartbeats_sent_);
   Send(envelope);

@@ -63,6 +63,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void OnFrame(std::string payload);
   void OnHelloFrame(const proto::Envelope& envelope);
   void OnHeartbeatTick();
+  // Declares the link lost the moment the silence passes heartbeats_until_lost periods (not at the
+  // next heartbeat tick, which could be a period later): re-armed at last_heard_ + that limit.
+  void ArmLinkWatchdog();
   void SendEvent(proto::Severity severity, const std::string& text);
 
   proto::ServerOptions options_;
@@ -71,6 +74,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::shared_ptr<FramedChannel> channel_;
   boost::asio::steady_timer hello_timer_;
   boost::asio::steady_timer heartbeat_timer_;
+  boost::asio::steady_timer link_timer_;
   std::chrono::steady_clock::time_point last_heard_;
   std::uint64_t heartbeats_sent_ = 0;
   std::string client_name_;

@@ -20,3 +20,4 @@ if(ROVER_LONG_TESTS)
 endif()
 
 rover_add_test(NAME segment_command_test SOURCES segment_command_test.cc LIBS test_support LABELS integration)
+rover_add_test(NAME safety_link_test SOURCES safety_link_test.cc LIBS test_support LABELS integration)

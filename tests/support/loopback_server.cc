@@ -8,6 +8,7 @@
 
 #include "common/options/options_loader.h"
 #include "rover_server/estimation/estimation_options.h"
+#include "rover_server/behaviors/safety_options.h"
 
 namespace rover::testing {
 
@@ -15,6 +16,7 @@ proto::RoverConfig TestConfig() {
   proto::RoverConfig config = SimRover::DefaultConfig();
   *config.mutable_perception() = DefaultPerceptionOptions();
   *config.mutable_estimation() = DefaultEstimationOptions();
+  *config.mutable_safety() = DefaultSafetyOptions();
   const Status loaded = LoadLayeredOptions(std::string(ROVER_SOURCE_DIR) + "/deploy/config", {}, &config);
   if (!loaded.ok()) throw std::runtime_error(loaded.message());
   config.mutable_server()->set_heartbeat_period_s(0.2);
