@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <utility>
 #include <sstream>
 
 namespace rover {
@@ -66,6 +67,17 @@ Status ParseArmTarget(const std::string& word, proto::ArmTarget* target) {
 
 }  // namespace
 
+std::string CliFaultName(proto::FaultKind kind) {
+  switch (kind) {
+    case proto::FAULT_STUCK_WHEEL: return "stuck-wheel";
+    case proto::FAULT_CAMERA_DROPOUT: return "camera-dropout";
+    case proto::FAULT_CAMERA_NOISE: return "camera-noise";
+    case proto::FAULT_ARM_ENCODER: return "arm-encoder";
+    case proto::FAULT_SOFT_SOIL: return "soft-soil";
+    default: return "unknown";
+  }
+}
+
 std::string CliStepHelp() {
   return "Commands:\n"
          "  status                 print the rover's state and exit\n"
@@ -85,6 +97,8 @@ std::string CliStepHelp() {
          "  abrade ID|X,Y,Z        hold the rotary abrader on the rock in its force band\n"
          "  deploy ID|X,Y,Z        drive over the sample and lower the instrument tray onto it\n"
          "  trench X,Y LENGTH DEPTH  dig a trench from rover-frame X,Y towards the arm (metres)\n"
+         "  sim fault KIND [--clear]  inject (or clear) a fault in the simulator: stuck-wheel, camera-dropout,\n"
+         "                         camera-noise, arm-encoder, soft-soil (refused by a rover that is not simulated)\n"
          "  watch                  print telemetry, events and acks until Ctrl-C (or --count)\n"
          "  script FILE            run FILE: one command a line, '#' comments, stop at first failure\n";
 }
@@ -190,6 +204,19 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
     t->set_length_m(*length);
     t->set_depth_m(*depth);
     return step;
+  }
+  if (verb == "sim") {
+    const char* usage = "sim fault stuck-wheel|camera-dropout|camera-noise|arm-encoder|soft-soil [--clear]";
+    const bool clear = words.size() == 4 && words[3] == "--clear";
+    if ((words.size() != 3 && !clear) || words[1] != "fault") return Status::Error("usage: " + std::string(usage));
+    for (proto::FaultKind kind : {proto::FAULT_STUCK_WHEEL, proto::FAULT_CAMERA_DROPOUT, proto::FAULT_CAMERA_NOISE,
+                                  proto::FAULT_ARM_ENCODER, proto::FAULT_SOFT_SOIL}) {
+      if (words[2] != CliFaultName(kind)) continue;
+      step.command.mutable_sim_fault()->set_kind(kind);
+      step.command.mutable_sim_fault()->set_clear(clear);
+      return step;
+    }
+    return Status::Error("unknown fault '" + words[2] + "'; usage: " + usage);
   }
   if (verb == "release-authority") {
     if (auto s = want(1, "release-authority"); !s.ok()) return s;

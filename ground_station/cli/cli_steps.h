@@ -16,6 +16,9 @@ struct CliStep {
   std::string text;        // the words as written, for messages
 };
 
+// A fault's name as rover_cli spells it ("stuck-wheel", ...).
+std::string CliFaultName(proto::FaultKind kind);
+
 // The commands rover_cli understands, for --help.
 std::string CliStepHelp();
 

@@ -70,6 +70,10 @@ std::string DescribeTelemetry(const rover::proto::Telemetry& t) {
     out += text;
     if (!arm.phase().empty()) out += " (" + arm.routine() + ": " + arm.phase() + ")";
   }
+  if (t.has_faults() && t.faults().active_size() > 0) {
+    out += "  faults:";
+    for (int kind : t.faults().active()) out += " " + rover::CliFaultName(static_cast<rover::proto::FaultKind>(kind));
+  }
   return out;
 }
 
@@ -251,6 +255,8 @@ int main(int argc, char** argv) {
   double from_s = 0.0, to_s = 0.0;
   auto* from_opt = app.add_option("--from", from_s, "archive export: from this rover time (s)");
   auto* to_opt = app.add_option("--to", to_s, "archive export: to this rover time (s)");
+  bool clear_fault = false;
+  app.add_flag("--clear", clear_fault, "sim fault: clear the fault instead of injecting it");
   app.add_option("command", words, "the command and its arguments (see Commands below)")->required();
   try {
     app.parse(argc, argv);
@@ -258,6 +264,7 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? kExitDone : kExitUsage;
   }
+  if (clear_fault) words.push_back("--clear");
   if (words[0] == "archive") {
     archive.json = cli.json;
     if (from_opt->count() > 0) archive.from_s = from_s;
