@@ -56,5 +56,26 @@ TEST(CliStepsTest, TrenchAndDesignate) {
   EXPECT_DOUBLE_EQ(designate->command.designate_sample().size_m(), 0.04);
 }
 
+TEST(CliStepsTest, SimFaultNamesTheFaultAndClearsWithTheFlag) {
+  auto inject = ParseCliStep({"sim", "fault", "stuck-wheel"});
+  ASSERT_TRUE(inject.ok()) << inject.status().message();
+  EXPECT_EQ(inject->command.sim_fault().kind(), proto::FAULT_STUCK_WHEEL);
+  EXPECT_FALSE(inject->command.sim_fault().clear());
+  auto clear = ParseCliStep({"sim", "fault", "soft-soil", "--clear"});
+  ASSERT_TRUE(clear.ok()) << clear.status().message();
+  EXPECT_EQ(clear->command.sim_fault().kind(), proto::FAULT_SOFT_SOIL);
+  EXPECT_TRUE(clear->command.sim_fault().clear());
+  for (const char* name : {"camera-dropout", "camera-noise", "arm-encoder"}) {
+    auto step = ParseCliStep({"sim", "fault", name});
+    ASSERT_TRUE(step.ok()) << name;
+    EXPECT_EQ(CliFaultName(step->command.sim_fault().kind()), name);
+  }
+  EXPECT_NE(ParseCliStep({"sim", "fault", "gremlins"}).status().message().find("unknown fault 'gremlins'"),
+            std::string::npos);
+  EXPECT_FALSE(ParseCliStep({"sim", "fault"}).ok());
+  EXPECT_FALSE(ParseCliStep({"sim", "break", "stuck-wheel"}).ok());
+  EXPECT_FALSE(ParseCliStep({"sim", "fault", "stuck-wheel", "--now"}).ok());
+}
+
 }  // namespace
 }  // namespace rover

@@ -98,6 +98,23 @@ TEST_F(CliProcessTest, JsonOutputCarriesTheFinalAck) {
   EXPECT_NE(r.out.find("\"progress_pct\":100"), std::string::npos) << r.out;
 }
 
+TEST_F(CliProcessTest, SimFaultInjectsShowsInStatusFailsALookAndClears) {
+  ProcessResult r = Cli({"sim", "fault", "camera-dropout"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("injected camera-dropout"), std::string::npos) << r.out;
+  r = Cli({"status"});
+  EXPECT_NE(r.out.find("faults: camera-dropout"), std::string::npos) << r.out;
+  r = Cli({"look"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("dropout"), std::string::npos) << r.out;
+  r = Cli({"sim", "fault", "camera-dropout", "--clear"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("cleared camera-dropout; active faults: none"), std::string::npos) << r.out;
+  r = Cli({"sim", "fault", "gremlins"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown fault"), std::string::npos) << r.err;
+}
+
 TEST_F(CliProcessTest, ARejectedCommandExitsOneWithTheReason) {
   const ProcessResult r = Cli({"drive", "forward", "50"});
   EXPECT_EQ(r.exit_code, 1);
