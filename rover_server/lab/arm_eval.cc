@@ -322,6 +322,9 @@ std::string Class(const std::string& message) {
   return out.empty() ? message.substr(0, 40) : out;
 }
 
+// Draws of a trial before the evaluation gives up screening it for a reachable sample.
+constexpr int kMaxDraws = 200;
+
 class Evaluator {
  public:
   Evaluator(const ArmEvalOptions& options, const StereoRig& true_rig, const StereoRig& calibrated,
@@ -331,9 +334,11 @@ class Evaluator {
 
   // Draws a trial whose sample the routine can reach (judged on the design geometry and the true
   // sample, which is what "reachable" means; the routine itself gets only the located point).
-  TrialSpec Draw(const std::string& routine, std::mt19937_64& rng) const {
+  // `screened` is false when no draw passed the screen: the last draw is run anyway, and counted.
+  TrialSpec Draw(const std::string& routine, std::mt19937_64& rng, bool* screened) const {
     TrialSpec s;
-    for (int k = 0; k < 200; ++k) {
+    *screened = true;
+    for (int k = 0; k < kMaxDraws; ++k) {
       s = DrawTrial(routine, rng);
       StatusOr<SimWorld> world = BuildWorld(s, routine != "trench");
       if (!world.ok()) continue;
@@ -365,6 +370,7 @@ class Evaluator {
       }
       if (check.ok()) return s;
     }
+    *screened = false;
     return s;
   }
 
@@ -541,7 +547,9 @@ StatusOr<ArmEvalReport> RunArmEval(const ArmEvalOptions& options) {
     RoutineEvalStats& stats = report.routines[routine];
     std::mt19937_64 draw(options.seed * 1000003 + std::hash<std::string>()(routine));
     for (int t = 0; t < options.trials; ++t) {
-      const TrialSpec spec = evaluator.Draw(routine, draw);
+      bool screened = true;
+      const TrialSpec spec = evaluator.Draw(routine, draw, &screened);
+      if (!screened) ++stats.unscreened_draws;
       const std::uint64_t seed = options.seed * 100000 + static_cast<std::uint64_t>(t) * 11 + 3;
       const TrialResult r = evaluator.Run(routine, spec, seed);
       ++stats.trials;
@@ -639,7 +647,8 @@ std::string ArmEvalJson(const ArmEvalReport& r) {
   for (const auto& [name, s] : r.routines) {
     out << (first ? "" : ", ") << "\"" << name << "\": {\"success_rate\": " << s.success_rate()
         << ", \"mean_duration_s\": " << s.mean_duration_s() << ", \"trials\": " << s.trials
-        << ", \"thesis_success_rate\": " << ThesisRate(name) << ", \"failures\": {";
+        << ", \"thesis_success_rate\": " << ThesisRate(name) << ", \"unscreened_draws\": " << s.unscreened_draws
+        << ", \"failures\": {";
     bool f = true;
     for (const auto& [why, n] : s.failures) {
       std::string escaped;
@@ -677,6 +686,10 @@ std::string ArmEvalText(const ArmEvalReport& r) {
                   100.0 * ThesisRate(name), s.mean_duration_s());
     out << line;
     for (const auto& [why, n] : s.failures) out << "             " << n << " x " << why << "\n";
+    if (s.unscreened_draws > 0) {
+      out << Fmt("             %.0f trial(s) found no reachable sample in %.0f draws and ran unscreened\n", s.unscreened_draws,
+                 kMaxDraws);
+    }
   }
   if (r.trench_fixed_trials > 0) {
     out << Fmt("trench volume per minute: adaptive %.1f cm^3/min, fixed pattern (%.1f cm bites) %.1f cm^3/min, ratio %.2f\n",

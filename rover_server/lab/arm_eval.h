@@ -39,6 +39,9 @@ struct RoutineEvalStats {
   int successes = 0;
   double total_duration_s = 0.0;  // over the successful trials
   std::map<std::string, int> failures;  // why, counted
+  // Trials for which no draw in 200 passed the reachability screen: run on the last draw anyway,
+  // and counted here so an unreachable trial's failure is not mistaken for the routine's.
+  int unscreened_draws = 0;
   double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0.0; }
   double mean_duration_s() const { return successes ? total_duration_s / successes : 0.0; }
 };
