@@ -21,6 +21,8 @@ std::string Fmt(const char* format, double a = 0, double b = 0, double c = 0) {
 // Below this the registration's measurement is too small to compare with (a few mm, a degree).
 constexpr double kMinComparableM = 0.02;
 constexpr double kMinComparableRad = 0.035;
+// The yards' relief (a few cm over metres) raises the ground at most this much within a corridor.
+constexpr float kMaxGroundRiseM = 0.03f;
 
 }  // namespace
 
@@ -68,7 +70,9 @@ SafetyVerdict SafetyMonitor::CheckHazard() const {
   std::vector<float> sorted = heights;
   const std::size_t k = sorted.size() / 5;
   std::nth_element(sorted.begin(), sorted.begin() + k, sorted.end());
-  const float ground = sorted[k];
+  // The corridor's ground: its low points, but never more than kMaxGroundRiseM above the plane
+  // the wheels stand on, so a rock that fills the corridor is not taken for rising ground.
+  const float ground = std::min(sorted[k], kMaxGroundRiseM);
   std::size_t above = 0;
   float top = ground;
   for (float z : heights) {

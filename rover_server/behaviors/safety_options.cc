@@ -20,7 +20,9 @@ proto::SafetyOptions DefaultSafetyOptions() {
   o.set_max_refused_registrations(3);
   o.set_look_every_increment(true);
   o.set_hazard_height_m(0.065);  // thesis 3.2: half a wheel
-  o.set_hazard_lookahead_m(0.65);  // from the centre: the body's front half (0.30) and a step
+  // From the centre: the body's front half (0.30), one 0.20 m step and 5 cm. The planner looks
+  // farther; this is the last check before a step, and it must not stop a step that ends clear.
+  o.set_hazard_lookahead_m(0.55);
   o.set_hazard_half_width_m(0.30);
   o.set_hazard_min_points(8);
   o.set_max_image_noise_sigma(10.0);

@@ -322,9 +322,6 @@ std::string Class(const std::string& message) {
   return out.empty() ? message.substr(0, 40) : out;
 }
 
-// Draws of a trial before the evaluation gives up screening it for a reachable sample.
-constexpr int kMaxDraws = 200;
-
 class Evaluator {
  public:
   Evaluator(const ArmEvalOptions& options, const StereoRig& true_rig, const StereoRig& calibrated,
@@ -336,10 +333,10 @@ class Evaluator {
   // sample, which is what "reachable" means; the routine itself gets only the located point).
   // `screened` is false when no draw passed the screen: the last draw is run anyway, and counted.
   TrialSpec Draw(const std::string& routine, std::mt19937_64& rng, bool* screened) const {
-    TrialSpec s;
+    TrialSpec s = DrawTrial(routine, rng);
     *screened = true;
-    for (int k = 0; k < kMaxDraws; ++k) {
-      s = DrawTrial(routine, rng);
+    for (int k = 0; k < options_.max_draws; ++k) {
+      if (k > 0) s = DrawTrial(routine, rng);
       StatusOr<SimWorld> world = BuildWorld(s, routine != "trench");
       if (!world.ok()) continue;
       std::unique_ptr<TrialRover> probe = MakeRover(std::move(world).value(), arm_options_, 1, options_.manipulation, T_rover_arm0_);
@@ -510,6 +507,7 @@ StatusOr<ArmEvalReport> RunArmEval(const ArmEvalOptions& options) {
   ArmEvalReport report;
   report.seed = options.seed;
   report.trials_per_routine = options.trials;
+  report.max_draws = options.max_draws;
   // The cameras as they really are, and as calibrated.
   StatusOr<StereoRig> full = MakeSimStereoRig(DefaultSimStereoOptions());
   if (!full.ok()) return full.status();
@@ -688,7 +686,7 @@ std::string ArmEvalText(const ArmEvalReport& r) {
     for (const auto& [why, n] : s.failures) out << "             " << n << " x " << why << "\n";
     if (s.unscreened_draws > 0) {
       out << Fmt("             %.0f trial(s) found no reachable sample in %.0f draws and ran unscreened\n", s.unscreened_draws,
-                 kMaxDraws);
+                 r.max_draws);
     }
   }
   if (r.trench_fixed_trials > 0) {

@@ -31,6 +31,9 @@ struct ArmEvalOptions {
   // Designate in the full-resolution pair (512 x 486) rather than the subsampled one: a 2 cm
   // pebble half a metre away is only ~3 pixels across at 256 x 243.
   bool full_resolution = true;
+  // Draws of a trial before the evaluation stops screening it for a reachable sample and runs the
+  // last one anyway (counted in RoutineEvalStats::unscreened_draws). 0: run the first unscreened.
+  int max_draws = 200;
   std::function<void(const std::string&)> log;  // progress lines (stderr), may be empty
 };
 
@@ -39,7 +42,7 @@ struct RoutineEvalStats {
   int successes = 0;
   double total_duration_s = 0.0;  // over the successful trials
   std::map<std::string, int> failures;  // why, counted
-  // Trials for which no draw in 200 passed the reachability screen: run on the last draw anyway,
+  // Trials for which no draw in max_draws passed the reachability screen: run on the last draw anyway,
   // and counted here so an unreachable trial's failure is not mistaken for the routine's.
   int unscreened_draws = 0;
   double success_rate() const { return trials ? static_cast<double>(successes) / trials : 0.0; }
@@ -69,6 +72,7 @@ struct ArmEvalReport {
   double locate_error_p95_m = 0.0;
   int locate_failures = 0;
   int trials_per_routine = 0;
+  int max_draws = 0;
   std::uint64_t seed = 0;
 };
 

@@ -139,6 +139,9 @@ proto::RoverConfig YardConfig() {
   proto::RoverConfig config = testing::TestConfig();
   config.mutable_sim()->set_world_file(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/roaming_yard.textproto");
   config.mutable_perception()->set_look_after_motion(true);
+  // One look at the end of each motion, as the views below expect (the safety monitor's look after
+  // every increment would fuse registrations into the ideal drive's exact estimate).
+  config.mutable_safety()->set_look_every_increment(false);
   return config;
 }
 

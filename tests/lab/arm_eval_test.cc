@@ -72,5 +72,20 @@ TEST(ArmEvalTest, SmallRunCalibratesLocatesAndReportsEveryRoutine) {
   }
 }
 
+TEST(ArmEvalTest, TrialsRunWithoutAScreenedDrawAreCountedAndReported) {
+  ArmEvalOptions o;
+  o.trials = 2;
+  o.seed = 5;
+  o.routines = {"image"};
+  o.max_draws = 0;  // no draw is screened: every trial runs unscreened
+  o.manipulation = ResolveManipulationOptions({});
+  StatusOr<ArmEvalReport> r = RunArmEval(o);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->routines.at("image").unscreened_draws, 2);
+  EXPECT_NE(ArmEvalJson(*r).find("\"unscreened_draws\": 2"), std::string::npos) << ArmEvalJson(*r);
+  EXPECT_NE(ArmEvalText(*r).find("2 trial(s) found no reachable sample in 0 draws and ran unscreened"), std::string::npos)
+      << ArmEvalText(*r);
+}
+
 }  // namespace
 }  // namespace rover

@@ -11,3 +11,4 @@ rover_add_test(NAME sim_drive_test SOURCES sim_drive_test.cc LIBS rover_sim comm
 rover_add_test(NAME sim_arm_test SOURCES sim_arm_test.cc LIBS rover_sim opencv_core)
 rover_add_test(NAME sim_arm_defaults_test SOURCES sim_arm_defaults_test.cc LIBS rover_sim common_options)
 target_compile_definitions(sim_arm_defaults_test PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+rover_add_test(NAME sim_faults_test SOURCES sim_faults_test.cc LIBS rover_sim)
