@@ -48,12 +48,12 @@ TEST(StereoTargetTrackerTest, RelocatesTheSampleAfterTheRoverMovesFromAnOffPredi
   ASSERT_TRUE(first.ok()) << first.status().message();
   EXPECT_LT((first->head<2>() - truth0.head<2>()).norm(), 0.035) << first->transpose() << " vs " << truth0.transpose();
 
-  // The rover drives 0.2 m on and turns a little; dead reckoning is 4 cm and 2 deg off.
+  // The rover drives 0.2 m on and turns a little; dead reckoning puts the sample 8 cm off.
   auto* drive = dynamic_cast<SimDrive*>(&yard.sim->drive());
   ASSERT_NE(drive, nullptr);
   drive->SetTruePose({kRoverX + 0.2, kRoverY, DegToRad(3.0)});
   const Eigen::Vector3d truth1 = yard.SampleInRover();
-  const Eigen::Vector3d predicted = truth1 + Eigen::Vector3d(0.04, 0.02, 0.0);
+  const Eigen::Vector3d predicted = truth1 + Eigen::Vector3d(0.05, 0.06, 0.0);
   auto second = tracker.Relocate(predicted);
   ASSERT_TRUE(second.ok()) << second.status().message();
   EXPECT_LT((second->head<2>() - truth1.head<2>()).norm(), 0.035) << second->transpose() << " vs " << truth1.transpose();

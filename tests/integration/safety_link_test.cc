@@ -7,6 +7,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -95,10 +96,17 @@ TEST(SafetyLinkTest, AManualDriveStopsWithinThreeAndAHalfSecondsOfTheLastHeartbe
   drive.set_sequence(1);
   drive.mutable_drive_forward()->set_distance_m(2.0);  // 50 s at 0.04 m/s
   commander.SendEnvelope(CommandEnvelope(drive));
-  // The command is the commander's last message: from here on it is silent.
-  const Clock::time_point last_heard = Clock::now();
   ASSERT_TRUE(commander.ReadUntil(
       [](const proto::Envelope& e) { return e.has_ack() && e.ack().state() == proto::ACK_EXECUTING; }, 3.0));
+  // The last heartbeat lands a fifth of a period after the server's own heartbeat tick (which
+  // starts at the welcome): a loss checked only on those ticks would be seen 3.8 s after it. Not
+  // a synchronisation: it places the last message in the heartbeat's phase.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  proto::Envelope heartbeat = NewEnvelope();
+  heartbeat.mutable_heartbeat()->set_count(1);
+  commander.SendEnvelope(heartbeat);
+  // From here on the commander is silent.
+  const Clock::time_point last_heard = Clock::now();
 
   ASSERT_TRUE(WaitFor([&] {
     std::lock_guard<std::mutex> lock(watcher.mutex);
