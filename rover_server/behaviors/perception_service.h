@@ -44,6 +44,7 @@ class PerceptionService {
     // The left image's grey-level standard deviation: near 0 when the camera sees nothing (black,
     // saturated, a blank frame), so an empty map can be told from plain ground.
     double left_stddev = 0.0;
+    cv::Mat left;  // the left image the map came from (shared, not copied), for the safety checks
   };
 
   // Loads the calibration named in `options` (relative to deploy_dir) and checks it against the
@@ -83,6 +84,7 @@ class PerceptionService {
   void SetSkySource(SkySource source) { sky_source_ = std::move(source); }
 
   const StereoRig& rig() const { return rig_; }
+  const CalibratedGeometry& geometry() const { return geometry_; }
   const proto::PerceptionOptions& options() const { return options_; }
   // What the mapper runs with: terrain_map, the preset file merged over it, the measured band.
   const proto::TerrainMapOptions& terrain_map_options() const { return mapper_.options(); }

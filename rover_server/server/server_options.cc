@@ -49,6 +49,10 @@ Status ValidateServerOptions(const proto::ServerOptions& o) {
   if (tls.plain_tcp() && given != 0) {
     return Status::Error("server.tls.plain_tcp and certificate files exclude each other");
   }
+  if (o.autonomous_link_loss_policy() != proto::LINK_LOSS_POLICY_UNSPECIFIED &&
+      o.autonomous_link_loss_policy() != proto::LINK_LOSS_CARRY_ON && o.autonomous_link_loss_policy() != proto::LINK_LOSS_STOP) {
+    return Status::Error("server.autonomous_link_loss_policy must be LINK_LOSS_CARRY_ON or LINK_LOSS_STOP");
+  }
   return Status::Ok();
 }
 

@@ -39,7 +39,7 @@ Session::Session(asio::ip::tcp::socket socket, const proto::ServerOptions& optio
                  std::uint32_t client_id, SessionHost* host, std::shared_ptr<asio::ssl::context> tls)
     : options_(options), client_id_(client_id), host_(host),
       channel_(std::make_shared<FramedChannel>(std::move(socket), SessionChannelOptions(options, std::move(tls)))),
-      hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()),
+      hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()), link_timer_(channel_->strand()),
       last_heard_(std::chrono::steady_clock::now()), tokens_(options.command_burst()),
       tokens_at_(std::chrono::steady_clock::now()) {}
 
@@ -71,6 +71,7 @@ void Session::Start() {
         session->closing_ = true;
         session->hello_timer_.cancel();
         session->heartbeat_timer_.cancel();
+        session->link_timer_.cancel();
         session->host_->OnSessionClosed(*session, reason, session->link_lost_);
       },
       [weak](const std::string& reason) {
@@ -181,13 +182,14 @@ void Session::OnHelloFrame(const proto::Envelope& envelope) {
   welcomed_ = true;
   host_->OnWelcomed(*this);
   OnHeartbeatTick();
+  ArmLinkWatchdog();
 }
 
-void Session::OnHeartbeatTick() {
+void Session::ArmLinkWatchdog() {
   if (closing_) return;
+  const auto limit = Seconds(options_.heartbeat_period_s() * options_.heartbeats_until_lost());
   const auto silence = std::chrono::steady_clock::now() - last_heard_;
-  const double period = options_.heartbeat_period_s();
-  if (silence > Seconds(period * options_.heartbeats_until_lost())) {
+  if (silence > limit) {
     link_lost_ = true;
     closing_ = true;
     const double silent_s = std::chrono::duration<double>(silence).count();
@@ -195,6 +197,16 @@ void Session::OnHeartbeatTick() {
     Refuse(proto::REASON_LINK_LOST, "link lost: no message for " + std::to_string(silent_s) + " s");
     return;
   }
+  // A millisecond past the deadline, so the check above sees the silence exceed it.
+  link_timer_.expires_at(last_heard_ + limit + std::chrono::milliseconds(1));
+  link_timer_.async_wait([self = shared_from_this()](boost::system::error_code ec) {
+    if (!ec) self->ArmLinkWatchdog();
+  });
+}
+
+void Session::OnHeartbeatTick() {
+  if (closing_) return;
+  const double period = options_.heartbeat_period_s();
   proto::Envelope envelope = NewEnvelope();
   envelope.mutable_heartbeat()->set_count(++heartbeats_sent_);
   Send(envelope);
