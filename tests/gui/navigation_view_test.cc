@@ -24,6 +24,7 @@
 #include "ground_station/gui/nav_panel.h"
 #include "ground_station/gui/routines_panel.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 
 namespace rover {
 namespace {
@@ -147,6 +148,8 @@ TEST(NavigationViewTest, GoesRoundADesignatedObstacleToAClickedGoal) {
 int main(int argc, char** argv) {
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
+  // The console's links present the test PKI's commander to the TLS loopback servers.
+  rover::gui::LinkBridge::SetTlsFiles(rover::testing::GetTestPki().commander);
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }

@@ -34,6 +34,7 @@
 #include "ground_station/gui/segmentation_overlay.h"
 #include "ground_station/gui/stereo_view.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/test_pki.h"
 
 namespace rover {
 namespace {
@@ -331,6 +332,8 @@ TEST(SampleViewsTest, SegmentsDesignatesByBlobListsPicksAndFillsTheCache) {
 int main(int argc, char** argv) {
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
+  // The console's links present the test PKI's commander to the TLS loopback servers.
+  rover::gui::LinkBridge::SetTlsFiles(rover::testing::GetTestPki().commander);
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }

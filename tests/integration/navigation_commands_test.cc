@@ -18,14 +18,7 @@ namespace {
 
 using testing::LoopbackServer;
 
-LinkOptions Options(std::uint16_t port) {
-  LinkOptions o;
-  o.port = port;
-  o.client_name = "navigation-test";
-  o.request_authority = true;
-  o.connect_timeout_s = 3.0;
-  return o;
-}
+LinkOptions Options(std::uint16_t port) { return testing::TestLinkOptions(port, "navigation-test"); }
 
 proto::Command Goto(double x, double y, double tolerance = 0.0) {
   proto::Command c;

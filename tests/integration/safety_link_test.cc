@@ -26,7 +26,10 @@ using testing::RawClient;
 using testing::WaitFor;
 using Clock = std::chrono::steady_clock;
 
-LinkOptions Options(std::uint16_t port, const std::string& name, bool authority) {
+// Links to a TLS server present the test PKI's commander (observer) certificate; `plain` links go
+// to the plain-TCP servers the hand-written RawClient needs.
+LinkOptions Options(std::uint16_t port, const std::string& name, bool authority, bool plain = false) {
+  if (!plain) return testing::TestLinkOptions(port, name, authority, /*observer_certificate=*/!authority);
   LinkOptions o;
   o.port = port;
   o.client_name = name;
@@ -44,7 +47,7 @@ proto::Envelope CommandEnvelope(const proto::Command& command) {
 // The deploy configuration's link timing (1 s heartbeats, lost after 3), a drive paced at wall
 // clock so it is still running when the link goes.
 proto::RoverConfig WallClockConfig() {
-  proto::RoverConfig config = testing::TestConfig();
+  proto::RoverConfig config = testing::TestPlainConfig();  // its commander is a RawClient
   config.mutable_server()->set_heartbeat_period_s(1.0);
   config.mutable_server()->set_heartbeats_until_lost(3);
   config.mutable_sim()->set_real_time_factor(1.0);
@@ -84,7 +87,7 @@ TEST(SafetyLinkTest, AManualDriveStopsWithinThreeAndAHalfSecondsOfTheLastHeartbe
   proto::RoverConfig config = WallClockConfig();
   ASSERT_TRUE(config.server().stop_on_commander_link_loss()) << "deploy/config must stop manual motions";
   LoopbackServer server(config);
-  RoverLink observer(Options(server.port(), "observer", false));
+  RoverLink observer(Options(server.port(), "observer", false, /*plain=*/true));
   Watcher watcher;
   watcher.Attach(observer);
   ASSERT_TRUE(observer.Connect().ok());
@@ -125,7 +128,7 @@ TEST(SafetyLinkTest, WithoutTheOptionTheManualDriveCarriesOnAndAnEventSaysSo) {
   proto::RoverConfig config = WallClockConfig();
   config.mutable_server()->set_stop_on_commander_link_loss(false);
   LoopbackServer server(config);
-  RoverLink observer(Options(server.port(), "observer", false));
+  RoverLink observer(Options(server.port(), "observer", false, /*plain=*/true));
   Watcher watcher;
   watcher.Attach(observer);
   ASSERT_TRUE(observer.Connect().ok());
