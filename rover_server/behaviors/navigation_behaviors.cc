@@ -93,6 +93,25 @@ StepResult DriveStep(BehaviorContext& context, const StepDecision& decision) {
 }
 
 // The failure a finished drive step means, if any.
+// After one step of goto or roam: the step count, the track and its length from the new
+// estimate (and the truth, where a simulator gives one), and the step's record to the observer.
+void RecordStep(BehaviorContext& context, std::uint32_t step, const StepResult& driven,
+                const NavigationStepObserver& observer, proto::NavigationResult* result,
+                NavigationStepRecord* record) {
+  result->set_steps(step + 1);
+  const RoverStateSnapshot after = context.state->Snapshot();
+  const std::optional<Pose2> truth = TruePose(context);
+  const proto::TrackPoint& previous = result->track(result->track_size() - 1);
+  result->set_distance_m(result->distance_m() +
+                         std::hypot(after.T_world_rover.x_m - previous.x_m(), after.T_world_rover.y_m - previous.y_m()));
+  *result->add_track() = MakeTrackPoint(after.T_world_rover, truth);
+  record->estimate_after = after.T_world_rover;
+  record->has_truth = truth.has_value();
+  if (truth) record->truth_after = *truth;
+  record->collided = driven.drive.collided;
+  if (observer) observer(*record);
+}
+
 std::optional<Outcome> DriveFailure(const StepResult& step, std::uint32_t index) {
   if (!step.drive.fault.empty()) {
     return Outcome::Failed(proto::REASON_HARDWARE_FAULT, "drive fault at step " + std::to_string(index) + ": " +
@@ -383,18 +402,7 @@ Outcome GotoBehavior::Run(BehaviorContext& context) {
     } else {
       result.set_turns(result.turns() + 1);
     }
-    result.set_steps(step + 1);
-    const RoverStateSnapshot after = context.state->Snapshot();
-    const std::optional<Pose2> truth = TruePose(context);
-    const proto::TrackPoint& previous = result.track(result.track_size() - 1);
-    result.set_distance_m(result.distance_m() +
-                          std::hypot(after.T_world_rover.x_m - previous.x_m(), after.T_world_rover.y_m - previous.y_m()));
-    *result.add_track() = MakeTrackPoint(after.T_world_rover, truth);
-    record.estimate_after = after.T_world_rover;
-    record.has_truth = truth.has_value();
-    if (truth) record.truth_after = *truth;
-    record.collided = driven.drive.collided;
-    if (setup_.observer) setup_.observer(record);
+    RecordStep(context, step, driven, setup_.observer, &result, &record);
     if (auto failure = DriveFailure(driven, step)) return finish(*failure);
     context.report_progress(std::clamp(1.0 - distance / start_distance, 0.0, 0.99));
   }
@@ -488,18 +496,7 @@ Outcome RoamBehavior::Run(BehaviorContext& context) {
     } else if (!backed_up) {
       result.set_turns(result.turns() + 1);
     }
-    result.set_steps(step + 1);
-    const RoverStateSnapshot after = context.state->Snapshot();
-    const std::optional<Pose2> truth = TruePose(context);
-    const proto::TrackPoint& previous = result.track(result.track_size() - 1);
-    result.set_distance_m(result.distance_m() +
-                          std::hypot(after.T_world_rover.x_m - previous.x_m(), after.T_world_rover.y_m - previous.y_m()));
-    *result.add_track() = MakeTrackPoint(after.T_world_rover, truth);
-    record.estimate_after = after.T_world_rover;
-    record.has_truth = truth.has_value();
-    if (truth) record.truth_after = *truth;
-    record.collided = driven.drive.collided;
-    if (setup_.observer) setup_.observer(record);
+    RecordStep(context, step, driven, setup_.observer, &result, &record);
     if (auto failure = DriveFailure(driven, step)) return finish(*failure);
     context.report_progress(static_cast<double>(step + 1) / steps_);
   }
