@@ -301,12 +301,3 @@ TEST(EstimationViewTest, AgainstAServerTheConsoleShowsTracksErrorsAndTheRegistra
 
 }  // namespace
 }  // namespace rover
-
-int main(int argc, char** argv) {
-  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
-  QApplication app(argc, argv);
-  // The console's links present the test PKI's commander to the TLS loopback servers.
-  rover::gui::LinkBridge::SetTlsFiles(rover::testing::GetTestPki().commander);
-  ::testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}
