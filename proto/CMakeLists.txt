@@ -1,7 +1,7 @@
 # Wire messages and option messages, compiled once into one library both sides link.
 # protoc runs with the repository root as its only import path, so imports read
 # "proto/x.proto" and generated headers are included as "proto/x.pb.h" from the build tree.
-set(ROVER_PROTO_NAMES navigation safety session manipulation segmentation commands telemetry imagery envelope options world perception
+set(ROVER_PROTO_NAMES navigation autonomy safety session manipulation segmentation commands telemetry imagery envelope options world perception
     sim_physics sim_sensors calibration estimation archive planning security)
 set(ROVER_PROTO_SOURCES)
 foreach(name ${ROVER_PROTO_NAMES})
