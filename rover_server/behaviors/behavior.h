@@ -3,6 +3,7 @@
 #include <functional>
 #include <string>
 
+#include "proto/autonomy.pb.h"
 #include "proto/commands.pb.h"
 #include "proto/safety.pb.h"
 #include "rover_server/behaviors/publisher.h"
@@ -25,6 +26,9 @@ struct Outcome {
   // goto's and roam's result (steps, turns, the track), carried in the final ack.
   bool has_navigation_result = false;
   proto::NavigationResult navigation_result;
+  // The executive's status (autonomy_start), carried in the final ack.
+  bool has_autonomy_status = false;
+  proto::AutonomyStatus autonomy_status;
 
   static Outcome Completed(std::string message) { return Make(proto::ACK_COMPLETED, proto::REASON_NONE, std::move(message)); }
   static Outcome Failed(proto::Reason reason, std::string message) {
@@ -53,6 +57,8 @@ struct BehaviorContext {
   const proto::SafetyOptions* safety = nullptr;
   std::function<void(double fraction)> report_progress;
   std::function<bool()> cancelled;
+  // Why the behavior was cancelled, once `cancelled` says so (may be empty or unset).
+  std::function<std::string()> cancel_reason;
 };
 
 // One long-running action on the rover (drive, rotate, later: navigate, acquire, trench...).

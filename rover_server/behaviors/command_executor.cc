@@ -19,7 +19,8 @@ void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t 
                            proto::Reason reason, const std::string& message,
                            const proto::ArmRoutineResult* arm_result,
                            const proto::SegmentResult* segment_result,
-                           const proto::NavigationResult* navigation_result) const {
+                           const proto::NavigationResult* navigation_result,
+                           const proto::AutonomyStatus* autonomy_status) const {
   proto::CommandAck ack;
   ack.set_sequence(job.sequence);
   ack.set_client_id(job.client_id);
@@ -31,6 +32,7 @@ void CommandExecutor::Emit(const Job& job, proto::AckState state, std::uint32_t 
   if (arm_result) *ack.mutable_arm_result() = *arm_result;
   if (segment_result) *ack.mutable_segment_result() = *segment_result;
   if (navigation_result) *ack.mutable_navigation_result() = *navigation_result;
+  if (autonomy_status) *ack.mutable_autonomy_status() = *autonomy_status;
   sink_(ack);
 }
 
@@ -93,7 +95,7 @@ bool CommandExecutor::IsPending(std::uint32_t client_id, std::uint32_t sequence)
 
 std::string CommandExecutor::PendingNavigationRoutine() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto is_routine = [](const std::string& name) { return name == "goto" || name == "roam"; };
+  auto is_routine = [](const std::string& name) { return name == "goto" || name == "roam" || name == "autonomy_start"; };
   if (active_ && is_routine(active_->name)) return active_->name;
   for (const Job& job : queue_) {
     if (is_routine(job.name)) return job.name;
@@ -152,6 +154,10 @@ void CommandExecutor::WorkerLoop() {
     }
     context.safety = &safety;
     context.cancelled = [this] { return cancel_active_.load(); };
+    context.cancel_reason = [this] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      return cancel_reason_;
+    };
     context.report_progress = [&](double fraction) {
       if (!std::isfinite(fraction)) return;
       const auto pct = static_cast<std::uint32_t>(std::lround(std::clamp(fraction, 0.0, 1.0) * 100));
@@ -178,7 +184,8 @@ void CommandExecutor::WorkerLoop() {
     Emit(job, outcome.state, outcome.state == proto::ACK_COMPLETED ? 100 : last_pct,
          outcome.reason, outcome.message, outcome.has_arm_result ? &outcome.arm_result : nullptr,
          outcome.has_segment_result ? &outcome.segment_result : nullptr,
-         outcome.has_navigation_result ? &outcome.navigation_result : nullptr);
+         outcome.has_navigation_result ? &outcome.navigation_result : nullptr,
+         outcome.has_autonomy_status ? &outcome.autonomy_status : nullptr);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       active_.reset();

@@ -22,6 +22,10 @@ namespace rover {
 // must not block.
 class CommandExecutor {
  public:
+  // How a cancellation for the commander's lost link begins (CancelAll's `why`), so an
+  // autonomous routine can tell its end cause from an operator's stop.
+  static constexpr const char* kLinkLostPrefix = "the commander's link was lost";
+
   using AckSink = std::function<void(const proto::CommandAck& ack)>;
 
   struct Activity {
@@ -51,7 +55,8 @@ class CommandExecutor {
 
   Activity Current() const;
 
-  // The name of a navigation routine (goto, roam) that is executing or queued, or empty.
+  // The name of a navigation routine (goto, roam, the executive's autonomy_start) that is
+  // executing or queued, or empty.
   std::string PendingNavigationRoutine() const;
 
   // Cancels everything and joins the worker. Idempotent; the destructor calls it.
@@ -70,7 +75,8 @@ class CommandExecutor {
             proto::Reason reason, const std::string& message,
             const proto::ArmRoutineResult* arm_result = nullptr,
             const proto::SegmentResult* segment_result = nullptr,
-            const proto::NavigationResult* navigation_result = nullptr) const;
+            const proto::NavigationResult* navigation_result = nullptr,
+            const proto::AutonomyStatus* autonomy_status = nullptr) const;
 
   RoverHardware* hardware_;
   RoverStateStore* state_;

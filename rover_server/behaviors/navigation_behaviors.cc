@@ -8,6 +8,7 @@
 
 #include "common/geometry/pose2.h"
 #include "rover_server/behaviors/command_factory.h"
+#include "rover_server/behaviors/navigation_step.h"
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/planning/flow_navigator.h"
 #include "rover_server/planning/map_obstacles.h"
@@ -33,6 +34,10 @@ bool Finite(const RoverStateSnapshot& s) {
   return std::isfinite(s.T_world_rover.x_m) && std::isfinite(s.T_world_rover.y_m) &&
          std::isfinite(s.T_world_rover.yaw_rad) && s.covariance.allFinite();
 }
+
+}  // namespace
+
+// The step's pieces goto, roam and the executive share (navigation_step.h).
 
 Yard ToYard(const YardBounds& bounds) {
   Yard yard;
@@ -72,13 +77,6 @@ std::vector<Eigen::Vector3f> RoverPoints(const proto::TerrainMapData& data) {
   return points;
 }
 
-// One bang-bang step on the drive, without the look that drive_forward and rotate add after
-// their motion (the routine looks at the start of its next step).
-struct StepResult {
-  DriveResult drive;
-  bool ok() const { return drive.fault.empty() && !drive.collided && !drive.stopped; }
-};
-
 StepResult DriveStep(BehaviorContext& context, const StepDecision& decision) {
   DriveInterface* drive = context.hardware->drive;
   StepResult out;
@@ -92,7 +90,6 @@ StepResult DriveStep(BehaviorContext& context, const StepDecision& decision) {
   return out;
 }
 
-// The failure a finished drive step means, if any.
 // After one step of goto or roam: the step count, the track and its length from the new
 // estimate (and the truth, where a simulator gives one), and the step's record to the observer.
 void RecordStep(BehaviorContext& context, std::uint32_t step, const StepResult& driven,
@@ -124,19 +121,15 @@ std::optional<Outcome> DriveFailure(const StepResult& step, std::uint32_t index)
   return std::nullopt;
 }
 
-// What a step's look gave: the points, or the reason to stop.
-struct LookOutcome {
-  std::optional<Outcome> failure;
-  std::vector<Eigen::Vector3f> points_rover_m;
-  double ms = 0.0;
-  int textured = 0;  // grid points whose texture departs from the ground's
-  bool blank = false;  // the left image has no picture in it
-};
-
 LookOutcome LookForStep(BehaviorContext& context, std::uint32_t* empty_in_a_row, const NavigationRoutineLimits& limits) {
+  return ExamineLook(context.perception->Look(*context.hardware, *context.state, context.publisher), empty_in_a_row,
+                     limits);
+}
+
+LookOutcome ExamineLook(const StatusOr<PerceptionService::LookResult>& looked, std::uint32_t* empty_in_a_row,
+                        const NavigationRoutineLimits& limits) {
   const std::uint32_t empty_limit = limits.empty_maps_to_stop;
   LookOutcome out;
-  auto looked = context.perception->Look(*context.hardware, *context.state, context.publisher);
   if (!looked.ok()) {
     out.failure = Outcome::Failed(proto::REASON_HARDWARE_FAULT, "look failed: " + looked.status().message());
     return out;
@@ -204,6 +197,26 @@ Outcome NoEstimate() {
   return Outcome::Failed(proto::REASON_NO_ESTIMATE,
                          "the pose estimate is missing or not finite: the rover stopped rather than drive blind");
 }
+
+std::vector<Obstacle> StepObstacles(const NavigationSetup& setup, const PerceptionService& perception,
+                                    const MapObstacleFinder& finder, const std::vector<Eigen::Vector3f>& points_rover_m,
+                                    const Pose2& T_world_rover) {
+  // The operator's (read each step: one designated on the way counts at once) and what the world
+  // map has found so far.
+  const std::vector<Obstacle> operator_obstacles = ToPlannerObstacles(setup.services->OperatorObstacles());
+  std::vector<Obstacle> map_obstacles;
+  if (setup.limits.obstacles_from_world_map) {
+    std::vector<Eigen::Vector3f> world_points;
+    std::size_t maps = 0;
+    for (const WorldMap::Voxel& v : perception.WorldMapVoxels(&maps)) world_points.push_back(v.mean_m());
+    map_obstacles = finder.FromWorldPoints(world_points, T_world_rover);
+  } else {
+    map_obstacles = finder.FromTerrainMap(points_rover_m, T_world_rover);
+  }
+  return MergeObstacleSources(operator_obstacles, map_obstacles, setup.planning.map_obstacles().same_obstacle_m());
+}
+
+namespace {
 
 // CheckGoal's refusal as a reason: outside the yard (or too near its edge for the rover's
 // centre), else inside an obstacle.
@@ -341,20 +354,8 @@ Outcome GotoBehavior::Run(BehaviorContext& context) {
     const RoverStateSnapshot s = context.state->Snapshot();
     if (!Finite(s)) return finish(NoEstimate());
     record.estimate_before = s.T_world_rover;
-    // The obstacles: the operator's (read each step: one designated on the way counts at once)
-    // and what the world map has found so far.
-    const std::vector<Obstacle> operator_obstacles = ToPlannerObstacles(services.OperatorObstacles());
-    std::vector<Obstacle> map_obstacles;
-    if (limits.obstacles_from_world_map) {
-      std::vector<Eigen::Vector3f> world_points;
-      std::size_t maps = 0;
-      for (const WorldMap::Voxel& v : context.perception->WorldMapVoxels(&maps)) world_points.push_back(v.mean_m());
-      map_obstacles = finder->FromWorldPoints(world_points, s.T_world_rover);
-    } else {
-      map_obstacles = finder->FromTerrainMap(look.points_rover_m, s.T_world_rover);
-    }
-    const std::vector<Obstacle> obstacles = MergeObstacleSources(
-        operator_obstacles, map_obstacles, setup_.planning.map_obstacles().same_obstacle_m());
+    const std::vector<Obstacle> obstacles =
+        StepObstacles(setup_, *context.perception, *finder, look.points_rover_m, s.T_world_rover);
     navigator->SetObstacles(obstacles);
     record.obstacles = obstacles.size();
     if (Status goal_ok = navigator->CheckGoal(); !goal_ok.ok()) {

@@ -81,6 +81,12 @@ class SafetyMonitor {
   // the next heading). `heading_change_rad` receives the turn made.
   SafetyVerdict Recover(bool turn, const std::string& why, double* heading_change_rad = nullptr);
 
+  // Registrations that could not run for want of terrain-map points (a featureless plain) are not
+  // refusals of a measured correction: with this set, an autonomous routine carries on by dead
+  // reckoning there (thesis 5.3.5), warned once, instead of counting them towards
+  // max_refused_registrations. Refusals of a registration that ran still count.
+  void set_dead_reckon_when_featureless(bool on) { dead_reckon_when_featureless_ = on; }
+
   int recoveries() const { return recoveries_; }
   // Publishes `verdict` as an event (WARNING_HI for a stop, WARNING_LO for a recovery).
   void Report(const SafetyVerdict& verdict) const;
@@ -94,6 +100,8 @@ class SafetyMonitor {
   bool looks_ = false;
   bool autonomous_ = false;
   bool warned_refusals_ = false;
+  bool dead_reckon_when_featureless_ = false;
+  bool warned_featureless_ = false;
   int recoveries_ = 0;
   bool confirmed_since_recovery_ = true;  // a registration has confirmed a step since the last recovery
   int refused_running_ = 0;

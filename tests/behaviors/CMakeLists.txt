@@ -7,3 +7,7 @@ rover_add_test(NAME navigation_behaviors_test
   SOURCES navigation_behaviors_test.cc
   LIBS rover_behaviors test_support)
 target_compile_definitions(navigation_behaviors_test PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The executive (fig. 3.31's cycle) on the simulated rover with its arm.
+rover_add_test(NAME executive_test
+  SOURCES executive_test.cc
+  LIBS rover_behaviors rover_sim test_support)
