@@ -24,6 +24,7 @@
 #include "rover_server/archive/archive_files.h"
 #include "rover_server/archive/archive_writer.h"
 #include "rover_server/behaviors/drive_options.h"
+#include "rover_server/behaviors/executive.h"
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/ground_truth/sky_image_source.h"
 #include "rover_server/behaviors/rover_state.h"
@@ -50,6 +51,7 @@ rover::Status ValidateConfig(const rover::proto::RoverConfig& config) {
   if (auto s = rover::ValidateEstimationOptions(config.estimation()); !s.ok()) return s;
   if (auto s = rover::ValidatePlanningOptions(config.planning()); !s.ok()) return s;
   if (auto s = rover::ValidateSafetyOptions(config.safety()); !s.ok()) return s;
+  if (auto s = rover::ValidateExecutiveOptions(rover::ResolveExecutiveOptions(config.executive())); !s.ok()) return s;
   if (auto s = rover::ValidateManipulationOptions(rover::ResolveManipulationOptions(config.manipulation())); !s.ok()) {
     return s;
   }

@@ -101,6 +101,13 @@ std::string CliStepHelp() {
          "                         drive to the yard point (X, Y) m: look, plan round the obstacles, step,\n"
          "                         until the estimate is within M (default 0.3 m); progress lines as it goes\n"
          "  roam --steps N         roam with reactive obstacle avoidance for N steps (1..2000)\n"
+         "  autonomy start [--goal X,Y] [--acquire off|acquire|image|abrade|deploy] [--steps N]\n"
+         "                 [--interest-threshold T] [--beta B] [--time S]\n"
+         "                         run fig. 3.31's cycle: look, localize, segment and rate samples, run the\n"
+         "                         sample module on an interesting one, one drive step; roams without a goal;\n"
+         "                         ends at N steps (default 172), S seconds, the cache full, the goal, a fault\n"
+         "  autonomy stop          end the autonomous run after the stage in progress\n"
+         "  autonomy status        the executive's stage, counts and recent steps (--json: all of it)\n"
          "  obstacle add X Y RADIUS  designate an obstacle (yard frame, m) the planner goes round\n"
          "  obstacle clear         forget the designated obstacles\n"
          "  obstacle list          print the designated obstacles\n"
@@ -256,6 +263,62 @@ StatusOr<CliStep> ParseCliStep(const std::vector<std::string>& words) {
       return Status::Error("roam --steps takes a whole number 1..2000, got '" + words[2] + "'");
     }
     step.command.mutable_roam()->set_steps(static_cast<std::uint32_t>(*n));
+    return step;
+  }
+  if (verb == "autonomy") {
+    const char* usage =
+        "autonomy start [--goal X,Y] [--acquire off|acquire|image|abrade|deploy] [--steps N] "
+        "[--interest-threshold T] [--beta B] [--time S] | autonomy stop | autonomy status";
+    if (words.size() == 2 && words[1] == "stop") {
+      step.command.mutable_autonomy_stop();
+      return step;
+    }
+    if (words.size() == 2 && words[1] == "status") {
+      step.command.mutable_autonomy_status();
+      return step;
+    }
+    if (words.size() < 2 || words[1] != "start" || words.size() % 2 != 0) {
+      return Status::Error(std::string("usage: ") + usage);
+    }
+    proto::AutonomyStart* a = step.command.mutable_autonomy_start();
+    for (std::size_t i = 2; i + 1 < words.size(); i += 2) {
+      const std::string& flag = words[i];
+      const std::string& value = words[i + 1];
+      if (flag == "--goal") {
+        StatusOr<std::vector<double>> p = ParsePoint(value, 2, "--goal");
+        if (!p.ok()) return p.status();
+        a->mutable_goal()->set_x_m((*p)[0]);
+        a->mutable_goal()->set_y_m((*p)[1]);
+      } else if (flag == "--acquire") {
+        const std::vector<std::pair<std::string, proto::SampleModule>> modules = {
+            {"off", proto::SAMPLE_MODULE_OFF},         {"acquire", proto::SAMPLE_MODULE_ACQUIRE},
+            {"image", proto::SAMPLE_MODULE_IMAGE},     {"abrade", proto::SAMPLE_MODULE_ABRADE},
+            {"deploy", proto::SAMPLE_MODULE_DEPLOY}};
+        bool found = false;
+        for (const auto& [name, module] : modules) {
+          if (name != value) continue;
+          a->set_module(module);
+          found = true;
+        }
+        if (!found) return Status::Error("--acquire takes off, acquire, image, abrade or deploy, got '" + value + "'");
+      } else if (flag == "--steps") {
+        StatusOr<double> n = ParseNumber(value, "--steps");
+        if (!n.ok()) return n.status();
+        if (*n < 1 || *n > 2000 || *n != std::floor(*n)) {
+          return Status::Error("--steps takes a whole number 1..2000, got '" + value + "'");
+        }
+        a->set_max_steps(static_cast<std::uint32_t>(*n));
+      } else if (flag == "--interest-threshold" || flag == "--beta" || flag == "--time") {
+        StatusOr<double> v = ParseNumber(value, flag.c_str());
+        if (!v.ok()) return v.status();
+        if (!(*v > 0.0)) return Status::Error(flag + " must be a positive number, got '" + value + "'");
+        if (flag == "--interest-threshold") a->set_interest_threshold(*v);
+        if (flag == "--beta") a->set_beta(*v);
+        if (flag == "--time") a->set_max_duration_s(*v);
+      } else {
+        return Status::Error(std::string("usage: ") + usage + " (got '" + flag + "')");
+      }
+    }
     return step;
   }
   if (verb == "obstacle") {

@@ -138,7 +138,41 @@ std::string DescribeNavigationStep(const rover::proto::NavigationStatus& n) {
   return text + n.last_decision();
 }
 
+std::string DescribeAutonomyStatus(const rover::proto::AutonomyStatus& a) {
+  char text[400];
+  std::snprintf(text, sizeof(text),
+                "\n  %s, step %u of %u, stage %s; %u sample routine(s), %u succeeded, %u acquired; %u interesting "
+                "left, %u below the threshold; cache %.0f%% full; %u collision(s); cycle %.1f ms median",
+                a.running() ? "running" : "not running", a.step(), a.request().max_steps(),
+                rover::proto::ExecutiveStage_Name(a.stage()).c_str(), a.attempts(), a.successes(), a.acquired(),
+                a.skipped_interesting(), a.left_uninteresting(), 100.0 * a.cache_fill(), a.collisions(),
+                a.cycle_ms_median());
+  std::string out = text;
+  if (a.end_cause() != rover::proto::AUTONOMY_END_UNSPECIFIED) {
+    out += "\n  ended: " + rover::proto::AutonomyEndCause_Name(a.end_cause());
+    if (a.end_reason() != 0) out += " (" + rover::proto::Reason_Name(static_cast<rover::proto::Reason>(a.end_reason())) + ")";
+    if (!a.end_message().empty()) out += ": " + a.end_message();
+  }
+  return out;
+}
+
+// A line for each new step of a running executive (its telemetry's newest step record).
+void PrintAutonomyProgress(const rover::proto::Telemetry& t, bool json) {
+  if (!g_routine_progress || !t.has_autonomy() || t.autonomy().recent_steps_size() == 0) return;
+  const rover::proto::ExecutiveStepRecord& r = *t.autonomy().recent_steps().rbegin();
+  std::lock_guard<std::mutex> lock(g_output_mutex);
+  if (static_cast<std::int64_t>(r.step()) <= g_last_progress_step) return;
+  g_last_progress_step = r.step();
+  if (json) {
+    std::cout << "{\"progress\":" << ToJson(r) << "}" << std::endl;
+  } else {
+    std::cout << "autonomy step " << r.step() << ": seen " << r.seen() << "; decided " << r.decided() << "; done "
+              << r.done() << std::endl;
+  }
+}
+
 void PrintRoutineProgress(const rover::proto::Telemetry& t, bool json) {
+  if (t.autonomy().running()) return PrintAutonomyProgress(t, json);
   if (!g_routine_progress || t.navigation().routine().empty()) return;
   std::lock_guard<std::mutex> lock(g_output_mutex);
   if (static_cast<std::int64_t>(t.navigation().step()) == g_last_progress_step) return;
@@ -226,7 +260,7 @@ int RunWatch(const CliContext& cli) {
 }
 
 int RunCommand(const CliContext& cli, const rover::CliStep& step) {
-  const bool routine = step.command.has_goto_() || step.command.has_roam();
+  const bool routine = step.command.has_goto_() || step.command.has_roam() || step.command.has_autonomy_start();
   {
     std::lock_guard<std::mutex> lock(g_output_mutex);
     g_last_progress_step = -1;
@@ -279,7 +313,11 @@ int RunCommand(const CliContext& cli, const rover::CliStep& step) {
         std::cout << " (" << rover::proto::Reason_Name(ack->reason()) << ")";
       }
       if (!ack->message().empty()) std::cout << ": " << ack->message();
-      if (ack->has_navigation_result()) std::cout << DescribeNavigationResult(ack->navigation_result());
+      if (ack->has_autonomy_status()) {
+        std::cout << DescribeAutonomyStatus(ack->autonomy_status());
+      } else if (ack->has_navigation_result()) {
+        std::cout << DescribeNavigationResult(ack->navigation_result());
+      }
       std::cout << std::endl;
     }
   }
@@ -322,7 +360,13 @@ int main(int argc, char** argv) {
   app.add_option("--tolerance", tolerance, "goto: arrive within this many metres of the goal (default 0.3)");
   app.add_option("--planner", planner, "goto: thesis or improved (default: the server's, improved)");
   app.add_option("--max-steps", max_steps, "goto: give up after this many steps (default 400)");
-  app.add_option("--steps", roam_steps, "roam: how many steps to roam");
+  app.add_option("--steps", roam_steps, "roam, autonomy start: how many steps");
+  std::string goal, acquire, interest_threshold, beta, time_s;
+  app.add_option("--goal", goal, "autonomy start: go to the yard point X,Y instead of roaming");
+  app.add_option("--acquire", acquire, "autonomy start: the sample module, off|acquire|image|abrade|deploy");
+  app.add_option("--interest-threshold", interest_threshold, "autonomy start: run the module at or above this interest");
+  app.add_option("--beta", beta, "autonomy start: the interest's fall-off with the cache's fill (eq. 3.27)");
+  app.add_option("--time", time_s, "autonomy start: stop after this many seconds of rover time");
   app.add_option("--image-out", cli.image_out, "image: write the micro-camera's close-up (PNG) to this file");
   rover::ArchiveCliOptions archive;
   app.add_option("--format", archive.format, "archive export: json, csv or tum")->capture_default_str();
@@ -350,7 +394,10 @@ int main(int argc, char** argv) {
   cli.wait_s = options.connect_timeout_s;
   // The routines' options belong to the command's words (a script line carries them the same way).
   for (const auto& [flag, value] : {std::pair{"--tolerance", &tolerance}, std::pair{"--planner", &planner},
-                                    std::pair{"--max-steps", &max_steps}, std::pair{"--steps", &roam_steps}}) {
+                                    std::pair{"--max-steps", &max_steps}, std::pair{"--steps", &roam_steps},
+                                    std::pair{"--goal", &goal}, std::pair{"--acquire", &acquire},
+                                    std::pair{"--interest-threshold", &interest_threshold}, std::pair{"--beta", &beta},
+                                    std::pair{"--time", &time_s}}) {
     if (value->empty()) continue;
     words.push_back(flag);
     words.push_back(*value);

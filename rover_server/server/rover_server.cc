@@ -32,6 +32,11 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
   navigation_ = std::make_unique<NavigationServices>();
   navigation_setup_.planning = config_.has_planning() ? config_.planning() : DefaultPlanningOptions();
   navigation_setup_.services = navigation_.get();
+  perception_ = perception;
+  executive_setup_.navigation = navigation_setup_;
+  executive_setup_.arm = arm_.get();
+  executive_setup_.options = ResolveExecutiveOptions(config_.executive());  // validated with the config
+  executive_setup_.board = &autonomy_board_;
   executor_ = std::make_unique<CommandExecutor>(
       hardware_, state_, config_.server().max_queued_commands(),
       [this](const proto::CommandAck& ack) { BroadcastAck(ack); }, perception, this);
@@ -336,7 +341,7 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
   }
   // The certificate, not the hello, says who may command: an observer's may stop the rover and
   // nothing else. Told to the sender alone, so a flood of them reaches no one else.
-  if (session.certificate_role() != proto::ROLE_COMMANDER && !command.has_stop()) {
+  if (session.certificate_role() != proto::ROLE_COMMANDER && !command.has_stop() && !command.has_autonomy_status()) {
     spdlog::warn("refused {} #{} from client {} ({}): an observer's certificate may send stop only",
                  CommandName(command), command.sequence(), id, session.peer().Describe());
     ReplyNow(session, command, proto::REASON_ROLE_FORBIDS,
@@ -384,6 +389,10 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
                "this client does not hold command authority");
       }
       return;
+    case proto::Command::kAutonomyStatus:
+      // A question, not a command: anyone may ask, as anyone sees the telemetry that carries it.
+      AckAutonomyStatus(session, command, "autonomy status");
+      return;
     case proto::Command::kStop:
       // Anyone may stop the rover: an observer who sees it heading for trouble must not be
       // helpless. Stop is the one command that needs no authority.
@@ -418,7 +427,15 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
     BroadcastAck(ack);
     return;
   }
-  if (IsNavigationRoutine(command)) {
+  if (command.kind_case() == proto::Command::kAutonomyStop) {
+    // Ends the run after the stage in progress: the executive's stop is the drive's and arm's stop.
+    const bool running = executor_->PendingNavigationRoutine() == "autonomy_start";
+    if (running) executor_->CancelAll("autonomy stop from " + Describe(id));
+    AckAutonomyStatus(session, command, running ? "autonomy stopped" : "no autonomous run to stop");
+    if (running) PublishEvent(proto::SEVERITY_COMMAND, "server", "autonomy stop from " + Describe(id));
+    return;
+  }
+  if (IsNavigationRoutine(command) || command.kind_case() == proto::Command::kAutonomyStart) {
     // One routine at a time: a second goto or roam behind the first would start from wherever the
     // first left the rover, which the operator did not plan for.
     if (const std::string running = executor_->PendingNavigationRoutine(); !running.empty()) {
@@ -434,18 +451,35 @@ void RoverServer::OnCommand(Session& session, const proto::Command& command) {
   if (IsArmCommand(command)) {
     const CommandExecutor::Activity activity = executor_->Current();
     if (activity.active_command == "drive_forward" || activity.active_command == "rotate" ||
-        activity.active_command == "goto" || activity.active_command == "roam") {
+        activity.active_command == "goto" || activity.active_command == "roam" ||
+        activity.active_command == "autonomy_start") {
       AckNow(session, command, proto::ACK_REJECTED, proto::REASON_BUSY,
              "the rover is driving (" + activity.active_command + "); arm commands are refused until it stops");
       return;
     }
   }
-  BehaviorOrRejection made = MakeBehavior(command, config_.drive(), arm_.get(), &navigation_setup_);
+  BehaviorOrRejection made =
+      command.kind_case() == proto::Command::kAutonomyStart
+          ? MakeExecutiveBehavior(command, executive_setup_,
+                                  perception_ ? perception_->interest_options() : proto::InterestOptions())
+          : MakeBehavior(command, config_.drive(), arm_.get(), &navigation_setup_);
   if (!made.behavior) {
     AckNow(session, command, proto::ACK_REJECTED, made.reason, made.message);
     return;
   }
   executor_->Submit(id, command.sequence(), std::move(made.behavior));
+}
+
+void RoverServer::AckAutonomyStatus(const Session& session, const proto::Command& command, const std::string& message) {
+  proto::CommandAck ack;
+  ack.set_sequence(command.sequence());
+  ack.set_client_id(session.client_id());
+  ack.set_state(proto::ACK_COMPLETED);
+  ack.set_progress_pct(100);
+  ack.set_message(message);
+  ack.set_command_name(CommandName(command));
+  *ack.mutable_autonomy_status() = autonomy_board_.Get();
+  BroadcastAck(ack);
 }
 
 void RoverServer::HandleSimFault(const Session& session, const proto::Command& command) {
@@ -494,7 +528,7 @@ void RoverServer::OnSessionClosed(Session& session, const std::string& reason, b
 
 void RoverServer::ApplyLinkLossPolicy(const std::string& who) {
   const CommandExecutor::Activity activity = executor_->Current();
-  const std::string why = "the commander's link was lost (" + who + ")";
+  const std::string why = std::string(CommandExecutor::kLinkLostPrefix) + " (" + who + ")";
   if (activity.active_command.empty() && activity.queued == 0) {
     PublishEvent(proto::SEVERITY_WARNING_HI, "server", why + "; the rover was idle and stays so");
     return;
@@ -625,6 +659,7 @@ proto::Telemetry RoverServer::BuildTelemetry() const {
     }
   }
   *t->mutable_navigation() = navigation_->Status();
+  *t->mutable_autonomy() = autonomy_board_.Get();
   if (hardware_->faults) {
     proto::ActiveFaults* faults = t->mutable_faults();
     for (proto::FaultKind kind : hardware_->faults->ActiveFaults()) faults->add_active(kind);

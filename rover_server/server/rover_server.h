@@ -19,6 +19,7 @@
 #include "proto/options.pb.h"
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/command_executor.h"
+#include "rover_server/behaviors/executive.h"
 #include "rover_server/behaviors/navigation_behaviors.h"
 #include "rover_server/behaviors/navigation_services.h"
 #include "rover_server/behaviors/publisher.h"
@@ -112,6 +113,8 @@ class RoverServer : public SessionHost, public PublisherInterface {
               proto::Reason reason, const std::string& message);
   // A rejection told to `session` alone (role and rate refusals: never broadcast, so a flood
   // of them costs the other clients nothing).
+  // The executive's status in a COMPLETED ack (autonomy_status, autonomy_stop).
+  void AckAutonomyStatus(const Session& session, const proto::Command& command, const std::string& message);
   void ReplyNow(Session& session, const proto::Command& command, proto::Reason reason, const std::string& message);
   // rover_cli sim fault: through RoverHardware::faults, refused by a rover without it.
   void HandleSimFault(const Session& session, const proto::Command& command);
@@ -151,6 +154,9 @@ class RoverServer : public SessionHost, public PublisherInterface {
 
   // The operator's obstacles, the yard and the navigator's status; outlives the executor.
   std::unique_ptr<NavigationServices> navigation_;
+  PerceptionService* perception_ = nullptr;  // may be null: no cameras
+  ExecutiveStatusBoard autonomy_board_;  // the executive's status for telemetry and autonomy_status
+  ExecutiveSetup executive_setup_;       // navigation_setup_, the arm, config.executive, the board
   NavigationSetup navigation_setup_;  // the planners' options (config.planning) and navigation_
 
   // Last, so it is destroyed first: its final acks still find the sessions above.
