@@ -38,3 +38,8 @@ target_compile_definitions(navigation_cycle_bench PRIVATE ROVER_SOURCE_DIR="${CM
 rover_add_bench(NAME planning_bench SOURCES planning_bench.cc LIBS rover_planning)
 # TLS against plain TCP through the transport seam: handshake and one frame's round trip.
 rover_add_bench(NAME security_bench SOURCES security_bench.cc LIBS common_net)
+# One executive cycle (terrain map, registration, EKF, segmentation and interest, the planner's
+# decision), rendering and the arm's motion excluded.
+rover_add_bench(NAME executive_cycle_bench SOURCES executive_cycle_bench.cc
+                LIBS rover_behaviors rover_planning rover_sim_rover common_options)
+target_compile_definitions(executive_cycle_bench PRIVATE ROVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
