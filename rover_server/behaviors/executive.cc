@@ -377,6 +377,8 @@ Outcome ExecutiveBehavior::Cycle::Run() {
     if (monitor_) {
       const SafetyVerdict v = monitor_->CheckDrive(safety_step, driven.drive);
       if (v.action == SafetyVerdict::Action::kRecover) {
+        log.set_seen(log.seen() + "; " + v.message);
+        log.set_done(log.done() + "; backing off to try another heading");
         Log(log);
         if (auto end = Recover(v, safety_step.turn)) return *end;
         last_forward = false;

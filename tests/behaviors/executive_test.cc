@@ -157,5 +157,178 @@ TEST(ExecutiveTest, RoamsTheSampleFieldAndAcquiresInterestingSamplesEndToEnd) {
   }
 }
 
+// A run of `steps` cycles that injects `fault` after cycle `inject_after` (or before the first
+// with -1); what the run ended on, and the cycle the fault was injected after.
+struct FaultRun {
+  Outcome outcome;
+  std::vector<proto::ExecutiveStepRecord> steps;
+  int drive_steps_after_injection = 0;
+  bool injected = false;
+};
+
+FaultRun RunWithFault(ExecutiveYard& yard, proto::FaultKind fault, int inject_after, proto::SampleModule module,
+                      std::uint32_t steps = 30) {
+  FaultRun run;
+  ExecutiveSetup setup = yard.Setup();
+  auto inject = [&] {
+    EXPECT_TRUE(yard.sim->faults().SetFault(fault, true).ok());
+    run.injected = true;
+  };
+  if (inject_after < 0) inject();
+  setup.hooks.on_step = [&](const proto::ExecutiveStepRecord& r) {
+    run.steps.push_back(r);
+    if (!run.injected && static_cast<int>(r.step()) == inject_after) inject();
+  };
+  setup.hooks.on_drive_step = [&](const NavigationStepRecord&) { run.drive_steps_after_injection += run.injected; };
+  proto::AutonomyStart start;
+  start.set_max_steps(steps);
+  start.set_module(module);
+  BehaviorOrRejection made = yard.Make(start, setup);
+  EXPECT_TRUE(made.behavior) << made.message;
+  if (made.behavior) run.outcome = made.behavior->Run(yard.context);
+  return run;
+}
+
+void ExpectFaultStop(const FaultRun& run, proto::Reason reason, std::uint32_t stop_step) {
+  EXPECT_TRUE(run.injected);
+  EXPECT_EQ(run.outcome.state, proto::ACK_FAILED) << run.outcome.message;
+  EXPECT_EQ(run.outcome.reason, reason) << proto::Reason_Name(run.outcome.reason) << ": " << run.outcome.message;
+  ASSERT_TRUE(run.outcome.has_autonomy_status);
+  const proto::AutonomyStatus& status = run.outcome.autonomy_status;
+  EXPECT_EQ(status.end_cause(), proto::AUTONOMY_END_FAULT);
+  EXPECT_EQ(status.end_reason(), static_cast<int>(reason));
+  EXPECT_EQ(status.step(), stop_step) << "the stop came later than the cycle after the fault";
+  EXPECT_EQ(status.collisions(), 0u);
+}
+
+bool HasEvent(const ExecutiveYard& yard, proto::Severity severity, const std::string& part) {
+  for (const auto& e : yard.events.events) {
+    if (e.severity == severity && e.text.find(part) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(ExecutiveFaultTest, CameraDropoutStopsTheRunAtTheNextLookWithoutMoving) {
+  ExecutiveYard yard;
+  const FaultRun run = RunWithFault(yard, proto::FAULT_CAMERA_DROPOUT, 2, proto::SAMPLE_MODULE_ACQUIRE);
+  ExpectFaultStop(run, proto::REASON_CAMERA_FAULT, 3);
+  EXPECT_EQ(run.drive_steps_after_injection, 0);
+  EXPECT_TRUE(HasEvent(yard, proto::SEVERITY_WARNING_HI, "no image"));
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveFaultTest, CameraNoiseStopsTheRunAtTheNextLookWithoutMoving) {
+  ExecutiveYard yard;
+  const FaultRun run = RunWithFault(yard, proto::FAULT_CAMERA_NOISE, 1, proto::SAMPLE_MODULE_ACQUIRE);
+  ExpectFaultStop(run, proto::REASON_CAMERA_FAULT, 2);
+  EXPECT_EQ(run.drive_steps_after_injection, 0);
+  EXPECT_NE(run.outcome.message.find("noise"), std::string::npos) << run.outcome.message;
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveFaultTest, ArmEncoderFaultStopsTheRunAtTheNextCycleBeforeTheArmMoves) {
+  ExecutiveYard yard;
+  const FaultRun run = RunWithFault(yard, proto::FAULT_ARM_ENCODER, 2, proto::SAMPLE_MODULE_ACQUIRE);
+  ExpectFaultStop(run, proto::REASON_ARM_FAULT, 3);
+  EXPECT_EQ(run.drive_steps_after_injection, 0);
+  EXPECT_EQ(run.outcome.autonomy_status.attempts(), 0u);
+  EXPECT_TRUE(HasEvent(yard, proto::SEVERITY_WARNING_HI, "arm fault"));
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveFaultTest, StuckWheelIsSeenOnTheFirstStepRecoveredFromThenGivenUpWithTheReason) {
+  ExecutiveYard yard;
+  const FaultRun run = RunWithFault(yard, proto::FAULT_STUCK_WHEEL, -1, proto::SAMPLE_MODULE_OFF);
+  EXPECT_EQ(run.outcome.state, proto::ACK_FAILED) << run.outcome.message;
+  EXPECT_EQ(run.outcome.reason, proto::REASON_STUCK) << run.outcome.message;
+  EXPECT_NE(run.outcome.message.find("gave up after 2 recoveries"), std::string::npos) << run.outcome.message;
+  ASSERT_FALSE(run.steps.empty());
+  // The first cycle's drive step stalled and was recovered from (back off, another heading).
+  EXPECT_NE(run.steps[0].seen().find("stalled"), std::string::npos) << run.steps[0].seen();
+  EXPECT_TRUE(HasEvent(yard, proto::SEVERITY_WARNING_LO, "stalled"));
+  EXPECT_TRUE(HasEvent(yard, proto::SEVERITY_WARNING_LO, "to try another heading"));
+  EXPECT_LE(run.outcome.autonomy_status.step(), 3u);
+  EXPECT_EQ(run.outcome.autonomy_status.end_cause(), proto::AUTONOMY_END_FAULT);
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveFaultTest, SoftSoilIsSeenByTheRegistrationAfterTheFirstStepAndEndsStuck) {
+  ExecutiveYard yard("roaming_yard.textproto", 1);
+  const FaultRun run = RunWithFault(yard, proto::FAULT_SOFT_SOIL, -1, proto::SAMPLE_MODULE_OFF);
+  EXPECT_EQ(run.outcome.state, proto::ACK_FAILED) << run.outcome.message;
+  EXPECT_EQ(run.outcome.reason, proto::REASON_STUCK) << run.outcome.message;
+  ASSERT_GE(run.steps.size(), 2u);
+  // Step 0 drove; the look that opens step 1 measured the slip and recovered.
+  EXPECT_NE(run.steps[1].seen().find("did not move the rover as commanded"), std::string::npos) << run.steps[1].seen();
+  EXPECT_TRUE(HasEvent(yard, proto::SEVERITY_WARNING_LO, "slip"));
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveFaultTest, AHazardAheadIsNeverDrivenInto) {
+  // Roaming the rock field: every step's hazard check and the avoider keep the rover off the rocks.
+  ExecutiveYard yard("roaming_yard.textproto", 2);
+  const FaultRun run = RunWithFault(yard, proto::FAULT_KIND_UNSPECIFIED, 1000, proto::SAMPLE_MODULE_OFF, 40);
+  EXPECT_NE(run.outcome.reason, proto::REASON_COLLISION) << run.outcome.message;
+  EXPECT_EQ(run.outcome.autonomy_status.collisions(), 0u);
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveBoundaryTest, BadRequestsAreRejectedWithTheReasonAndDefaultsResolved) {
+  ExecutiveYard yard;
+  ExecutiveSetup setup = yard.Setup();
+  auto reject = [&](const proto::AutonomyStart& start, proto::Reason reason, const std::string& says) {
+    BehaviorOrRejection made = yard.Make(start, setup);
+    EXPECT_FALSE(made.behavior) << says;
+    EXPECT_EQ(made.reason, reason) << made.message;
+    EXPECT_NE(made.message.find(says), std::string::npos) << made.message;
+  };
+  proto::AutonomyStart start;
+  start.set_max_steps(2001);
+  reject(start, proto::REASON_OUT_OF_RANGE, "max_steps 2001");
+  start = {};
+  start.set_interest_threshold(-1.0);
+  reject(start, proto::REASON_OUT_OF_RANGE, "interest threshold");
+  start = {};
+  start.mutable_goal()->set_x_m(std::nan(""));
+  reject(start, proto::REASON_OUT_OF_RANGE, "finite");
+  start = {};
+  start.mutable_goal()->set_x_m(3.0);
+  start.mutable_goal()->set_y_m(3.0);
+  start.set_goal_tolerance_m(5.0);
+  reject(start, proto::REASON_OUT_OF_RANGE, "tolerance");
+  ExecutiveSetup armless = setup;
+  armless.arm = nullptr;
+  BehaviorOrRejection made = [&] {
+    proto::Command c;
+    c.mutable_autonomy_start()->set_module(proto::SAMPLE_MODULE_IMAGE);
+    return MakeExecutiveBehavior(c, armless, yard.perception->interest_options());
+  }();
+  EXPECT_FALSE(made.behavior);
+  EXPECT_EQ(made.reason, proto::REASON_HARDWARE_FAULT) << made.message;
+
+  // The defaults: the configured module and step count, the segmentation's threshold and beta.
+  start = {};
+  made = yard.Make(start, setup);
+  ASSERT_TRUE(made.behavior) << made.message;
+  const proto::AutonomyStart& resolved = static_cast<ExecutiveBehavior*>(made.behavior.get())->status().request();
+  EXPECT_EQ(resolved.module(), proto::SAMPLE_MODULE_ACQUIRE);
+  EXPECT_EQ(resolved.max_steps(), 172u);
+  EXPECT_EQ(resolved.interest_threshold(), yard.perception->interest_options().threshold());
+  EXPECT_EQ(resolved.beta(), yard.perception->interest_options().beta());
+}
+
+TEST(ExecutiveOptionsTest, DefaultsAreValidTheDeployFileStatesThemAndBadOnesAreNamed) {
+  EXPECT_TRUE(ValidateExecutiveOptions(DefaultExecutiveOptions()).ok());
+  const proto::RoverConfig config = testing::TestConfig();
+  EXPECT_EQ(ResolveExecutiveOptions(config.executive()).SerializeAsString(), DefaultExecutiveOptions().SerializeAsString());
+  EXPECT_EQ(config.executive().SerializeAsString(), DefaultExecutiveOptions().SerializeAsString());
+  proto::ExecutiveOptions bad = DefaultExecutiveOptions();
+  bad.set_approach_distance_m(std::nan(""));
+  EXPECT_NE(ValidateExecutiveOptions(bad).message().find("approach_distance_m"), std::string::npos);
+  bad = DefaultExecutiveOptions();
+  bad.set_module(proto::SAMPLE_MODULE_DEFAULT);
+  EXPECT_NE(ValidateExecutiveOptions(bad).message().find("module"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rover
