@@ -1,12 +1,15 @@
 // One cycle of the executive (fig. 3.31) on one core, as the rover runs it, rendering and the
 // arm's motion excluded: the 256x243 pair's terrain map, its registration and the EKF update,
 // the workspace's segmentation with each sample's interest against the cache, and the reactive
-// avoider's decision (or the flow planner's, BM_ExecutiveCycleGoal). The pairs are rendered once
-// beforehand in the thesis 4.6 sample field, 20 cm apart, and replayed in turn; each iteration is
+// avoider's decision. The pairs are rendered once beforehand, 20 cm apart, and replayed in turn:
+// in the thesis 4.6 sample field (smooth soil, small maps) and the roaming yard's rock field
+// (larger maps). Each iteration is
 // one cycle of ExecutiveBehavior itself, timed by what it reports as its compute
 // (ExecutiveStepRecord.compute_ms), so the drive's simulated motion is not counted.
 // Run: build/bin/executive_cycle_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <map>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -33,21 +36,47 @@ class ReplayCamera : public StereoCameraInterface {
   std::size_t next_ = 0;
 };
 
+// Reports each motion as commanded and moves nothing: the replayed pairs are the rover's view,
+// and after each cycle the bench undoes the step in the estimate, so every cycle starts where the
+// pairs were taken.
+class StillDrive : public DriveInterface {
+ public:
+  DriveResult Forward(double duration_s) override { return Motion(duration_s, kSpeed, 0.0); }
+  DriveResult Backward(double duration_s) override { return Motion(duration_s, -kSpeed, 0.0); }
+  DriveResult TurnInPlace(double duration_s, TurnDirection direction) override {
+    return Motion(duration_s, 0.0, direction == TurnDirection::kLeft ? kTurn : -kTurn);
+  }
+  void Stop() override {}
+  double NominalSpeedMPerS() const override { return kSpeed; }
+  double NominalTurnRateRadPerS() const override { return kTurn; }
+
+ private:
+  static constexpr double kSpeed = 0.04, kTurn = 0.1;
+  static DriveResult Motion(double duration_s, double speed, double turn_rate) {
+    DriveResult r;
+    r.duration_s = duration_s;
+    r.distance_m = speed * duration_s;
+    r.rotation_rad = turn_rate * duration_s;
+    return r;
+  }
+};
+
 struct Scene {
   proto::RoverConfig config;
   std::vector<StereoFrame> frames;
 };
 
-Scene& TheScene() {
-  static Scene* scene = [] {
-    auto* s = new Scene;
+Scene MakeScene(const std::string& world) {
+  {
+    Scene scene;
+    Scene* s = &scene;
     const std::string deploy = std::string(ROVER_SOURCE_DIR) + "/deploy";
     s->config = SimRover::DefaultConfig();
     *s->config.mutable_perception() = DefaultPerceptionOptions();
     *s->config.mutable_estimation() = DefaultEstimationOptions();
     *s->config.mutable_planning() = DefaultPlanningOptions();
     (void)LoadLayeredOptions(deploy + "/config", {}, &s->config);
-    s->config.mutable_sim()->set_world_file(deploy + "/worlds/sample_field.textproto");
+    s->config.mutable_sim()->set_world_file(deploy + "/worlds/" + world + ".textproto");
     s->config.mutable_sim()->set_real_time_factor(0.0);
     s->config.mutable_sim()->set_ideal_drive(true);
     s->config.mutable_perception()->set_look_after_motion(false);
@@ -59,14 +88,20 @@ Scene& TheScene() {
       s->frames.push_back(*frame);
       (*rover)->drive().Forward(0.2 / (*rover)->drive().NominalSpeedMPerS());
     }
-    return s;
-  }();
-  return *scene;
+    return scene;
+  }
 }
 
-// Cycles of one run on the replayed pairs; `goal` switches the avoider for the flow planner.
-void RunCycles(benchmark::State& state, bool goal) {
-  Scene& scene = TheScene();
+Scene& TheScene(const std::string& world) {
+  static std::map<std::string, Scene>* scenes = new std::map<std::string, Scene>;
+  auto it = scenes->find(world);
+  if (it == scenes->end()) it = scenes->emplace(world, MakeScene(world)).first;
+  return it->second;
+}
+
+// Cycles of one run on the replayed pairs of `world`.
+void RunCycles(benchmark::State& state, const std::string& world) {
+  Scene& scene = TheScene(world);
   const std::string deploy = std::string(ROVER_SOURCE_DIR) + "/deploy";
   auto rover = SimRover::Create(scene.config, deploy);
   auto perception = PerceptionService::Create(scene.config.perception(), deploy);
@@ -77,13 +112,15 @@ void RunCycles(benchmark::State& state, bool goal) {
   ReplayCamera camera(scene.frames);
   RoverHardware hardware = (*rover)->hardware();
   hardware.stereo = &camera;
+  StillDrive drive;
+  hardware.drive = &drive;
   RoverStateStore store((*rover)->start_pose(), scene.config.estimation());
   auto arm = MakeArmServices(&hardware, &store, scene.config.manipulation());
   if (!arm.ok() || !*arm) {
     state.SkipWithError("the arm");
     return;
   }
-  NavigationServices services(YardBounds{(*rover)->world().size_x_m(), (*rover)->world().size_y_m(), "sample_field"});
+  NavigationServices services(YardBounds{(*rover)->world().size_x_m(), (*rover)->world().size_y_m(), world});
   ExecutiveSetup setup;
   setup.navigation.planning = scene.config.planning();
   setup.navigation.services = &services;
@@ -93,10 +130,6 @@ void RunCycles(benchmark::State& state, bool goal) {
   setup.options = ResolveExecutiveOptions(scene.config.executive());
   double compute_ms = 0.0;
   std::uint32_t blobs = 0;
-  setup.hooks.on_step = [&](const proto::ExecutiveStepRecord& r) {
-    compute_ms = r.compute_ms();
-    blobs = r.blobs();
-  };
   proto::SafetyOptions safety = scene.config.safety();
   BehaviorContext context;
   context.hardware = &hardware;
@@ -109,11 +142,19 @@ void RunCycles(benchmark::State& state, bool goal) {
   proto::AutonomyStart* start = command.mutable_autonomy_start();
   start->set_max_steps(1);
   start->set_interest_threshold(1e6);  // rated, never acted on
-  if (goal) {
-    start->mutable_goal()->set_x_m(5.0);
-    start->mutable_goal()->set_y_m(5.0);
-  }
-  double total_blobs = 0;
+  DriveResult undo;
+  setup.hooks.on_drive_step = [&](const NavigationStepRecord& r) {
+    undo = DriveResult();
+    undo.distance_m = -r.decision.distance_m;
+    undo.rotation_rad = -r.decision.turn_rad;
+  };
+  double total_blobs = 0, total_points = 0;
+  std::uint32_t points = 0;
+  setup.hooks.on_step = [&](const proto::ExecutiveStepRecord& r) {
+    compute_ms = r.compute_ms();
+    blobs = r.blobs();
+    points = r.terrain_points();
+  };
   for (auto _ : state) {
     BehaviorOrRejection made = MakeExecutiveBehavior(command, setup, (*perception)->interest_options());
     if (!made.behavior) {
@@ -127,15 +168,18 @@ void RunCycles(benchmark::State& state, bool goal) {
       return;
     }
     state.SetIterationTime(compute_ms / 1000.0);
+    store.ApplyOdometry(undo);
     total_blobs += blobs;
+    total_points += points;
   }
   state.counters["samples_seen"] = total_blobs / static_cast<double>(state.iterations());
+  state.counters["map_points"] = total_points / static_cast<double>(state.iterations());
 }
 
-void BM_ExecutiveCycleRoam(benchmark::State& state) { RunCycles(state, false); }
-void BM_ExecutiveCycleGoal(benchmark::State& state) { RunCycles(state, true); }
-BENCHMARK(BM_ExecutiveCycleRoam)->Unit(benchmark::kMillisecond)->UseManualTime()->MinTime(2.0);
-BENCHMARK(BM_ExecutiveCycleGoal)->Unit(benchmark::kMillisecond)->UseManualTime()->MinTime(2.0);
+void BM_ExecutiveCycleRoamSampleField(benchmark::State& state) { RunCycles(state, "sample_field"); }
+void BM_ExecutiveCycleRoamRockField(benchmark::State& state) { RunCycles(state, "roaming_yard"); }
+BENCHMARK(BM_ExecutiveCycleRoamSampleField)->Unit(benchmark::kMillisecond)->UseManualTime()->MinTime(2.0);
+BENCHMARK(BM_ExecutiveCycleRoamRockField)->Unit(benchmark::kMillisecond)->UseManualTime()->MinTime(2.0);
 
 }  // namespace
 }  // namespace rover
