@@ -157,6 +157,65 @@ TEST(ExecutiveTest, RoamsTheSampleFieldAndAcquiresInterestingSamplesEndToEnd) {
   }
 }
 
+TEST(ExecutiveTest, WithAGoalThePotentialFlowPlannerTakesTheRoverThereWhileItSamples) {
+  ExecutiveYard yard;
+  ExecutiveSetup setup = yard.Setup();
+  int attempts = 0;
+  setup.hooks.on_attempt = [&](const ExecutiveSampleAttempt&) { ++attempts; };
+  proto::AutonomyStart start;
+  start.mutable_goal()->set_x_m(2.2);
+  start.mutable_goal()->set_y_m(2.2);
+  start.set_max_steps(120);
+  BehaviorOrRejection made = yard.Make(start, setup);
+  ASSERT_TRUE(made.behavior) << made.message;
+  const Outcome outcome = made.behavior->Run(yard.context);
+  ASSERT_TRUE(outcome.has_autonomy_status);
+  EXPECT_EQ(outcome.state, proto::ACK_COMPLETED) << outcome.message;
+  EXPECT_EQ(outcome.autonomy_status.end_cause(), proto::AUTONOMY_END_GOAL_REACHED) << outcome.message;
+  EXPECT_EQ(outcome.autonomy_status.request().goal_tolerance_m(), 0.3);  // the navigation default, resolved
+  const Pose2 truth = *yard.sim->hardware().ground_truth->TruePose();
+  EXPECT_LT(std::hypot(truth.x_m - 2.2, truth.y_m - 2.2), 0.6) << truth.x_m << ", " << truth.y_m;
+  EXPECT_EQ(static_cast<std::uint32_t>(attempts), outcome.autonomy_status.attempts());
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveTest, TheSampleModuleIsReplaceableByImaging) {
+  ExecutiveYard yard;
+  ExecutiveSetup setup = yard.Setup();
+  std::vector<ExecutiveSampleAttempt> attempts;
+  setup.hooks.on_attempt = [&](const ExecutiveSampleAttempt& a) { attempts.push_back(a); };
+  proto::AutonomyStart start;
+  start.set_max_steps(40);
+  start.set_module(proto::SAMPLE_MODULE_IMAGE);
+  BehaviorOrRejection made = yard.Make(start, setup);
+  ASSERT_TRUE(made.behavior) << made.message;
+  const Outcome outcome = made.behavior->Run(yard.context);
+  EXPECT_EQ(outcome.state, proto::ACK_COMPLETED) << outcome.message;
+  ASSERT_FALSE(attempts.empty());
+  for (const ExecutiveSampleAttempt& a : attempts) EXPECT_EQ(a.module, proto::SAMPLE_MODULE_IMAGE);
+  EXPECT_GE(outcome.autonomy_status.successes(), 1u);
+  EXPECT_EQ(outcome.autonomy_status.acquired(), 0u);  // imaged, not picked up
+  EXPECT_TRUE(yard.arm->controller->cache().sample_ids().empty());
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveTest, WithAcquisitionOffNothingIsSegmentedAndTheArmStaysStowed) {
+  ExecutiveYard yard;
+  ExecutiveSetup setup = yard.Setup();
+  int segmented = 0;
+  setup.hooks.on_segmented = [&](const ExecutiveSegmentedView&) { ++segmented; };
+  proto::AutonomyStart start;
+  start.set_max_steps(10);
+  start.set_module(proto::SAMPLE_MODULE_OFF);
+  BehaviorOrRejection made = yard.Make(start, setup);
+  ASSERT_TRUE(made.behavior) << made.message;
+  const Outcome outcome = made.behavior->Run(yard.context);
+  EXPECT_EQ(outcome.state, proto::ACK_COMPLETED) << outcome.message;
+  EXPECT_EQ(outcome.autonomy_status.end_cause(), proto::AUTONOMY_END_STEPS_DONE);
+  EXPECT_EQ(segmented, 0);
+  EXPECT_EQ(outcome.autonomy_status.attempts(), 0u);
+}
+
 // A run of `steps` cycles that injects `fault` after cycle `inject_after` (or before the first
 // with -1); what the run ended on, and the cycle the fault was injected after.
 struct FaultRun {
