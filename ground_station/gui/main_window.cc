@@ -10,6 +10,7 @@
 #include "ground_station/gui/error_plot.h"
 #include "ground_station/gui/estimation_readout.h"
 #include "ground_station/gui/event_log.h"
+#include "ground_station/gui/executive_panel.h"
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/map_view.h"
 #include "ground_station/gui/micro_camera_view.h"
@@ -22,6 +23,7 @@
 #include "ground_station/gui/sky_view.h"
 #include "ground_station/gui/stereo_view.h"
 #include "ground_station/gui/terrain_view.h"
+#include "ground_station/gui/trench_panel.h"
 
 namespace rover::gui {
 MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool connect_now) : QMainWindow(parent) {
@@ -38,6 +40,11 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   error_plot_ = new ErrorPlot;
   sample_book_ = new SampleBook(this);
   samples_panel_ = new SamplesPanel(sample_book_);
+  // The executive's and the trench's commands go through the routines panel, so they get a row
+  // with their life cycle there too.
+  const CommandSender send = [this](const proto::Command& c, const QString& what) { return routines_->Request(c, what); };
+  executive_panel_ = new ExecutivePanel(send);
+  trench_panel_ = new TrenchPanel(send);
   registration_label_ = new QLabel("registration: no telemetry yet");
   registration_label_->setTextInteractionFlags(Qt::TextSelectableByMouse);
   registration_label_->setWordWrap(true);
@@ -49,6 +56,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   views->addTab(sky_view_, "Sky camera");
   views->addTab(micro_camera_view_, "Micro-camera");
   views->addTab(error_plot_, "Position error");
+  views->addTab(executive_panel_, "Executive");
   auto* map_column = new QWidget;
   auto* map_layout = new QVBoxLayout(map_column);
   map_layout->setContentsMargins(0, 0, 0, 0);
@@ -63,7 +71,11 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   top->setStretchFactor(0, 1);
   top->setStretchFactor(1, 1);
   auto* bottom = new QSplitter(Qt::Horizontal);
-  bottom->addWidget(routines_);
+  auto* routines_column = new QSplitter(Qt::Vertical);
+  routines_column->addWidget(routines_);
+  routines_column->addWidget(trench_panel_);
+  routines_column->setStretchFactor(0, 1);
+  bottom->addWidget(routines_column);
   bottom->addWidget(samples_panel_);
   bottom->addWidget(event_log_);
   bottom->setSizes({470, 700, 260});
@@ -87,6 +99,7 @@ MainWindow::MainWindow(const QString& host, quint16 port, QWidget* parent, bool 
   connect(link_, &LinkBridge::stereoPairReceived, stereo_view_, &StereoView::SetPair);
   ConnectSamples();
   ConnectNavigation();
+  ConnectExecutive();
   connect(link_, &LinkBridge::terrainMapReceived, stereo_view_, &StereoView::SetTerrainMap);
   connect(link_, &LinkBridge::terrainMapReceived, terrain_view_, &TerrainView::SetTerrainMap);
   connect(link_, &LinkBridge::worldMapReceived, terrain_view_, &TerrainView::SetWorldMap);
@@ -126,6 +139,21 @@ void MainWindow::ConnectNavigation() {
     const Pose2 rover{t.estimate().x_m(), t.estimate().y_m(), t.estimate().yaw_rad()};
     map_view_->SetNavigation(t.navigation(), ComputeNavField(t.navigation(), yard_, rover));
     nav_panel_->ShowStatus(t.navigation());
+  });
+}
+
+void MainWindow::ConnectExecutive() {
+  connect(link_, &LinkBridge::telemetryReceived, executive_panel_, &ExecutivePanel::OnTelemetry);
+  connect(link_, &LinkBridge::ackReceived, executive_panel_, &ExecutivePanel::OnAck);
+  connect(link_, &LinkBridge::ackReceived, trench_panel_, &TrenchPanel::OnAck);
+  connect(map_view_, &MapView::goalDesignated, executive_panel_, &ExecutivePanel::SetGoal);
+  // An observer's certificate can never command: its Start, Stop and Dig are greyed, with why.
+  connect(link_, &LinkBridge::linkStateChanged, this, [this](LinkState state, const QString&) {
+    if (state != LinkState::kConnected) return;
+    const bool can = link_->welcome().certificate_role() != proto::ROLE_OBSERVER;
+    const QString why = "this console's certificate is an observer's: it may watch, not command";
+    executive_panel_->SetCanCommand(can, why);
+    trench_panel_->SetCanCommand(can, why);
   });
 }
 

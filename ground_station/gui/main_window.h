@@ -16,6 +16,7 @@ namespace rover::gui {
 class ConnectionBar;
 class ErrorPlot;
 class EventLog;
+class ExecutivePanel;
 class LinkBridge;
 class MapView;
 class MicroCameraView;
@@ -26,6 +27,7 @@ class SamplesPanel;
 class SkyView;
 class StereoView;
 class TerrainView;
+class TrenchPanel;
 
 // The operator's console, after the thesis's GUI (fig. 2.4): the map with the rover and goals,
 // the stereo images, the 3D terrain, the routines with their progress, and the event log; with the
@@ -54,6 +56,8 @@ class MainWindow : public QMainWindow {
   SampleBook* sample_book() const { return sample_book_; }
   SamplesPanel* samples_panel() const { return samples_panel_; }
   NavPanel* nav_panel() const { return nav_panel_; }
+  ExecutivePanel* executive_panel() const { return executive_panel_; }
+  TrenchPanel* trench_panel() const { return trench_panel_; }
 
   // Brings the view tab with this title to the front; false (and nothing changes) when there is
   // no such tab. `ViewTabTitles` lists them.
@@ -67,6 +71,7 @@ class MainWindow : public QMainWindow {
  private:
   void ConnectSamples();
   void ConnectNavigation();
+  void ConnectExecutive();
 
   LinkBridge* link_;
   ConnectionBar* connection_bar_;
@@ -82,6 +87,8 @@ class MainWindow : public QMainWindow {
   SampleBook* sample_book_;
   SamplesPanel* samples_panel_;
   NavPanel* nav_panel_;
+  ExecutivePanel* executive_panel_;
+  TrenchPanel* trench_panel_;
   proto::YardOutline yard_;
   QTabWidget* views_;
   QVBoxLayout* layout_;
