@@ -3,7 +3,8 @@
 // final ack's AutonomyStatus show (step / max, the stage in the cycle's strip, the counts, the
 // end cause, the per-step log newest first), the trench's progress and result from its acks, the
 // cache gauge from the telemetry alone, and an observer's certificate greying the controls
-// against a loopback server. Saves the executive panel's screenshot (fed telemetry).
+// against a loopback server; then a real run on a loopback server's sample field, Start to Stop,
+// with the panel's screenshot mid-run.
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -29,6 +30,7 @@
 #include "ground_station/gui/link_bridge.h"
 #include "ground_station/gui/main_window.h"
 #include "ground_station/gui/map_view.h"
+#include "ground_station/gui/routines_panel.h"
 #include "ground_station/gui/samples_panel.h"
 #include "ground_station/gui/trench_panel.h"
 #include "tests/support/loopback_server.h"
@@ -364,10 +366,10 @@ TEST(ExecutivePanelTest, AnObserversConsoleHasTheControlsGreyed) {
   gui::LinkBridge::SetTlsFiles(commander);
 }
 
-// The screenshot of docs/images/ground_station_executive.png: a roam with the acquire module mid-run,
-// from telemetry fed in by this test (the rover's track on the map, the executive's status and its
-// log, the cache), with the Executive tab up.
-TEST(ExecutivePanelTest, SavesTheExecutivePanelMidRun) {
+// A longer run than the telemetry's log window, fed in by this test: a roam with the acquire module
+// at step 23 (the track on the map, the status, the log kept past the telemetry's 20 steps, the
+// cache), with the Executive tab up; saved as executive_panel_fed.png.
+TEST(ExecutivePanelTest, KeepsTheWholeRunsLogPastTheTelemetrysWindow) {
   gui::MainWindow window("127.0.0.1", 0, nullptr, /*connect_now=*/false);
   window.resize(1500, 1000);
   window.map_view()->SetYardSize(6.0, 6.0);
@@ -431,8 +433,49 @@ TEST(ExecutivePanelTest, SavesTheExecutivePanelMidRun) {
   EXPECT_EQ(window.executive_panel()->step_text(), "step 23 of 60");
   EXPECT_EQ(window.executive_panel()->step_log()->rowCount(), 23);
   std::filesystem::create_directories(ROVER_SCREENSHOT_DIR);
+  const QString path = QString(ROVER_SCREENSHOT_DIR) + "/executive_panel_fed.png";
+  EXPECT_TRUE(window.grab().save(path)) << path.toStdString();
+}
+
+// The screenshot of docs/images/ground_station_executive.png, against the rover: the console
+// connected to a loopback server on thesis 4.6's sample field, Start pressed on a roam with the
+// acquire module, the panel grabbed mid-run once a few steps are logged; then Stop ends it with
+// the operator's cause, shown from the telemetry and the final ack.
+TEST(ExecutivePanelTest, RunsTheCycleOnTheRoverAndStopEndsIt) {
+  proto::RoverConfig config = testing::TestConfig();
+  config.mutable_sim()->set_world_file(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/sample_field.textproto");
+  testing::LoopbackServer server(config);
+  gui::MainWindow window("127.0.0.1", server.port());
+  window.resize(1500, 1000);
+  ASSERT_TRUE(window.ShowViewTab("Executive"));
+  window.show();
+  ExecutivePanel* panel = window.executive_panel();
+  ASSERT_TRUE(ProcessUntil([&] { return window.connection_bar()->StateText() == "connected"; }, 10.0));
+  Child<QRadioButton>(*panel, "executiveRoam")->click();
+  SelectData(Child<QComboBox>(*panel, "executiveModule"), proto::SAMPLE_MODULE_ACQUIRE);
+  Child<QSpinBox>(*panel, "executiveMaxSteps")->setValue(40);
+  const quint32 start = panel->Start();
+  ASSERT_NE(start, 0u);
+  // Mid-run: once the sample module has been tried (the field's stones), or 25 steps without one.
+  ASSERT_TRUE(ProcessUntil([&] {
+    return panel->state_text().startsWith("running") && panel->step_log()->rowCount() >= 4 &&
+           (panel->counts_text().indexOf("attempts 0,") == -1 || panel->step_value() >= 25);
+  }, 150.0)) << panel->state_text().toStdString() << " / " << panel->end_text().toStdString();
+  EXPECT_EQ(panel->step_maximum(), 40);
+  EXPECT_FALSE(panel->start_enabled());
+  // The status counts the steps done; the newest record is the last of them (numbered from 0).
+  const int newest = panel->step_log()->TextAt(0, ExecutiveStepLog::kStep).toInt();
+  EXPECT_TRUE(newest == panel->step_value() - 1 || newest == panel->step_value()) << newest << " vs " << panel->step_value();
+  EXPECT_FALSE(panel->step_log()->TextAt(0, ExecutiveStepLog::kSeen).isEmpty());
+  std::filesystem::create_directories(ROVER_SCREENSHOT_DIR);
   const QString path = QString(ROVER_SCREENSHOT_DIR) + "/ground_station_executive.png";
   EXPECT_TRUE(window.grab().save(path)) << path.toStdString();
+
+  ASSERT_NE(panel->Stop(), 0u);
+  ASSERT_TRUE(ProcessUntil([&] { return panel->end_text().startsWith("ended: stopped by the operator"); }, 120.0))
+      << panel->end_text().toStdString();
+  EXPECT_TRUE(ProcessUntil([&] { return panel->start_enabled(); }, 10.0));
+  EXPECT_NE(window.routines()->StateOf(start), "EXECUTING");
 }
 
 }  // namespace
