@@ -1,5 +1,5 @@
 # rover_lab's command-line arguments shared by its commands (and their tests).
-add_library(rover_lab_args pose_argument.cc)
+add_library(rover_lab_args pose_argument.cc shard_argument.cc)
 target_link_libraries(rover_lab_args PUBLIC common_status common_geometry)
 # Evaluations shared by rover_lab and the tests.
 add_library(rover_lab_eval stereo_eval.cc opencv_peer_map.cc)
@@ -14,8 +14,8 @@ add_library(rover_localization_eval localization_eval.cc localization_plots.cc p
 target_link_libraries(rover_localization_eval PUBLIC rover_behaviors rover_estimation rover_sim_rover common_options
                       opencv_imgproc opencv_imgcodecs)
 # The navigation routines closed-loop (rover_lab eval navigation | roaming) and their A* reference.
-add_library(rover_navigation_eval navigation_eval.cc astar_reference.cc shard_argument.cc)
-target_link_libraries(rover_navigation_eval PUBLIC rover_localization_eval rover_behaviors rover_planning rover_sim_rover)
+add_library(rover_navigation_eval navigation_eval.cc astar_reference.cc)
+target_link_libraries(rover_navigation_eval PUBLIC rover_lab_args rover_localization_eval rover_behaviors rover_planning rover_sim_rover)
 # Sample segmentation graded against the renderer's truth (rover_lab eval segmentation).
 add_library(rover_segmentation_eval segmentation_eval.cc)
 target_link_libraries(rover_segmentation_eval PUBLIC rover_segmentation rover_sim_cameras rover_sim

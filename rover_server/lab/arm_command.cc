@@ -13,6 +13,7 @@
 #include "common/options/options_loader.h"
 #include "proto/options.pb.h"
 #include "rover_server/lab/arm_eval.h"
+#include "rover_server/lab/shard_argument.h"
 #include "rover_server/manipulation/manipulation_options.h"
 
 namespace rover {
@@ -202,7 +203,7 @@ void AddArmCommands(CLI::App& app) {
     std::uint64_t seed = 1;
     bool json = false, quiet = false;
     std::vector<std::string> routines;
-    std::string config_dir;
+    std::string config_dir, shard;
     std::vector<std::string> config_files;
   };
   auto e = std::make_shared<EvalArgs>();
@@ -215,6 +216,7 @@ void AddArmCommands(CLI::App& app) {
   arm->add_option("--routines", e->routines, "a subset of acquire, image, abrade, deploy, trench")
       ->delimiter(',')
       ->check(CLI::IsMember({"acquire", "image", "abrade", "deploy", "trench"}));
+  arm->add_option("--shard", e->shard, "run only trials t with t % N == K - 1 (K/N, 1 <= K <= N)");
   arm->add_flag("--json", e->json, "print JSON");
   arm->add_flag("--quiet", e->quiet, "no progress lines on stderr");
   arm->add_option("--config-dir", e->config_dir, "RoverConfig directory (the manipulation options)")->capture_default_str();
@@ -225,9 +227,16 @@ void AddArmCommands(CLI::App& app) {
       std::cerr << "rover_lab eval arm: " << o.status().message() << "\n";
       throw CLI::RuntimeError(kExitUsage);
     }
+    StatusOr<Shard> shard = ParseShard(e->shard);
+    if (!shard.ok()) {
+      std::cerr << "rover_lab eval arm: " << shard.status().message() << "\n";
+      throw CLI::RuntimeError(kExitUsage);
+    }
     ArmEvalOptions options;
     options.trials = e->trials;
     options.seed = e->seed;
+    options.shard_index = shard->index;
+    options.shard_count = shard->count;
     if (!e->routines.empty()) options.routines = e->routines;
     options.manipulation = *o;
     if (!e->quiet) options.log = [](const std::string& line) { std::cerr << line << std::endl; };

@@ -547,6 +547,7 @@ StatusOr<ArmEvalReport> RunArmEval(const ArmEvalOptions& options) {
     for (int t = 0; t < options.trials; ++t) {
       bool screened = true;
       const TrialSpec spec = evaluator.Draw(routine, draw, &screened);
+      if (options.shard_count > 1 && t % options.shard_count != options.shard_index) continue;
       if (!screened) ++stats.unscreened_draws;
       const std::uint64_t seed = options.seed * 100000 + static_cast<std::uint64_t>(t) * 11 + 3;
       const TrialResult r = evaluator.Run(routine, spec, seed);

@@ -21,6 +21,9 @@ namespace rover {
 struct ArmEvalOptions {
   int trials = 200;
   std::uint64_t seed = 1;
+  // Run only the trials t with t % shard_count == shard_index (--shard K/N: index K - 1); every
+  // trial keeps its draw and seed, so the shards add up to the whole sweep.
+  int shard_index = 0, shard_count = 1;
   std::vector<std::string> routines = {"acquire", "image", "abrade", "deploy", "trench"};
   proto::ManipulationOptions manipulation;  // resolved and validated
   // The arm's real mount differs from the design by up to this (mounting tolerance), so the

@@ -15,6 +15,7 @@
 #include "rover_server/estimation/icp_registration.h"
 #include "rover_server/lab/localization_eval.h"
 #include "rover_server/lab/ply_reader.h"
+#include "rover_server/lab/shard_argument.h"
 #include "rover_server/sim/sim_rover.h"
 
 namespace rover {
@@ -136,17 +137,11 @@ int RunLocalization(const LocalizationArgs& args) {
     }
   }
   if (Status s = ValidateEstimationOptions(options.config.estimation()); !s.ok()) return fail(s.message());
-  int shard = 0, shards = 1;
-  if (!args.shard.empty()) {
-    char tail = 0;
-    if (std::sscanf(args.shard.c_str(), "%d/%d%c", &shard, &shards, &tail) != 2 || shards < 1 || shard < 0 ||
-        shard >= shards) {
-      return fail("--shard wants K/N with 0 <= K < N, got '" + args.shard + "'");
-    }
-  }
+  StatusOr<Shard> shard = ParseShard(args.shard);
+  if (!shard.ok()) return fail(shard.status().message());
   std::vector<LocalizationEvalResult> runs;
   for (int i = 0; i < args.seeds; ++i) {
-    if (i % shards != shard) continue;
+    if (!shard->Takes(i)) continue;
     options.seed = args.seed + static_cast<std::uint64_t>(i);
     options.out_dir = args.out_dir.empty() ? "" : (args.seeds > 1 ? args.out_dir + "/seed_" + std::to_string(options.seed)
                                                                  : args.out_dir);
@@ -213,7 +208,7 @@ void AddEvalLocalizationCommand(CLI::App& eval) {
   cmd->add_option("--seeds", args->seeds, "run this many seeds from --seed on, and summarize")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  cmd->add_option("--shard", args->shard, "run only the seeds i with i % N == K (K/N), for parallel sweeps");
+  cmd->add_option("--shard", args->shard, "run only the seeds i with i % N == K - 1 (K/N, 1 <= K <= N), for parallel sweeps");
   cmd->add_option("--iterations", args->max_iterations, "moves to make (default: the trial's own)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--config", args->config_files, "RoverConfig text files merged over deploy/config, as rover_server");

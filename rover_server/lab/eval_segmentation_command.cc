@@ -12,6 +12,7 @@
 #include "common/options/options_loader.h"
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/lab/segmentation_eval.h"
+#include "rover_server/lab/shard_argument.h"
 #include "rover_server/segmentation/segmentation_options.h"
 
 namespace rover {
@@ -45,15 +46,10 @@ int Run(const EvalSegmentationArgs& args) {
   }
   if (Status s = ValidateSegmentationOptions(options); !s.ok()) return Fail(s.message());
   SegmentationEvalOptions eval = args.eval;
-  if (!args.shard.empty()) {
-    int k = 0, n = 0;
-    char tail = 0;
-    if (std::sscanf(args.shard.c_str(), "%d/%d%c", &k, &n, &tail) != 2 || n < 1 || k < 1 || k > n) {
-      return Fail("--shard must be K/N with 1 <= K <= N, e.g. 2/4 (got '" + args.shard + "')");
-    }
-    eval.shard_index = k - 1;
-    eval.shard_count = n;
-  }
+  StatusOr<Shard> shard = ParseShard(args.shard);
+  if (!shard.ok()) return Fail(shard.status().message());
+  eval.shard_index = shard->index;
+  eval.shard_count = shard->count;
   if (!eval.out_dir.empty()) {
     std::error_code error;
     std::filesystem::create_directories(eval.out_dir, error);

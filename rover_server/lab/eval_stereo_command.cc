@@ -13,6 +13,7 @@
 #include "common/options/options_loader.h"
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/lab/pose_argument.h"
+#include "rover_server/lab/shard_argument.h"
 #include "rover_server/lab/stereo_eval.h"
 #include "rover_server/sim/stereo_renderer.h"
 
@@ -26,7 +27,7 @@ struct EvalStereoArgs {
   int level = 0;
   bool json = false, measured_band = false, full_res = false, per_map = false;
   std::vector<std::string> pose_texts;
-  std::string peer;
+  std::string peer, shard;
   StereoEvalOptions eval;
 };
 
@@ -83,6 +84,10 @@ int Run(const EvalStereoArgs& args) {
     eval.given_poses.push_back(*pose);
   }
   eval.full_resolution = args.full_res;
+  StatusOr<Shard> shard = ParseShard(args.shard);
+  if (!shard.ok()) return std::cerr << "rover_lab eval stereo: " << shard.status().message() << "\n", 2;
+  eval.shard_index = shard->index;
+  eval.shard_count = shard->count;
   if (!args.peer.empty()) {
     StatusOr<PeerStereo> peer = ParsePeerStereo(args.peer);
     if (!peer.ok()) return std::cerr << "rover_lab eval stereo: --peer: " << peer.status().message() << "\n", 2;
@@ -181,6 +186,7 @@ void AddEvalStereoCommand(CLI::App& eval) {
                 "draw poses coming up to a rock (its edge within 0.45 m ahead, in the ground patches between the "
                 "wheels), as when the rover comes to sample it");
   cmd->add_option("--seed", args->eval.seed, "seed of the poses and the sensor noise");
+  cmd->add_option("--shard", args->shard, "grade only poses i with i % N == K - 1 (K/N, 1 <= K <= N)");
   cmd->add_option("--calib", args->calib, "the calibration the rover uses (default: deploy/calibration's)");
   cmd->add_option("--options", args->options_file, "TerrainMapOptions text file merged over the thesis defaults");
   cmd->add_option("--level", args->level, "final step in pixels (default 4)");

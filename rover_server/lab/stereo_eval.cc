@@ -250,6 +250,7 @@ StatusOr<StereoEvalResult> EvaluateStereoOnSim(const SimWorld& world, const Ster
       return Status::Error(std::string("the world has no ") + draw.what);
     }
     if (eval.only_map >= 0 && i != eval.only_map) continue;
+    if (eval.shard_count > 1 && i % eval.shard_count != eval.shard_index) continue;
     renderer.Render(PoseOnTerrain(world, pose), resolution, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
     const Status mapped = peer ? peer->Compute(render.left.image, render.right.image, &map_storage)
                                : mapper->Compute(render.left.image, render.right.image, geometry, danger, &map_storage);

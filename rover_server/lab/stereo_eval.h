@@ -28,6 +28,9 @@ struct StereoEvalOptions {
   // is graded again exactly. (A given pose renders with another noise, and its row prints the pose
   // rounded.)
   int only_map = -1;
+  // Of the poses drawn, grade only those i with i % shard_count == shard_index (--shard K/N:
+  // index K - 1); each pose keeps its draw and noise, so the shards add up to the whole sweep.
+  int shard_index = 0, shard_count = 1;
   // Draw poses coming up to a rock (a rock's edge within 0.45 m ahead, in the ground patches
   // between the wheels) instead of poses 0.4-1.6 m from one.
   bool approach = false;
