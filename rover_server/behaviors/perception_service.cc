@@ -169,6 +169,32 @@ std::size_t PerceptionService::world_map_size() const {
   return world_.size();
 }
 
+void RegistrationRefusalLog::Note(const RegistrationReport& registration, std::uint64_t frame_id,
+                                  PublisherInterface* publisher) {
+  if (!publisher) return;
+  const auto count_text = [&](std::uint64_t n) {
+    return std::to_string(n) + " registration" + (n == 1 ? "" : "s") + " refused since frame " +
+           std::to_string(first_refused_frame_);
+  };
+  if (registration.registered && !registration.fused) {
+    if (refused_in_a_row_++ == 0) {
+      first_refused_frame_ = frame_id;
+      publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",
+                              "frame " + std::to_string(frame_id) + ": " + registration.summary +
+                                  "; carrying on by dead reckoning (further refusals are counted)");
+    } else if (summary_every_ > 0 && refused_in_a_row_ % summary_every_ == 0) {
+      publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",
+                              "frame " + std::to_string(frame_id) + ": " + count_text(refused_in_a_row_) +
+                                  "; still carrying on by dead reckoning");
+    }
+  } else if (registration.fused && refused_in_a_row_ > 0) {
+    publisher->PublishEvent(proto::SEVERITY_ACTIVITY_LO, "estimator",
+                            "frame " + std::to_string(frame_id) + ": registration fused again after " +
+                                count_text(refused_in_a_row_));
+    refused_in_a_row_ = 0;
+  }
+}
+
 StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& hardware, RoverStateStore& state_store,
                                                                 PublisherInterface* publisher) {
   if (!hardware.stereo) return Status::Error("this rover has no stereo camera");
@@ -223,11 +249,7 @@ StatusOr<PerceptionService::LookResult> PerceptionService::Look(RoverHardware& h
   } else {
     result.registration = state_store.ApplyTerrainMap(rover_points, range_sigma_m, tracked_previous, tracked_current);
   }
-  if (publisher && result.registration.registered && !result.registration.fused) {
-    publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "estimator",
-                            "frame " + std::to_string(result.frame_id) + ": " + result.registration.summary +
-                                "; carrying on by dead reckoning");
-  }
+  refusal_log_.Note(result.registration, result.frame_id, publisher);
   const RoverStateSnapshot state = state_store.Snapshot();
   {
     std::lock_guard<std::mutex> lock(latest_mutex_);

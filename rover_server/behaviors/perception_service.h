@@ -28,6 +28,20 @@ namespace rover {
 proto::PerceptionOptions DefaultPerceptionOptions();
 Status ValidatePerceptionOptions(const proto::PerceptionOptions& options);
 
+// Tells the operators of refused registrations without flooding their log: a featureless stretch
+// refuses every look, so a run of refusals is one WARNING_LO event when it starts, a count every
+// `summary_every` refusals, and one ACTIVITY_LO event with the count when a map is fused again.
+class RegistrationRefusalLog {
+ public:
+  explicit RegistrationRefusalLog(std::uint64_t summary_every = 50) : summary_every_(summary_every) {}
+  void Note(const RegistrationReport& registration, std::uint64_t frame_id, PublisherInterface* publisher);
+  std::uint64_t refused_in_a_row() const { return refused_in_a_row_; }
+
+ private:
+  std::uint64_t summary_every_;
+  std::uint64_t refused_in_a_row_ = 0, first_refused_frame_ = 0;
+};
+
 // The thesis's per-step perception (fig. 3.31): grab a stereo pair, build the terrain map through
 // the calibrated rig, carry it into the rover frame, add it to the world map at the pose estimate,
 // and publish the pair, the map and the world map. One instance on the command thread.
@@ -108,6 +122,7 @@ class PerceptionService {
   mutable std::mutex world_mutex_;
   WorldMap world_;
   std::uint64_t next_frame_id_ = 1;
+  RegistrationRefusalLog refusal_log_;
   // The latest pair, for designations by click.
   struct LatestFrame {
     std::uint64_t id = 0;

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -159,6 +161,49 @@ TEST(NavigationServicesTest, OperatorObstaclesAreValidatedAndCounted) {
   EXPECT_EQ(services.ClearOperatorObstacles(), NavigationServices::kMaxOperatorObstacles);
   EXPECT_TRUE(services.OperatorObstacles().empty());
   EXPECT_EQ(services.yard().ToProto().outline_size(), 4);
+}
+
+class EventRecorder : public PublisherInterface {
+ public:
+  void PublishData(const proto::Envelope&) override {}
+  void PublishEvent(proto::Severity severity, const std::string&, const std::string& text) override {
+    events.push_back({severity, text});
+  }
+  std::vector<std::pair<proto::Severity, std::string>> events;
+};
+
+TEST(RegistrationRefusalLogTest, ARunOfRefusalsIsOneWarningThenCountsAndTheRecovery) {
+  RegistrationRefusalLog log(/*summary_every=*/10);
+  EventRecorder publisher;
+  RegistrationReport refused;
+  refused.registered = true;
+  refused.summary = "registration refused: 12 pairs, fewer than 50";
+  RegistrationReport fused;
+  fused.registered = fused.fused = true;
+  RegistrationReport nothing;  // no previous map: not a refusal
+  log.Note(fused, 1, &publisher);
+  log.Note(nothing, 2, &publisher);
+  EXPECT_TRUE(publisher.events.empty());
+  for (std::uint64_t frame = 3; frame < 3 + 25; ++frame) log.Note(refused, frame, &publisher);
+  // 25 refusals: the first, then the 10th and the 20th as counts.
+  ASSERT_EQ(publisher.events.size(), 3u);
+  EXPECT_EQ(publisher.events[0].first, proto::SEVERITY_WARNING_LO);
+  EXPECT_NE(publisher.events[0].second.find("frame 3: registration refused: 12 pairs"), std::string::npos);
+  EXPECT_NE(publisher.events[1].second.find("10 registrations refused since frame 3"), std::string::npos)
+      << publisher.events[1].second;
+  EXPECT_NE(publisher.events[2].second.find("20 registrations refused since frame 3"), std::string::npos);
+  log.Note(fused, 28, &publisher);
+  ASSERT_EQ(publisher.events.size(), 4u);
+  EXPECT_EQ(publisher.events[3].first, proto::SEVERITY_ACTIVITY_LO);
+  EXPECT_NE(publisher.events[3].second.find("fused again after 25 registrations refused since frame 3"),
+            std::string::npos)
+      << publisher.events[3].second;
+  EXPECT_EQ(log.refused_in_a_row(), 0u);
+  // A new run starts a new warning.
+  log.Note(refused, 29, &publisher);
+  ASSERT_EQ(publisher.events.size(), 5u);
+  EXPECT_NE(publisher.events[4].second.find("frame 29: registration refused"), std::string::npos);
+  log.Note(refused, 30, nullptr);  // no publisher: nothing to tell, nothing breaks
 }
 
 }  // namespace
