@@ -22,6 +22,12 @@
 namespace rover {
 namespace {
 
+// The goal's clearance from a rock's footprint: the rover's radius (0.39 m, half the diagonal of
+// its 0.46 x 0.63 m frame), the flow navigator's clearance (0.05 m) and the map outline's 2.5 cm
+// padding with a few centimetres of the estimate's smear.
+constexpr double kGoalClearanceM = 0.39 + 0.05 + 0.08;
+constexpr double kWheelRadiusM = 0.065;
+
 double Uniform(std::mt19937_64& rng, double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
 
 double Median(std::vector<double> v) {
@@ -208,10 +214,14 @@ proto::World MakeObstructedYard(std::uint64_t seed, double half_width_m) {
     // Blocked: the straight line passes within a hazard's grown radius. Reachable: A* finds a way.
     bool blocked = false;
     for (const ForbiddenDisc& d : hazards) blocked |= SegmentDistance(d.center_m, start, goal) < d.radius_m;
-    // The goal leaves room for the rover to turn in place beside any rock (its radius, 0.39 m,
-    // against the half width the hazards are grown by) and a little more.
+    // The goal as a scientist would designate it: where the rover can stand and turn. Every rock
+    // the rover's maps count as an obstacle (higher than half a wheel, not only those it cannot
+    // climb) stays farther from it than the rover's radius, the navigator's clearance and the
+    // map outline's padding; else the maps swallow the goal and the run measures the generator.
     bool goal_clear = true;
-    for (const ForbiddenDisc& d : hazards) goal_clear &= (d.center_m - goal).norm() > d.radius_m + 0.3;
+    for (const ForbiddenDisc& d : TrueHazards(*built, kGoalClearanceM, 0.5 * kWheelRadiusM)) {
+      goal_clear &= (d.center_m - goal).norm() > d.radius_m;
+    }
     if (!blocked || !goal_clear) continue;
     AStarOptions astar;
     astar.yard_margin_m = half_width_m;

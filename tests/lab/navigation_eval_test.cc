@@ -67,5 +67,19 @@ TEST(NavigationEvalTest, ObstructedYardsBlockTheStraightLineAndLeaveAWay) {
   }
 }
 
+TEST(NavigationEvalTest, ObstructedYardsKeepTheGoalClearOfEveryRockTheMapsCount) {
+  // Any rock higher than half a wheel becomes a map obstacle, grown by the rover's radius (0.39 m)
+  // and the clearance (0.05 m): the goal stays outside all of them, so it can be reached.
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    const proto::World w = MakeObstructedYard(seed, 0.23);
+    auto world = SimWorld::FromProto(w);
+    ASSERT_TRUE(world.ok()) << world.status().message();
+    const Eigen::Vector2d goal(w.goals(0).x_m(), w.goals(0).y_m());
+    for (const ForbiddenDisc& d : TrueHazards(*world, 0.0, 0.0325)) {
+      EXPECT_GT((d.center_m - goal).norm() - d.radius_m, 0.39 + 0.05 + 0.05) << "seed " << seed;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rover
