@@ -36,7 +36,9 @@ proto::PlanningOptions DefaultPlanningOptions() {
   r->set_detect_pits(true);
   r->set_pit_depth_m(0.05);
   r->set_unseen_cell_weight(5.0);
-  r->set_side_margin_m(0.0);
+  // 10 cm each side of the frontal width: the turns in place that follow sweep the rover's corners
+  // past the box (eval roaming, docs/navigation.md).
+  r->set_side_margin_m(0.10);
 
   auto* f = o.mutable_flow();
   f->set_heading_deadband_deg(5.0);
@@ -75,6 +77,7 @@ proto::PlanningOptions DefaultPlanningOptions() {
 proto::PlanningOptions ThesisPlanningOptions() {
   proto::PlanningOptions o = DefaultPlanningOptions();
   o.mutable_reactive()->set_detect_pits(false);
+  o.mutable_reactive()->set_side_margin_m(0.0);  // the box exactly the rover's width
   auto* f = o.mutable_flow();
   f->set_lookahead_intercept(false);
   f->set_grow_with_uncertainty(false);
