@@ -53,7 +53,8 @@ void EnableKeepalive(asio::ip::tcp::socket& socket, double idle_s) {
 }  // namespace
 
 FramedChannel::FramedChannel(asio::ip::tcp::socket socket, ChannelOptions options)
-    : strand_(asio::make_strand(socket.get_executor())), options_(std::move(options)), timer_(strand_) {
+    : strand_(asio::make_strand(socket.get_executor())), options_(std::move(options)), timer_(strand_),
+      bulk_timer_(strand_) {
   boost::system::error_code ec;
   const auto endpoint = socket.remote_endpoint(ec);
   remote_endpoint_ = ec ? "unknown" : endpoint.address().to_string() + ":" +
@@ -70,6 +71,11 @@ FramedChannel::FramedChannel(asio::ip::tcp::socket socket, ChannelOptions option
   } else {
     plain_.emplace(std::move(socket));
   }
+}
+
+FramedChannel::~FramedChannel() {
+  // A channel dropped without closing (its io_context stopped) must not keep a slot from the rest.
+  if (bulk_slot_) options_.bulk_gate->Release();
 }
 
 void FramedChannel::Start(FrameHandler on_frame, CloseHandler on_close,
@@ -221,8 +227,19 @@ void FramedChannel::WriteNext() {
     reliable_.pop_front();
     reliable_bytes_ -= writing_->size();
   } else if (!latest_.empty() && !close_after_flush_) {
-    writing_ = std::move(latest_.begin()->second);
-    latest_.erase(latest_.begin());
+    // A small frame goes at once; a bulk one only with a slot of the gate.
+    auto pick = latest_.begin();
+    while (pick != latest_.end() && IsBulk(*pick->second) && !bulk_slot_) ++pick;
+    if (pick == latest_.end()) {
+      if (!RequestBulkSlot()) {
+        writing_.reset();  // granted later; reliable frames go meanwhile
+        return;
+      }
+      pick = latest_.begin();
+    }
+    writing_ = std::move(pick->second);
+    writing_bulk_ = IsBulk(*writing_);
+    latest_.erase(pick);
   } else {
     writing_.reset();
     if (close_after_flush_) Shutdown(close_reason_);
@@ -234,6 +251,10 @@ void FramedChannel::WriteNext() {
                                                                           std::size_t) {
     ++self->timer_generation_;
     self->timer_.cancel();
+    if (self->writing_bulk_) {
+      self->writing_bulk_ = false;
+      self->ReleaseBulkSlot();
+    }
     if (ec) {
       self->Shutdown("write failed: " + DescribeTlsError(ec));
       return;
@@ -245,6 +266,53 @@ void FramedChannel::WriteNext() {
   } else {
     asio::async_write(*plain_, asio::buffer(*writing_), std::move(handler));
   }
+}
+
+bool FramedChannel::RequestBulkSlot() {
+  if (bulk_slot_) return true;
+  if (bulk_waiting_) return false;
+  std::weak_ptr<FramedChannel> weak = shared_from_this();
+  const bool now = options_.bulk_gate->Acquire([weak] {
+    auto self = weak.lock();
+    if (!self) return false;
+    asio::post(self->strand_, [self] {
+      self->bulk_waiting_ = false;
+      self->HoldBulkSlot();
+      if (self->closed_) {
+        self->ReleaseBulkSlot();
+      } else if (!self->writing_) {
+        self->WriteNext();
+      }
+    });
+    return true;
+  });
+  if (now) {
+    HoldBulkSlot();
+  } else {
+    bulk_waiting_ = true;
+  }
+  return now;
+}
+
+void FramedChannel::HoldBulkSlot() {
+  bulk_slot_ = true;
+  const std::uint64_t generation = ++bulk_generation_;
+  if (options_.bulk_slot_s <= 0) return;
+  bulk_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(options_.bulk_slot_s)));
+  bulk_timer_.async_wait(asio::bind_executor(
+      strand_, [self = shared_from_this(), generation](boost::system::error_code ec) {
+        if (ec || generation != self->bulk_generation_) return;
+        self->ReleaseBulkSlot();  // the write goes on without it
+      }));
+}
+
+void FramedChannel::ReleaseBulkSlot() {
+  if (!bulk_slot_) return;
+  bulk_slot_ = false;
+  ++bulk_generation_;
+  bulk_timer_.cancel();
+  options_.bulk_gate->Release();
 }
 
 void FramedChannel::CloseAfterFlush(std::string reason) {
@@ -273,6 +341,7 @@ void FramedChannel::Shutdown(const std::string& reason) {
   closed_ = true;
   ++timer_generation_;
   timer_.cancel();
+  ReleaseBulkSlot();
   boost::system::error_code ignored;
   Socket().shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
   Socket().close(ignored);

@@ -15,6 +15,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 
+#include "common/net/bulk_write_gate.h"
 #include "common/net/tls.h"
 
 namespace rover {
@@ -38,6 +39,14 @@ struct ChannelOptions {
   bool tls_server = true;
   std::string tls_host;
   double handshake_timeout_s = 5.0;
+  // Shared by the channels of one server: latest-lane frames of at least bulk_min_bytes are written
+  // only while this channel holds one of the gate's slots (bulk_write_gate.h). Reliable frames
+  // and small latest frames never wait for it. Null: no gate.
+  std::shared_ptr<BulkWriteGate> bulk_gate;
+  std::size_t bulk_min_bytes = 16u << 10;  // one TLS record: below it a frame costs what an ack costs
+  // A slot is given back after this long even when its write has not finished, so a consumer that
+  // reads slowly cannot stall everyone else's camera stream. 0: held until the write ends.
+  double bulk_slot_s = 0.05;
 };
 
 // One framed, bidirectional connection: 4-byte big-endian length + payload, both ways, over plain
@@ -62,6 +71,7 @@ class FramedChannel : public std::enable_shared_from_this<FramedChannel> {
   using SslStream = boost::asio::ssl::stream<boost::asio::ip::tcp::socket>;
 
   FramedChannel(boost::asio::ip::tcp::socket socket, ChannelOptions options);
+  ~FramedChannel();
 
   // Runs the TLS handshake (when TLS is on), then starts reading. Frames sent before the handshake
   // ends wait for it. on_frame runs on the strand for every complete payload; on_close runs once,
@@ -95,6 +105,14 @@ class FramedChannel : public std::enable_shared_from_this<FramedChannel> {
   void ReadBody(std::uint32_t length);
   void WriteNext();
   void ArmTimer(double seconds, std::string reason);
+  bool IsBulk(const std::string& frame) const {
+    return options_.bulk_gate && frame.size() >= options_.bulk_min_bytes;
+  }
+  // True when this channel holds a slot of the gate now; otherwise WriteNext runs again once the
+  // gate grants one.
+  bool RequestBulkSlot();
+  void HoldBulkSlot();
+  void ReleaseBulkSlot();
   void Shutdown(const std::string& reason);
 
   std::optional<boost::asio::ip::tcp::socket> plain_;
@@ -116,6 +134,11 @@ class FramedChannel : public std::enable_shared_from_this<FramedChannel> {
   std::size_t reliable_bytes_ = 0;
   std::map<int, std::shared_ptr<const std::string>> latest_;
   std::shared_ptr<const std::string> writing_;
+  bool writing_bulk_ = false;
+  bool bulk_slot_ = false;     // holds one of the gate's slots
+  bool bulk_waiting_ = false;  // asked the gate, not granted yet
+  boost::asio::steady_timer bulk_timer_;  // gives the slot back after bulk_slot_s
+  std::uint64_t bulk_generation_ = 0;
   bool close_after_flush_ = false;
   std::string close_reason_;
   bool closed_ = false;

@@ -38,6 +38,7 @@ struct LoadArgs {
   double sample_s = 10.0;
   bool json = false;
   bool archive = true;
+  int bulk_write_slots = -1;  // -1: the server's configured server.bulk_write_slots
   std::string server_bin;
   TlsFiles server_tls, commander_tls, observer_tls;
 };
@@ -137,7 +138,9 @@ int RunLoad(const LoadArgs& args) {
   {
     std::ofstream config(config_path);
     config << "server {\n  stream_stereo_period_s: " << 1.0 / args.stereo_hz
-           << "\n  max_sessions: " << args.observers + 8 << "\n}\n";
+           << "\n  max_sessions: " << args.observers + 8 << "\n";
+    if (args.bulk_write_slots >= 0) config << "  bulk_write_slots: " << args.bulk_write_slots << "\n";
+    config << "}\n";
   }
   const std::string archive_dir = (fs::temp_directory_path() / ("rover_load_archive_" + std::to_string(getpid()))).string();
   std::vector<std::string> argv{args.server_bin, "--port", "0", "--log-level", "warn", "--config", config_path,
@@ -256,7 +259,7 @@ int RunLoad(const LoadArgs& args) {
   const double pairs_per_observer_s = static_cast<double>(pairs_received) / std::max(1, args.observers) / args.duration_s;
   if (args.json) {
     std::cout << "{\"observers\":" << args.observers << ",\"duration_s\":" << args.duration_s
-              << ",\"stereo_hz\":" << args.stereo_hz << ",\"commands_sent\":" << sent << ",\"acks_lost\":" << lost
+              << ",\"stereo_hz\":" << args.stereo_hz << ",\"bulk_write_slots\":" << args.bulk_write_slots << ",\"commands_sent\":" << sent << ",\"acks_lost\":" << lost
               << ",\"acks_rejected\":" << rejected << ",\"ack_p50_ms\":" << p50 << ",\"ack_p99_ms\":" << p99
               << ",\"ack_max_ms\":" << Percentile(latencies_ms, 1.0) << ",\"observers_cut_off\":" << cut_off
               << ",\"commander_connected\":" << (commander_connected ? "true" : "false")
@@ -298,6 +301,10 @@ void AddLoadCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--commands-hz", args->commands_hz, "the commander's commands a second")
       ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
+  cmd->add_option("--bulk-write-slots", args->bulk_write_slots,
+                  "server.bulk_write_slots for this run (0: bulk frames ungated); default: the server's config")
+      ->check(CLI::Range(-1, 1024))
       ->capture_default_str();
   cmd->add_option("--sample-every", args->sample_s, "seconds between the printed CPU/RSS lines")->capture_default_str();
   cmd->add_flag("--json", args->json, "one JSON object with every figure and the 1 s samples");

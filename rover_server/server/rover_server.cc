@@ -23,6 +23,9 @@ RoverServer::RoverServer(asio::io_context& io, const proto::RoverConfig& config,
     : io_(io), config_(config), hardware_(hardware), state_(state), strand_(asio::make_strand(io)),
       acceptor_(strand_), telemetry_timer_(strand_), stereo_timer_(strand_), recorder_(persistence.recorder),
       persistence_(std::move(persistence)) {
+  if (config_.server().bulk_write_slots() > 0) {
+    bulk_gate_ = std::make_shared<BulkWriteGate>(config_.server().bulk_write_slots());
+  }
   auto arm = MakeArmServices(hardware_, state_, config_.manipulation());
   if (arm.ok()) {
     arm_ = std::move(arm).value();
@@ -157,7 +160,7 @@ void RoverServer::Accept() {
       }
     }
     const std::uint32_t id = next_client_id_++;
-    auto session = std::make_shared<Session>(std::move(socket), config_.server(), id, this, tls_);
+    auto session = std::make_shared<Session>(std::move(socket), config_.server(), id, this, tls_, bulk_gate_);
     spdlog::info("client {} connected from {}", id, session->remote_endpoint());
     {
       std::lock_guard<std::mutex> lock(sessions_mutex_);
@@ -203,14 +206,18 @@ std::string RoverServer::Describe(std::uint32_t client_id) const {
          (session && !session->client_name().empty() ? " (" + session->client_name() + ")" : "");
 }
 
-void RoverServer::BroadcastReliable(const proto::Envelope& envelope) {
+void RoverServer::BroadcastReliable(const proto::Envelope& envelope, std::uint32_t first_client_id) {
   // On disk before any client can see it: an ack or event a client saw survives a crash.
   if (recorder_) recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, 0, envelope);
   auto frame = Frame(envelope);
   if (!frame) return;
   std::lock_guard<std::mutex> lock(sessions_mutex_);
+  // The sender of the command first: each send is queued on the I/O threads in this order, and the
+  // commander waiting for its ack must not wait behind 32 observers' copies of it.
+  auto first = sessions_.find(first_client_id);
+  if (first != sessions_.end() && first->second->welcomed()) first->second->SendReliable(frame);
   for (auto& [id, session] : sessions_) {
-    if (session->welcomed()) session->SendReliable(frame);
+    if (id != first_client_id && session->welcomed()) session->SendReliable(frame);
   }
 }
 
@@ -223,7 +230,7 @@ void RoverServer::BroadcastAck(const proto::CommandAck& ack) {
   }
   proto::Envelope envelope = NewEnvelope();
   *envelope.mutable_ack() = ack;
-  BroadcastReliable(envelope);
+  BroadcastReliable(envelope, ack.client_id());
 }
 
 proto::Envelope RoverServer::MakeEvent(proto::Severity severity, const std::string& source,

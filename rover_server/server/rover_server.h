@@ -106,7 +106,8 @@ class RoverServer : public SessionHost, public PublisherInterface {
   // A frame of `envelope` within the negotiated limit. Over it: an error logged, and for an ack a
   // copy without its payload (the client still learns how its command ended).
   std::shared_ptr<const std::string> Frame(const proto::Envelope& envelope) const;
-  void BroadcastReliable(const proto::Envelope& envelope);
+  // To every welcomed session; `first_client_id`'s first (0: none first).
+  void BroadcastReliable(const proto::Envelope& envelope, std::uint32_t first_client_id = 0);
   void BroadcastAck(const proto::CommandAck& ack);
   void AckNow(const Session& session, const proto::Command& command, proto::AckState state,
               proto::Reason reason, const std::string& message);
@@ -129,6 +130,8 @@ class RoverServer : public SessionHost, public PublisherInterface {
   boost::asio::strand<boost::asio::io_context::executor_type> strand_;
   boost::asio::ip::tcp::acceptor acceptor_;
   std::shared_ptr<boost::asio::ssl::context> tls_;  // null: plain TCP on loopback
+  // Stereo pairs and maps to all sessions go out server.bulk_write_slots at a time (null: no limit).
+  std::shared_ptr<BulkWriteGate> bulk_gate_;
   boost::asio::steady_timer telemetry_timer_;
   boost::asio::steady_timer stereo_timer_;
   proto::Envelope streamed_pair_;  // server.stream_stereo_period_s: the pair sent each period

@@ -41,6 +41,10 @@ Status ValidateServerOptions(const proto::ServerOptions& o) {
   if (!std::isfinite(o.stream_stereo_period_s()) || o.stream_stereo_period_s() < 0) {
     return Status::Error("server.stream_stereo_period_s must be >= 0 (0: off)");
   }
+  if (o.bulk_write_slots() > 1024) return Status::Error("server.bulk_write_slots must be <= 1024 (0: no limit)");
+  if (!std::isfinite(o.bulk_slot_s()) || o.bulk_slot_s() < 0 || o.bulk_slot_s() > 10) {
+    return Status::Error("server.bulk_slot_s must be in [0, 10] (0: held until the write ends)");
+  }
   const proto::TlsOptions& tls = o.tls();
   const int given = !tls.ca_file().empty() + !tls.cert_file().empty() + !tls.key_file().empty();
   if (given != 0 && given != 3) {

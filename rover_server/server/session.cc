@@ -19,7 +19,8 @@ std::chrono::steady_clock::duration Seconds(double s) {
 }  // namespace
 
 namespace {
-ChannelOptions SessionChannelOptions(const proto::ServerOptions& o, std::shared_ptr<asio::ssl::context> tls) {
+ChannelOptions SessionChannelOptions(const proto::ServerOptions& o, std::shared_ptr<asio::ssl::context> tls,
+                                     std::shared_ptr<BulkWriteGate> bulk_gate) {
   ChannelOptions c;
   // Until the hello is welcomed only small frames are read: a stranger's 4-byte header must not
   // make the server allocate megabytes.
@@ -31,14 +32,18 @@ ChannelOptions SessionChannelOptions(const proto::ServerOptions& o, std::shared_
   c.handshake_timeout_s = o.handshake_timeout_s();
   c.tls = std::move(tls);
   c.tls_server = true;
+  c.bulk_gate = std::move(bulk_gate);
+  c.bulk_slot_s = o.bulk_slot_s();
   return c;
 }
 }  // namespace
 
 Session::Session(asio::ip::tcp::socket socket, const proto::ServerOptions& options,
-                 std::uint32_t client_id, SessionHost* host, std::shared_ptr<asio::ssl::context> tls)
+                 std::uint32_t client_id, SessionHost* host, std::shared_ptr<asio::ssl::context> tls,
+                 std::shared_ptr<BulkWriteGate> bulk_gate)
     : options_(options), client_id_(client_id), host_(host),
-      channel_(std::make_shared<FramedChannel>(std::move(socket), SessionChannelOptions(options, std::move(tls)))),
+      channel_(std::make_shared<FramedChannel>(std::move(socket),
+                                               SessionChannelOptions(options, std::move(tls), std::move(bulk_gate)))),
       hello_timer_(channel_->strand()), heartbeat_timer_(channel_->strand()), link_timer_(channel_->strand()),
       last_heard_(std::chrono::steady_clock::now()), tokens_(options.command_burst()),
       tokens_at_(std::chrono::steady_clock::now()) {}

@@ -39,10 +39,12 @@ class SessionHost {
 class Session : public std::enable_shared_from_this<Session> {
  public:
   // With `tls`, the connection runs TLS 1.3 and the client must present a certificate the
-  // context accepts; without it, plain TCP (the server allows that on loopback only).
+  // context accepts; without it, plain TCP (the server allows that on loopback only). `bulk_gate`
+  // is the server's, shared by all its sessions (null: bulk frames are not gated).
   Session(boost::asio::ip::tcp::socket socket, const proto::ServerOptions& options,
           std::uint32_t client_id, SessionHost* host,
-          std::shared_ptr<boost::asio::ssl::context> tls = nullptr);
+          std::shared_ptr<boost::asio::ssl::context> tls = nullptr,
+          std::shared_ptr<BulkWriteGate> bulk_gate = nullptr);
 
   void Start();
 

@@ -1,3 +1,5 @@
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "rover_server/behaviors/drive_options.h"
@@ -14,6 +16,8 @@ TEST(OptionsValidationTest, ShippedDefaultsAreValid) {
   EXPECT_TRUE(ValidateServerOptions(config.server()).ok());
   EXPECT_TRUE(ValidateDriveOptions(config.drive()).ok());
   EXPECT_TRUE(ValidateSimOptions(config.sim()).ok());
+  // The camera stream goes out one session at a time unless a config says otherwise.
+  EXPECT_EQ(config.server().bulk_write_slots(), 1u);
 }
 
 TEST(OptionsValidationTest, NonsenseIsRejectedNamingTheField) {
@@ -23,6 +27,12 @@ TEST(OptionsValidationTest, NonsenseIsRejectedNamingTheField) {
   config = testing::TestConfig();
   config.mutable_server()->set_max_frame_bytes(1u << 30);
   EXPECT_NE(ValidateServerOptions(config.server()).message().find("max_frame_bytes"), std::string::npos);
+  config = testing::TestConfig();
+  config.mutable_server()->set_bulk_slot_s(std::nan(""));
+  EXPECT_NE(ValidateServerOptions(config.server()).message().find("bulk_slot_s"), std::string::npos);
+  config = testing::TestConfig();
+  config.mutable_server()->set_bulk_write_slots(5000);
+  EXPECT_NE(ValidateServerOptions(config.server()).message().find("bulk_write_slots"), std::string::npos);
   config = testing::TestConfig();
   config.mutable_drive()->set_increment_m(-1);
   EXPECT_NE(ValidateDriveOptions(config.drive()).message().find("increment_m"), std::string::npos);
