@@ -39,6 +39,9 @@ StatusOr<std::shared_ptr<ssl::context>> MakeContext(const TlsFiles& files, bool 
   // TLS 1.3 only: its handshake encrypts the certificates, and nothing older needs to be spoken.
   SSL_CTX_set_min_proto_version(native, TLS1_3_VERSION);
   SSL_CTX_set_max_proto_version(native, TLS1_3_VERSION);
+  // No session is ever resumed (every client connects once and stays): the two session tickets a
+  // TLS 1.3 server sends by default would be a write and work on both sides for nothing.
+  if (server) SSL_CTX_set_num_tickets(native, 0);
   boost::system::error_code ec;
   context->load_verify_file(files.ca_file, ec);
   if (ec) return Status::Error("cannot load the CA " + files.ca_file + ": " + DescribeTlsError(ec));

@@ -255,8 +255,13 @@ void RoverServer::PublishEvent(proto::Severity severity, const std::string& sour
 }
 
 void RoverServer::OnWelcomed(Session& session) {
-  // A console that joins later still learns what the server started from.
-  for (const proto::Envelope& event : startup_events_) session.Send(event);
+  // A console that joins later still learns what the server started from. These events were made
+  // durable at start-up; the copies are recorded without waiting for a commit, because the welcome
+  // goes out only after this handler returns.
+  for (const proto::Envelope& event : startup_events_) {
+    if (recorder_) recorder_->Record(EnvelopeRecorder::Direction::kSent, session.client_id(), event);
+    if (auto frame = Frame(event)) session.SendReliable(frame);
+  }
 }
 
 void RoverServer::OnSessionReceived(Session& session, const proto::Envelope& envelope) {
@@ -265,7 +270,10 @@ void RoverServer::OnSessionReceived(Session& session, const proto::Envelope& env
 
 void RoverServer::OnSessionSending(Session& session, const proto::Envelope& envelope) {
   if (!recorder_) return;
-  if (envelope.has_heartbeat()) {
+  // Acks, events and refusals are on disk before they leave. A heartbeat or a welcome tells the
+  // record nothing a crash could lose (the join is an event of its own), and a commit would sit
+  // between a client's hello and its welcome.
+  if (envelope.has_heartbeat() || envelope.has_welcome()) {
     recorder_->Record(EnvelopeRecorder::Direction::kSent, session.client_id(), envelope);
   } else {
     recorder_->RecordDurable(EnvelopeRecorder::Direction::kSent, session.client_id(), envelope);
