@@ -25,13 +25,6 @@ struct EvalSegmentationArgs {
   SegmentationEvalOptions eval;
 };
 
-std::string JsonMetres(double value) {
-  if (!std::isfinite(value)) return "null";
-  char text[32];
-  std::snprintf(text, sizeof(text), "%.4f", value);
-  return text;
-}
-
 int Fail(const std::string& message) {
   std::cerr << "rover_lab eval segmentation: " << message << "\n";
   return 2;
@@ -66,13 +59,7 @@ int Run(const EvalSegmentationArgs& args) {
   if (!result.ok()) return Fail(result.status().message());
   const SegmentationEvalResult& r = *result;
   if (args.json) {
-    std::printf("{\"images\": %d, \"correct_sample\": %d, \"correct_no_sample\": %d, \"questionable\": %d, "
-                "\"false_positive\": %d, \"false_negative\": %d, \"percent_correct\": %.2f, "
-                "\"percent_false_positive\": %.2f, \"centroid_error_median_m\": %s, \"images_with_sample\": %d, "
-                "\"median_time_ms\": %.3f}\n",
-                r.images, r.correct_sample, r.correct_no_sample, r.questionable, r.false_positive, r.false_negative,
-                r.percent_correct(), r.percent_false_positive(), JsonMetres(r.centroid_error_median_m).c_str(),
-                r.images_with_sample, r.median_time_ms);
+    std::printf("%s\n", SegmentationResultJson(r).c_str());
     return 0;
   }
   auto pct = [&](int n) { return r.images ? 100.0 * n / r.images : 0.0; };

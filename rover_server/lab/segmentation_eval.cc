@@ -104,41 +104,6 @@ bool DrawPose(const SimWorld& world, const std::vector<Eigen::Vector2d>& cluster
   return false;
 }
 
-struct TruthSample {
-  std::uint32_t id = 0;
-  bool required = false;   // centre inside the workspace (not within border_m of its edge)
-  int pixels = 0;          // seen in the left image
-  Eigen::Vector3d centroid_left_m = Eigen::Vector3d::Zero();  // mean of its seen surface points
-};
-
-void WriteOverlay(const StereoRender& render, const Segmentation& seg, const std::map<std::uint32_t, TruthSample>& truth,
-                  const std::string& path) {
-  cv::Mat picture;
-  cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
-  cv::rectangle(picture, seg.workspace, cv::Scalar(255, 128, 0));
-  for (int v = 0; v < picture.rows; ++v) {
-    for (int u = 0; u < picture.cols; ++u) {
-      const int id = render.left.id.at<int>(v, u);
-      auto it = truth.find(static_cast<std::uint32_t>(std::max(id, 0)));
-      if (it != truth.end() && (u == 0 || render.left.id.at<int>(v, u - 1) != id || v == 0 ||
-                                render.left.id.at<int>(v - 1, u) != id)) {
-        picture.at<cv::Vec3b>(v, u) = it->second.required ? cv::Vec3b(255, 255, 0) : cv::Vec3b(160, 160, 0);
-      }
-      if (seg.stages.kept_points.at<unsigned char>(v, u)) picture.at<cv::Vec3b>(v, u) = cv::Vec3b(0, 200, 0);
-      else if (seg.stages.texture_points.at<unsigned char>(v, u)) picture.at<cv::Vec3b>(v, u) = cv::Vec3b(0, 200, 255);
-    }
-  }
-  for (const SegmentedBlob& b : seg.blobs) {
-    const cv::Scalar colour = b.verdict == BlobVerdict::kSample ? cv::Scalar(0, 0, 255) : cv::Scalar(200, 0, 200);
-    cv::rectangle(picture, b.box, colour);
-    cv::putText(picture, std::to_string(b.number), b.box.tl() + cv::Point(0, -2), cv::FONT_HERSHEY_PLAIN, 0.8, colour);
-    cv::drawMarker(picture, cv::Point(static_cast<int>(std::lround(b.centroid_px.x())), static_cast<int>(std::lround(b.centroid_px.y()))),
-                   colour, cv::MARKER_CROSS, 5);
-  }
-  cv::Mat big;
-  cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
-  cv::imwrite(path, big);
-}
 
 }  // namespace
 
@@ -207,6 +172,118 @@ GradeResult GradeImage(const std::vector<GradedSample>& truth, const std::vector
   return out;
 }
 
+GradedView GradeSegmentedView(const SimWorld& world, const StereoRender& render, const Segmentation& seg,
+                              const proto::SegmentationOptions& options, const SegmentationEvalOptions& eval) {
+  GradedView view;
+  // Truth: the collectable samples in the workspace, and every sample seen.
+  std::map<std::uint32_t, ViewTruthSample>& truth = view.truth;
+  for (int v = 0; v < render.left.id.rows; ++v) {
+    for (int u = 0; u < render.left.id.cols; ++u) {
+      const int id = render.left.id.at<int>(v, u);
+      if (id <= 0) continue;
+      const RockModel* rock = world.FindRock(static_cast<std::uint32_t>(id));
+      if (!rock || !rock->sample) continue;
+      ViewTruthSample& t = truth[rock->id];
+      t.id = rock->id;
+      const cv::Vec3f p = render.left.points_cam_m.at<cv::Vec3f>(v, u);
+      t.centroid_left_m += Eigen::Vector3d(p[0], p[1], p[2]);
+      ++t.pixels;
+    }
+  }
+  const Eigen::Isometry3d T_rover_world = render.T_world_rover.inverse();
+  for (auto& [id, t] : truth) {
+    t.centroid_left_m /= t.pixels;
+    const Eigen::Vector3d c = T_rover_world * world.FindRock(id)->center_m;
+    const double b = eval.border_m;
+    t.required = c.x() > options.workspace_x_min_m() + b && c.x() < options.workspace_x_max_m() - b &&
+                 c.y() > options.workspace_y_min_m() + b && c.y() < options.workspace_y_max_m() - b && t.pixels >= 6;
+    view.samples_in_workspace += t.required;
+  }
+  // The truth is in the true left camera's frame; the segmenter's points in the calibrated one.
+  // Both are compared in the rover frame through their own mounts.
+  const Eigen::Isometry3d T_rover_truecam = T_rover_world * render.left.T_world_cam;
+
+  // Each offered blob against the truth: the sample rocks among its pixels.
+  std::vector<GradedSample> graded_truth;
+  for (const auto& [id, t] : truth) graded_truth.push_back({id, t.required, t.pixels});
+  std::vector<GradedBlob> graded_blobs;
+  for (const SegmentedBlob& b : seg.blobs) {
+    if (b.verdict != BlobVerdict::kSample) continue;
+    ++view.samples_found;
+    std::map<std::uint32_t, int> covered;
+    for (int v = b.box.y; v < b.box.y + b.box.height; ++v) {
+      for (int u = b.box.x; u < b.box.x + b.box.width; ++u) {
+        if (seg.stages.labels.at<int>(v, u) != b.number) continue;
+        const int id = render.left.id.at<int>(v, u);
+        if (id > 0 && truth.count(static_cast<std::uint32_t>(id))) ++covered[static_cast<std::uint32_t>(id)];
+      }
+    }
+    GradedBlob& g = graded_blobs.emplace_back();
+    g.number = b.number;
+    for (const auto& [id, count] : covered) {
+      g.covered.emplace_back(id, count);
+      g.error_m.push_back((b.p_rover_m - T_rover_truecam * truth[id].centroid_left_m).norm());
+    }
+  }
+  view.graded = GradeImage(graded_truth, graded_blobs, eval.correct_error_m, eval.questionable_error_m);
+  return view;
+}
+
+void WriteGradedOverlay(const StereoRender& render, const Segmentation& seg, const GradedView& view,
+                        const std::string& path) {
+  const std::map<std::uint32_t, ViewTruthSample>& truth = view.truth;
+  cv::Mat picture;
+  cv::cvtColor(render.left.image, picture, cv::COLOR_GRAY2BGR);
+  cv::rectangle(picture, seg.workspace, cv::Scalar(255, 128, 0));
+  for (int v = 0; v < picture.rows; ++v) {
+    for (int u = 0; u < picture.cols; ++u) {
+      const int id = render.left.id.at<int>(v, u);
+      auto it = truth.find(static_cast<std::uint32_t>(std::max(id, 0)));
+      if (it != truth.end() && (u == 0 || render.left.id.at<int>(v, u - 1) != id || v == 0 ||
+                                render.left.id.at<int>(v - 1, u) != id)) {
+        picture.at<cv::Vec3b>(v, u) = it->second.required ? cv::Vec3b(255, 255, 0) : cv::Vec3b(160, 160, 0);
+      }
+      if (seg.stages.kept_points.at<unsigned char>(v, u)) picture.at<cv::Vec3b>(v, u) = cv::Vec3b(0, 200, 0);
+      else if (seg.stages.texture_points.at<unsigned char>(v, u)) picture.at<cv::Vec3b>(v, u) = cv::Vec3b(0, 200, 255);
+    }
+  }
+  for (const SegmentedBlob& b : seg.blobs) {
+    const cv::Scalar colour = b.verdict == BlobVerdict::kSample ? cv::Scalar(0, 0, 255) : cv::Scalar(200, 0, 200);
+    cv::rectangle(picture, b.box, colour);
+    cv::putText(picture, std::to_string(b.number), b.box.tl() + cv::Point(0, -2), cv::FONT_HERSHEY_PLAIN, 0.8, colour);
+    cv::drawMarker(picture, cv::Point(static_cast<int>(std::lround(b.centroid_px.x())), static_cast<int>(std::lround(b.centroid_px.y()))),
+                   colour, cv::MARKER_CROSS, 5);
+  }
+  cv::Mat big;
+  cv::resize(picture, big, cv::Size(), 2, 2, cv::INTER_NEAREST);
+  cv::imwrite(path, big);
+}
+
+void SegmentationEvalResult::Count(SegmentationGrade grade) {
+  ++images;
+  switch (grade) {
+    case SegmentationGrade::kCorrectSample: ++correct_sample; break;
+    case SegmentationGrade::kCorrectNoSample: ++correct_no_sample; break;
+    case SegmentationGrade::kQuestionable: ++questionable; break;
+    case SegmentationGrade::kFalsePositive: ++false_positive; break;
+    case SegmentationGrade::kFalseNegative: ++false_negative; break;
+  }
+}
+
+std::string SegmentationResultJson(const SegmentationEvalResult& r) {
+  char error[32] = "null";
+  if (std::isfinite(r.centroid_error_median_m)) std::snprintf(error, sizeof(error), "%.4f", r.centroid_error_median_m);
+  char text[512];
+  std::snprintf(text, sizeof(text),
+                "{\"images\": %d, \"correct_sample\": %d, \"correct_no_sample\": %d, \"questionable\": %d, "
+                "\"false_positive\": %d, \"false_negative\": %d, \"percent_correct\": %.2f, "
+                "\"percent_false_positive\": %.2f, \"centroid_error_median_m\": %s, \"images_with_sample\": %d, "
+                "\"median_time_ms\": %.3f}",
+                r.images, r.correct_sample, r.correct_no_sample, r.questionable, r.false_positive, r.false_negative,
+                r.percent_correct(), r.percent_false_positive(), error, r.images_with_sample, r.median_time_ms);
+  return text;
+}
+
 const char* SegmentationGradeName(SegmentationGrade grade) {
   switch (grade) {
     case SegmentationGrade::kCorrectSample: return "correct_sample";
@@ -261,82 +338,26 @@ StatusOr<SegmentationEvalResult> EvaluateSegmentationOnSim(const StereoRig& cali
     const Eigen::Isometry3d T_world_rover = PoseOnTerrain(*world, pose);
     renderer->Render(T_world_rover, StereoResolution::kSubsampled, eval.seed * 1000 + static_cast<std::uint64_t>(i), &render);
 
-    // Truth: the collectable samples in the workspace, and every sample seen.
-    std::map<std::uint32_t, TruthSample> truth;
-    for (int v = 0; v < render.left.id.rows; ++v) {
-      for (int u = 0; u < render.left.id.cols; ++u) {
-        const int id = render.left.id.at<int>(v, u);
-        if (id <= 0) continue;
-        const RockModel* rock = world->FindRock(static_cast<std::uint32_t>(id));
-        if (!rock || !rock->sample) continue;
-        TruthSample& t = truth[rock->id];
-        t.id = rock->id;
-        const cv::Vec3f p = render.left.points_cam_m.at<cv::Vec3f>(v, u);
-        t.centroid_left_m += Eigen::Vector3d(p[0], p[1], p[2]);
-        ++t.pixels;
-      }
-    }
-    const Eigen::Isometry3d T_rover_world = T_world_rover.inverse();
-    int required = 0;
-    for (auto& [id, t] : truth) {
-      t.centroid_left_m /= t.pixels;
-      const Eigen::Vector3d c = T_rover_world * world->FindRock(id)->center_m;
-      const double b = eval.border_m;
-      t.required = c.x() > options.workspace_x_min_m() + b && c.x() < options.workspace_x_max_m() - b &&
-                   c.y() > options.workspace_y_min_m() + b && c.y() < options.workspace_y_max_m() - b && t.pixels >= 6;
-      required += t.required;
-    }
-    // The truth is in the true left camera's frame; the segmenter's points in the calibrated one.
-    // Both are compared in the rover frame through their own mounts.
-    const Eigen::Isometry3d T_rover_truecam = T_rover_world * render.left.T_world_cam;
-
     if (Status s = segmenter->Segment(render.left.image, render.right.image, &seg); !s.ok()) return s;
+    const GradedView view = GradeSegmentedView(*world, render, seg, options, eval);
+    const GradeResult& graded = view.graded;
+    const int required = view.samples_in_workspace;
     SegmentationEvalImage row;
     row.index = i;
     row.samples_in_workspace = required;
+    row.samples_found = view.samples_found;
     row.time_ms = seg.time_ms;
     times.push_back(seg.time_ms);
-
-    // Each offered blob against the truth: the sample rocks among its pixels.
-    std::vector<GradedSample> graded_truth;
-    for (const auto& [id, t] : truth) graded_truth.push_back({id, t.required, t.pixels});
-    std::vector<GradedBlob> graded_blobs;
-    for (const SegmentedBlob& b : seg.blobs) {
-      if (b.verdict != BlobVerdict::kSample) continue;
-      ++row.samples_found;
-      std::map<std::uint32_t, int> covered;
-      for (int v = b.box.y; v < b.box.y + b.box.height; ++v) {
-        for (int u = b.box.x; u < b.box.x + b.box.width; ++u) {
-          if (seg.stages.labels.at<int>(v, u) != b.number) continue;
-          const int id = render.left.id.at<int>(v, u);
-          if (id > 0 && truth.count(static_cast<std::uint32_t>(id))) ++covered[static_cast<std::uint32_t>(id)];
-        }
-      }
-      GradedBlob& g = graded_blobs.emplace_back();
-      g.number = b.number;
-      for (const auto& [id, count] : covered) {
-        g.covered.emplace_back(id, count);
-        g.error_m.push_back((b.p_rover_m - T_rover_truecam * truth[id].centroid_left_m).norm());
-      }
-    }
-    GradeResult graded = GradeImage(graded_truth, graded_blobs, eval.correct_error_m, eval.questionable_error_m);
     row.grade = graded.grade;
     row.why = graded.why;
     result.centroid_errors_m.insert(result.centroid_errors_m.end(), graded.errors_m.begin(), graded.errors_m.end());
-    ++result.images;
+    result.Count(row.grade);
     result.images_with_sample += required > 0;
-    switch (row.grade) {
-      case SegmentationGrade::kCorrectSample: ++result.correct_sample; break;
-      case SegmentationGrade::kCorrectNoSample: ++result.correct_no_sample; break;
-      case SegmentationGrade::kQuestionable: ++result.questionable; break;
-      case SegmentationGrade::kFalsePositive: ++result.false_positive; break;
-      case SegmentationGrade::kFalseNegative: ++result.false_negative; break;
-    }
     if (!eval.out_dir.empty() && row.grade != SegmentationGrade::kCorrectSample &&
         row.grade != SegmentationGrade::kCorrectNoSample) {
       char name[96];
       std::snprintf(name, sizeof(name), "/seg_%04d_%s.png", i, SegmentationGradeName(row.grade));
-      WriteOverlay(render, seg, truth, eval.out_dir + name);
+      WriteGradedOverlay(render, seg, view, eval.out_dir + name);
     }
     result.per_image.push_back(std::move(row));
   }

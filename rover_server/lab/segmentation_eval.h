@@ -1,14 +1,21 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "common/camera/stereo_rig.h"
 #include "common/status/status.h"
 #include "proto/segmentation.pb.h"
 
 namespace rover {
+
+class SimWorld;
+struct Segmentation;
+struct StereoRender;
 
 // Thesis table 4.2's categories, graded against the simulator's truth.
 enum class SegmentationGrade { kCorrectSample, kCorrectNoSample, kQuestionable, kFalsePositive, kFalseNegative };
@@ -56,6 +63,32 @@ struct GradeResult {
 GradeResult GradeImage(const std::vector<GradedSample>& truth, const std::vector<GradedBlob>& blobs,
                        double correct_error_m, double questionable_error_m);
 
+// One sample rock seen in a rendered left image.
+struct ViewTruthSample {
+  std::uint32_t id = 0;
+  bool required = false;  // centre inside the workspace (not within border_m of its edge), >= 6 pixels seen
+  int pixels = 0;         // seen in the left image
+  Eigen::Vector3d centroid_left_m = Eigen::Vector3d::Zero();  // mean of its seen surface points, true left camera
+};
+struct GradedView {
+  GradeResult graded;
+  int samples_in_workspace = 0;  // truth: required samples
+  int samples_found = 0;         // blobs the segmenter offered as samples
+  std::map<std::uint32_t, ViewTruthSample> truth;
+};
+// Grades a segmentation of `render`'s left image against the renderer's truth behind it (the rock
+// ids and surface points of each pixel, the rover's true pose at the capture), in table 4.2's
+// categories (GradeImage) with `eval`'s border_m, correct_error_m and questionable_error_m. The
+// blobs' 3-D points (rover frame, through the calibration) are compared with the true centroids
+// carried into the rover frame through the true camera mount. `world` must be the one rendered,
+// as it was at the capture (before a sample was picked up).
+GradedView GradeSegmentedView(const SimWorld& world, const StereoRender& render, const Segmentation& seg,
+                              const proto::SegmentationOptions& options, const SegmentationEvalOptions& eval);
+// The left image with the truth's outlines (required samples bright), the kept and texture points,
+// and the blobs (samples red, the rest magenta), doubled in size.
+void WriteGradedOverlay(const StereoRender& render, const Segmentation& seg, const GradedView& view,
+                        const std::string& path);
+
 struct SegmentationEvalImage {
   int index = 0;
   SegmentationGrade grade = SegmentationGrade::kCorrectNoSample;
@@ -75,7 +108,10 @@ struct SegmentationEvalResult {
   std::vector<SegmentationEvalImage> per_image;
   double percent_correct() const { return images ? 100.0 * (correct_sample + correct_no_sample) / images : 0.0; }
   double percent_false_positive() const { return images ? 100.0 * false_positive / images : 0.0; }
+  void Count(SegmentationGrade grade);  // one more image in its category
 };
+// The figures as the --json of `rover_lab eval segmentation` prints them (one object, no newline).
+std::string SegmentationResultJson(const SegmentationEvalResult& r);
 
 // Renders `images` stereo pairs of random yards seen from the rover as it roams (sample-field
 // density, closely spaced clusters as in fig. 3.25, large rocks, pits and low sun for shadows and
