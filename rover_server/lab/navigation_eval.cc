@@ -37,8 +37,10 @@ double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const
   return (a + t * ab - p).norm();
 }
 
-// The body's six wheels in the body frame (the planners' geometry: wheelbase = length - 2 wheel
-// radii, track = frontal width - one wheel width of 0.06 m).
+}  // namespace
+
+// The planners' geometry: wheelbase = length - 2 wheel radii, track = frontal width - one wheel
+// width of 0.06 m.
 std::vector<Eigen::Vector2d> WheelPoints(const proto::PlanningRoverGeometry& g) {
   const double half_base = 0.5 * (g.length_m() - 2.0 * g.wheel_radius_m());
   const double half_track = 0.5 * (g.frontal_width_m() - 0.06);
@@ -60,20 +62,14 @@ bool WheelInPit(const SimWorld& world, const Pose2& pose, const std::vector<Eige
   return false;
 }
 
+namespace {
+
 proto::PlanningOptions PlanningFor(const NavigationEvalOptions& options) {
   proto::PlanningOptions planning = options.config.has_planning() ? options.config.planning() : DefaultPlanningOptions();
   return planning;
 }
 
-// The parts one closed-loop run needs, built as rover_server builds them.
-struct Loop {
-  std::unique_ptr<SimRover> rover;
-  SimDrive* drive = nullptr;
-  std::unique_ptr<PerceptionService> perception;
-  std::unique_ptr<RoverStateStore> state;
-  std::unique_ptr<NavigationServices> services;
-  BehaviorContext context;
-};
+}  // namespace
 
 StatusOr<Loop> MakeLoop(const proto::World& world_spec, const NavigationEvalOptions& options, std::uint64_t seed) {
   StatusOr<SimWorld> world = SimWorld::FromProto(world_spec);
@@ -118,6 +114,8 @@ StatusOr<Loop> MakeLoop(const proto::World& world_spec, const NavigationEvalOpti
   loop.context.cancelled = [] { return false; };
   return loop;
 }
+
+namespace {
 
 void WriteRunFiles(const Loop& loop, const NavigationRun& run, const std::string& title, const std::string& out_dir) {
   std::filesystem::create_directories(out_dir);

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,12 @@
 #include "proto/navigation.pb.h"
 #include "proto/options.pb.h"
 #include "proto/world.pb.h"
+#include "rover_server/behaviors/behavior.h"
+#include "rover_server/behaviors/navigation_services.h"
+#include "rover_server/behaviors/perception_service.h"
+#include "rover_server/behaviors/rover_state.h"
+#include "rover_server/sim/sim_drive.h"
+#include "rover_server/sim/sim_rover.h"
 
 namespace rover {
 
@@ -34,6 +41,25 @@ struct NavigationEvalOptions {
   bool ideal_drive = false;
   bool obstacles_from_world_map = true;  // else from the latest terrain map only
 };
+
+// The parts one closed-loop run needs, built as rover_server builds them: the simulated rover on
+// `world_spec` (SimDrive always, for its contacts; no real-time pacing; no look after motions, the
+// routines look at each step), perception, the state estimate, the navigation services and a
+// context for the behaviors. Shared by the evaluations that run the server's routines.
+struct Loop {
+  std::unique_ptr<SimRover> rover;
+  SimDrive* drive = nullptr;
+  std::unique_ptr<PerceptionService> perception;
+  std::unique_ptr<RoverStateStore> state;
+  std::unique_ptr<NavigationServices> services;
+  BehaviorContext context;
+};
+StatusOr<Loop> MakeLoop(const proto::World& world_spec, const NavigationEvalOptions& options, std::uint64_t seed);
+
+// The body's six wheels in the body frame, and whether one is over a pit at `pose` (a collision to
+// the evaluations, as a contact is).
+std::vector<Eigen::Vector2d> WheelPoints(const proto::PlanningRoverGeometry& geometry);
+bool WheelInPit(const SimWorld& world, const Pose2& pose, const std::vector<Eigen::Vector2d>& wheels);
 
 struct NavigationRun {
   std::uint64_t seed = 0;
