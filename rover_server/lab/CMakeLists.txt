@@ -21,9 +21,15 @@ add_library(rover_segmentation_eval segmentation_eval.cc)
 target_link_libraries(rover_segmentation_eval PUBLIC rover_segmentation rover_sim_cameras rover_sim
                       PRIVATE opencv_imgproc opencv_imgcodecs)
 
+# Thesis 4.6's run, graded (rover_lab eval roaming-acquisition).
+add_library(rover_roaming_acquisition_eval roaming_acquisition_eval.cc roaming_acquisition_report.cc
+            roaming_acquisition_plot.cc)
+target_link_libraries(rover_roaming_acquisition_eval PUBLIC rover_navigation_eval rover_segmentation_eval
+                      PRIVATE opencv_imgproc opencv_imgcodecs)
+
 add_executable(rover_lab rover_lab.cc estimation_commands.cc stereo_command.cc sim_render_command.cc eval_stereo_command.cc
-               eval_segmentation_command.cc eval_navigation_command.cc
+               eval_segmentation_command.cc eval_navigation_command.cc eval_roaming_acquisition_command.cc
                calibrate_command.cc sim_calibration_command.cc sky_command.cc arm_command.cc load_command.cc)
-target_link_libraries(rover_lab PRIVATE rover_navigation_eval rover_localization_eval rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
+target_link_libraries(rover_lab PRIVATE rover_roaming_acquisition_eval rover_navigation_eval rover_localization_eval rover_lab_args rover_lab_eval rover_segmentation_eval rover_arm_eval rover_behaviors rover_calibration
                       rover_ground_truth rover_perception rover_sim_cameras common_options rover_proto CLI11::CLI11
                       opencv_imgcodecs opencv_imgproc ground_link)

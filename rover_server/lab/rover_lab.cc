@@ -9,6 +9,7 @@
 #include "proto/options.pb.h"
 #include "rover_server/lab/arm_command.h"
 #include "rover_server/lab/eval_navigation_command.h"
+#include "rover_server/lab/eval_roaming_acquisition_command.h"
 #include "rover_server/lab/eval_segmentation_command.h"
 #include "rover_server/lab/eval_stereo_command.h"
 #include "rover_server/lab/calibrate_command.h"
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   rover::AddRegisterCommand(app);
   rover::AddEvalSegmentationCommand(*eval);
   rover::AddEvalNavigationCommands(*eval);
+  rover::AddEvalRoamingAcquisitionCommand(*eval);
   rover::AddArmCommands(app);  // ik, fk and eval arm
   rover::AddCalibrateCommand(app);
   rover::AddSkyCommand(app);

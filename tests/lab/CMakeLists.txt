@@ -13,3 +13,6 @@ rover_add_test(NAME eval_stereo_command_test
 rover_add_test(NAME arm_eval_test SOURCES arm_eval_test.cc LIBS rover_arm_eval)
 # The navigation evaluation's A* reference, shard argument and obstructed yards.
 rover_add_test(NAME navigation_eval_test SOURCES navigation_eval_test.cc LIBS rover_navigation_eval)
+# Thesis 4.6's run, graded: the cache check, the rates, a few steps closed-loop.
+rover_add_test(NAME roaming_acquisition_eval_test SOURCES roaming_acquisition_eval_test.cc
+               LIBS rover_roaming_acquisition_eval)
