@@ -71,6 +71,7 @@ void PrintRun(const RoamingAcquisitionRun& r) {
   std::printf("  cache: %d sample(s), %d too close to an earlier one (eq. 3.27)%s%s\n", r.cache.samples,
               r.cache.violations, r.cache.why.empty() ? "" : ": ", r.cache.why.c_str());
   PrintTable(r.table_4_2);
+  std::printf("  estimate against the truth: max %.2f m, final %.2f m\n", r.estimate_max_m, r.estimate_final_m);
   std::printf("  compute per cycle: median %.1f ms (segmentation %.1f ms)\n", r.cycle_ms_median,
               r.table_4_2.median_time_ms);
 }
@@ -112,11 +113,11 @@ int Run(const Args& args) {
   }
   std::printf("over %d seed(s) from %llu%s: %d steps, %d collision(s), %d fault(s); %d acquired (%d in the cache), "
               "%d of %d attempts succeeded (%.1f%%, target >= 95%%), mean cache fill %.1f%%, %d interesting skipped, "
-              "%d cache violation(s); cycle median %.1f ms\n",
+              "%d cache violation(s); worst estimate error %.2f m; cycle median %.1f ms\n",
               s.runs, static_cast<unsigned long long>(args.seed), args.shard.empty() ? "" : (", shard " + args.shard).c_str(),
               s.steps, s.collisions, s.faults, s.acquired, s.acquired_true, s.successes, s.attempts,
               100.0 * s.success_rate, 100.0 * s.mean_cache_fill, s.skipped_interesting, s.cache_violations,
-              s.cycle_ms_median);
+              s.estimate_max_m, s.cycle_ms_median);
   PrintTable(s.table_4_2);
   return 0;
 }

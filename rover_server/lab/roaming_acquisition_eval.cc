@@ -87,6 +87,11 @@ class RunRecorder {
   }
 
   void Finish() {
+    for (std::size_t i = 0; i < run_->truth.size() && i < run_->estimate.size(); ++i) {
+      const double e = std::hypot(run_->truth[i].x_m - run_->estimate[i].x_m, run_->truth[i].y_m - run_->estimate[i].y_m);
+      run_->estimate_max_m = std::max(run_->estimate_max_m, e);
+      run_->estimate_final_m = e;
+    }
     run_->collisions = loop_.drive->stats().collisions - collisions_before_ + pit_entries_;
     run_->cycle_ms_median = Median(cycle_ms_);
     std::vector<double> errors = run_->table_4_2.centroid_errors_m;

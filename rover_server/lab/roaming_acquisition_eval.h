@@ -68,6 +68,7 @@ struct RoamingAcquisitionRun {
   SegmentationEvalResult table_4_2;  // every segmented image, graded
   double cycle_ms_median = 0.0;      // compute per cycle (rendering and arm motion excluded)
   double distance_m = 0.0;           // true path length
+  double estimate_max_m = 0.0, estimate_final_m = 0.0;  // the rover's position estimate against the truth
   std::vector<Pose2> truth, estimate;
   std::vector<AcquisitionAttempt> attempt_log;
   std::vector<std::string> step_log;  // a line a step
@@ -86,6 +87,7 @@ StatusOr<RoamingAcquisitionRun> RunRoamingAcquisition(const proto::World& world,
 struct RoamingAcquisitionSummary {
   int runs = 0, steps = 0, collisions = 0, faults = 0, acquired = 0, acquired_true = 0, attempts = 0, successes = 0;
   int skipped_interesting = 0, cache_violations = 0;
+  double estimate_max_m = 0.0;     // the worst over the runs
   double success_rate = 0.0;       // successes / attempts (1 with no attempt)
   double mean_cache_fill = 0.0;
   double cycle_ms_median = 0.0;
