@@ -60,9 +60,10 @@ void PrintTable(const SegmentationEvalResult& t) {
 }
 
 void PrintRun(const RoamingAcquisitionRun& r) {
-  std::printf("sample field, seed %llu: %d steps%s, %.2f m, %d collision(s), %d fault(s); ended %s%s%s\n",
+  std::printf("sample field, seed %llu: %d steps%s, %.2f m, %d oscillation lock(s), %d collision(s), %d fault(s); "
+              "ended %s%s%s\n",
               static_cast<unsigned long long>(r.seed), r.steps, r.executive ? "" : " (roam + segment: no executive in this build)",
-              r.distance_m, r.collisions, r.faults, r.end.c_str(), r.end_message.empty() ? "" : ": ",
+              r.distance_m, r.oscillation_locks, r.collisions, r.faults, r.end.c_str(), r.end_message.empty() ? "" : ": ",
               r.end_message.c_str());
   std::printf("  acquired %d (%d really in the cache), attempts %d, successes %d, cache %.1f%% full, "
               "interesting skipped %d, uninteresting left %d\n",
@@ -111,11 +112,11 @@ int Run(const Args& args) {
                 args.shard.empty() ? "1/1" : args.shard.c_str());
     return 0;
   }
-  std::printf("over %d seed(s) from %llu%s: %d steps, %d collision(s), %d fault(s); %d acquired (%d in the cache), "
+  std::printf("over %d seed(s) from %llu%s: %d steps, %d oscillation lock(s), %d collision(s), %d fault(s); %d acquired (%d in the cache), "
               "%d of %d attempts succeeded (%.1f%%, target >= 95%%), mean cache fill %.1f%%, %d interesting skipped, "
               "%d cache violation(s); worst estimate error %.2f m; cycle median %.1f ms\n",
               s.runs, static_cast<unsigned long long>(args.seed), args.shard.empty() ? "" : (", shard " + args.shard).c_str(),
-              s.steps, s.collisions, s.faults, s.acquired, s.acquired_true, s.successes, s.attempts,
+              s.steps, s.oscillation_locks, s.collisions, s.faults, s.acquired, s.acquired_true, s.successes, s.attempts,
               100.0 * s.success_rate, 100.0 * s.mean_cache_fill, s.skipped_interesting, s.cache_violations,
               s.estimate_max_m, s.cycle_ms_median);
   PrintTable(s.table_4_2);

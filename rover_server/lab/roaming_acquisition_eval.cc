@@ -71,6 +71,14 @@ class RunRecorder {
     run_->truth.push_back(now);
     run_->estimate.push_back(estimate_after);
     if (WheelInPit(loop_.rover->world(), now, wheels_)) ++pit_entries_;
+    const Pose2& anchor = run_->truth[window_start_];
+    const int last = static_cast<int>(run_->truth.size()) - 1;
+    if (std::hypot(now.x_m - anchor.x_m, now.y_m - anchor.y_m) > kLockRadiusM) {
+      window_start_ = last;
+    } else if (last - window_start_ >= kLockWindowSteps) {
+      ++run_->oscillation_locks;
+      window_start_ = last;
+    }
   }
 
   // After each cycle: its compute time and a line for the log.
@@ -105,7 +113,9 @@ class RunRecorder {
   RoamingAcquisitionRun* run_;
   proto::SegmentationOptions segmentation_;
   std::vector<Eigen::Vector2d> wheels_;
-  int collisions_before_ = 0, pit_entries_ = 0;
+  static constexpr int kLockWindowSteps = 36;
+  static constexpr double kLockRadiusM = 0.15;
+  int collisions_before_ = 0, pit_entries_ = 0, window_start_ = 0;
   std::vector<double> cycle_ms_, seg_times_ms_;
   std::optional<SegmentationGrade> last_grade_;
 };

@@ -68,6 +68,9 @@ struct RoamingAcquisitionRun {
   SegmentationEvalResult table_4_2;  // every segmented image, graded
   double cycle_ms_median = 0.0;      // compute per cycle (rendering and arm motion excluded)
   double distance_m = 0.0;           // true path length
+  // As eval roaming counts them: 36 steps in a row whose true position stays within 0.15 m of
+  // where they began (the rover busy on the spot, seeing the same ground again).
+  int oscillation_locks = 0;
   double estimate_max_m = 0.0, estimate_final_m = 0.0;  // the rover's position estimate against the truth
   std::vector<Pose2> truth, estimate;
   std::vector<AcquisitionAttempt> attempt_log;
@@ -86,7 +89,7 @@ StatusOr<RoamingAcquisitionRun> RunRoamingAcquisition(const proto::World& world,
 // faults and cache violations summed, the per-seed medians' median of the cycle time.
 struct RoamingAcquisitionSummary {
   int runs = 0, steps = 0, collisions = 0, faults = 0, acquired = 0, acquired_true = 0, attempts = 0, successes = 0;
-  int skipped_interesting = 0, cache_violations = 0;
+  int skipped_interesting = 0, cache_violations = 0, oscillation_locks = 0;
   double estimate_max_m = 0.0;     // the worst over the runs
   double success_rate = 0.0;       // successes / attempts (1 with no attempt)
   double mean_cache_fill = 0.0;

@@ -61,10 +61,12 @@ Status WriteAcquisitionPlot(const SimSkyCamera& sky, const SimWorld& world, cons
   }
   cv::rectangle(image, {0, 0}, {image.cols, 22}, cv::Scalar(0, 0, 0), cv::FILLED);
   cv::putText(image, title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kTruth, 1, cv::LINE_AA);
-  Legend(image, 10, image.rows - 68, kTruth, "true path (simulator), start square", true);
-  Legend(image, 10, image.rows - 50, kEstimate, "the rover's estimate", true);
-  Legend(image, 10, image.rows - 32, kAcquired, "sample acquired", false);
-  Legend(image, 10, image.rows - 14, kFailed, "attempt failed (cross)", false);
+  // Bottom right: the sample field's start is at the bottom left.
+  const int x = image.cols - 290;
+  Legend(image, x, image.rows - 68, kTruth, "true path (simulator), start square", true);
+  Legend(image, x, image.rows - 50, kEstimate, "the rover's estimate", true);
+  Legend(image, x, image.rows - 32, kAcquired, "sample acquired", false);
+  Legend(image, x, image.rows - 14, kFailed, "attempt failed (cross)", false);
   if (!cv::imwrite(png_path, image)) return Status::Error("cannot write " + png_path);
   return Status::Ok();
 }

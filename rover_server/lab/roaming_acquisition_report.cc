@@ -92,6 +92,7 @@ RoamingAcquisitionSummary SummarizeRoamingAcquisition(const std::vector<RoamingA
     s.cache_violations += r.cache.violations;
     s.mean_cache_fill += r.cache_fill;
     s.estimate_max_m = std::max(s.estimate_max_m, r.estimate_max_m);
+    s.oscillation_locks += r.oscillation_locks;
     cycle_ms.push_back(r.cycle_ms_median);
     const SegmentationEvalResult& t = r.table_4_2;
     s.table_4_2.images += t.images;
@@ -121,13 +122,13 @@ std::string RoamingAcquisitionJson(const RoamingAcquisitionRun& r) {
                 "\"acquired\": %d, \"acquired_true\": %d, \"attempts\": %d, \"successes\": %d, \"cache_fill\": %s, "
                 "\"skipped_interesting\": %d, \"left_uninteresting\": %d, "
                 "\"cache_check\": {\"samples\": %d, \"violations\": %d, \"min_distance\": %s, \"min_margin\": %s}, "
-                "\"distance_m\": %s, \"estimate_max_m\": %s, \"estimate_final_m\": %s, \"cycle_ms_median\": %s, "
+                "\"distance_m\": %s, \"oscillation_locks\": %d, \"estimate_max_m\": %s, \"estimate_final_m\": %s, \"cycle_ms_median\": %s, "
                 "\"table_4_2\": ",
                 static_cast<unsigned long long>(r.seed), r.executive ? "true" : "false", r.steps, r.collisions, r.faults,
                 JsonString(r.end).c_str(), r.acquired, r.acquired_true, r.attempts, r.successes,
                 JsonNumber(r.cache_fill, "%.4f").c_str(), r.skipped_interesting, r.left_uninteresting, r.cache.samples,
                 r.cache.violations, JsonNumber(r.cache.min_distance, "%.4f").c_str(),
-                JsonNumber(r.cache.min_margin, "%.4f").c_str(), JsonNumber(r.distance_m, "%.3f").c_str(),
+                JsonNumber(r.cache.min_margin, "%.4f").c_str(), JsonNumber(r.distance_m, "%.3f").c_str(), r.oscillation_locks,
                 JsonNumber(r.estimate_max_m, "%.3f").c_str(), JsonNumber(r.estimate_final_m, "%.3f").c_str(),
                 JsonNumber(r.cycle_ms_median, "%.2f").c_str());
   return text + SegmentationResultJson(r.table_4_2) + "}";
@@ -139,10 +140,10 @@ std::string RoamingAcquisitionSummaryJson(const RoamingAcquisitionSummary& s) {
                 "{\"runs\": %d, \"steps\": %d, \"collisions\": %d, \"faults\": %d, \"acquired\": %d, "
                 "\"acquired_true\": %d, \"attempts\": %d, \"successes\": %d, \"success_rate\": %s, "
                 "\"mean_cache_fill\": %s, \"skipped_interesting\": %d, \"cache_violations\": %d, "
-                "\"estimate_max_m\": %s, \"cycle_ms_median\": %s, \"table_4_2\": ",
+                "\"oscillation_locks\": %d, \"estimate_max_m\": %s, \"cycle_ms_median\": %s, \"table_4_2\": ",
                 s.runs, s.steps, s.collisions, s.faults, s.acquired, s.acquired_true, s.attempts, s.successes,
                 JsonNumber(s.success_rate, "%.4f").c_str(), JsonNumber(s.mean_cache_fill, "%.4f").c_str(),
-                s.skipped_interesting, s.cache_violations, JsonNumber(s.estimate_max_m, "%.3f").c_str(), JsonNumber(s.cycle_ms_median, "%.2f").c_str());
+                s.skipped_interesting, s.cache_violations, s.oscillation_locks, JsonNumber(s.estimate_max_m, "%.3f").c_str(), JsonNumber(s.cycle_ms_median, "%.2f").c_str());
   return text + SegmentationResultJson(s.table_4_2) + "}";
 }
 
