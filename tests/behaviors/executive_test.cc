@@ -17,6 +17,7 @@
 #include "rover_server/behaviors/safety_options.h"
 #include "rover_server/sim/sim_drive.h"
 #include "rover_server/sim/sim_rover.h"
+#include "tests/support/flat_arm_yard.h"
 #include "tests/support/loopback_server.h"
 
 namespace rover {
@@ -52,14 +53,19 @@ struct ExecutiveYard {
   proto::SafetyOptions safety = DefaultSafetyOptions();
   BehaviorContext context;
 
-  explicit ExecutiveYard(const std::string& world_file = "sample_field.textproto", std::uint64_t seed = 1) {
+  explicit ExecutiveYard(const std::string& world_file = "sample_field.textproto", std::uint64_t seed = 1)
+      : ExecutiveYard(SimWorld::LoadFile(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/" + world_file).value(), seed) {}
+  // `segmentation_reach_m`: how far ahead the segmentation's workspace reaches (0: the deploy
+  // configuration's).
+  ExecutiveYard(SimWorld world, std::uint64_t seed, double segmentation_reach_m = 0.0) {
     config.mutable_sim()->set_ideal_drive(false);
     config.mutable_sim()->set_seed(seed);
     config.mutable_sim()->set_real_time_factor(0.0);
     config.mutable_sim_drive()->mutable_rocks()->set_snag_probability(0.0);
-    auto world = SimWorld::LoadFile(std::string(ROVER_SOURCE_DIR) + "/deploy/worlds/" + world_file);
-    EXPECT_TRUE(world.ok()) << world.status().message();
-    auto made = SimRover::Create(config, std::move(world).value(), "yard");
+    if (segmentation_reach_m > 0.0) {
+      config.mutable_perception()->mutable_segmentation()->set_workspace_x_max_m(segmentation_reach_m);
+    }
+    auto made = SimRover::Create(config, std::move(world), "yard");
     EXPECT_TRUE(made.ok()) << made.status().message();
     sim = std::move(made).value();
     auto p = PerceptionService::Create(config.perception(), std::string(ROVER_SOURCE_DIR) + "/deploy");
@@ -176,6 +182,30 @@ TEST(ExecutiveTest, WithAGoalThePotentialFlowPlannerTakesTheRoverThereWhileItSam
   const Pose2 truth = *yard.sim->hardware().ground_truth->TruePose();
   EXPECT_LT(std::hypot(truth.x_m - 2.2, truth.y_m - 2.2), 0.6) << truth.x_m << ", " << truth.y_m;
   EXPECT_EQ(static_cast<std::uint32_t>(attempts), outcome.autonomy_status.attempts());
+  yard.ExpectSafe();
+}
+
+TEST(ExecutiveTest, ASampleOutOfTheArmsReachIsApproachedAndSegmentedAgainBeforeTheArmReachesOut) {
+  // A 5 cm sample 1.05 m ahead on flat ground: the segmentation (its workspace stretched to 1.15 m
+  // ahead) finds it, the arm cannot reach it from here.
+  ExecutiveYard yard(std::move(*testing::FlatYard(0.3, {{1.05, 0.0, 0.025, 0.02, 0.005, true}})), 1, 1.15);
+  ExecutiveSetup setup = yard.Setup();
+  std::vector<proto::ExecutiveStepRecord> steps;
+  std::vector<ExecutiveSampleAttempt> attempts;
+  setup.hooks.on_step = [&](const proto::ExecutiveStepRecord& r) { steps.push_back(r); };
+  setup.hooks.on_attempt = [&](const ExecutiveSampleAttempt& a) { attempts.push_back(a); };
+  proto::AutonomyStart start;
+  start.set_max_steps(6);
+  BehaviorOrRejection made = yard.Make(start, setup);
+  ASSERT_TRUE(made.behavior) << made.message;
+  const Outcome outcome = made.behavior->Run(yard.context);
+  EXPECT_EQ(outcome.state, proto::ACK_COMPLETED) << outcome.message;
+  ASSERT_GE(steps.size(), 2u);
+  EXPECT_NE(steps[0].decided().find("approaching"), std::string::npos) << steps[0].decided();
+  EXPECT_TRUE(attempts.empty() || attempts[0].step > 0) << "the arm reached out before the approach";
+  ASSERT_EQ(attempts.size(), 1u);
+  EXPECT_TRUE(attempts[0].success) << attempts[0].message;
+  EXPECT_EQ(outcome.autonomy_status.acquired(), 1u);
   yard.ExpectSafe();
 }
 
