@@ -110,6 +110,10 @@ class ExecutiveBehavior::Cycle {
   StepDecision Decide(const LookOutcome& look, const RoverStateSnapshot& s, NavigationStepRecord* record);
   // A stuck or slipping step: back off and try another heading, or give up with the reason.
   std::optional<Outcome> Recover(const SafetyVerdict& verdict, bool turn);
+  // The drive step `decision` asks for (or a step back when a rock is inside the turning circle),
+  // checked by the monitor before and after; logs the cycle. An outcome when the run ends.
+  std::optional<Outcome> DriveOneStep(std::uint32_t step, const StepDecision& decision, const RoverStateSnapshot& s,
+                                      double compute_ms, NavigationStepRecord* record, proto::ExecutiveStepRecord* log);
 
   ExecutiveSetup& setup_;
   const proto::AutonomyStart& request_;
@@ -121,6 +125,8 @@ class ExecutiveBehavior::Cycle {
   std::optional<ReactiveAvoider> avoider_;
   std::optional<FlowNavigator> navigator_;
   std::optional<MapObstacleFinder> finder_;
+  std::optional<SafetyStep> last_step_;  // the monitored motion since the previous look
+  bool last_forward_ = false;            // the last drive step went forward
 };
 
 std::optional<Outcome> ExecutiveBehavior::Cycle::StopCondition(double start_s) {
@@ -171,6 +177,80 @@ std::optional<Outcome> ExecutiveBehavior::Cycle::Recover(const SafetyVerdict& ve
   return Fault(Outcome::Failed(r.reason, r.message));
 }
 
+std::optional<Outcome> ExecutiveBehavior::Cycle::DriveOneStep(std::uint32_t step, const StepDecision& decision,
+                                                               const RoverStateSnapshot& s, double compute_ms,
+                                                               NavigationStepRecord* record,
+                                                               proto::ExecutiveStepRecord* log) {
+  const bool forward = decision.action == StepDecision::Action::kForward;
+  DriveInterface* drive = context_.hardware->drive;
+  const proto::PlanningOptions& planning = setup_.navigation.planning;
+  const bool back_up = !forward && !request_.has_goal() && last_forward_ &&
+                       setup_.navigation.limits.back_up_before_blocked_turns &&
+                       RockInsideTurn(*context_.perception, *finder_, s.T_world_rover, RoverRadiusM(planning.rover()));
+  SafetyStep safety_step;
+  if (back_up) {
+    const double d = planning.reactive().step_m();
+    safety_step = {false, -d, d / drive->NominalSpeedMPerS()};
+  } else if (forward) {
+    safety_step = {false, decision.distance_m, decision.distance_m / drive->NominalSpeedMPerS()};
+  } else {
+    safety_step = {true, decision.turn_rad, std::abs(decision.turn_rad) / drive->NominalTurnRateRadPerS()};
+  }
+  if (monitor_) {
+    if (const SafetyVerdict v = monitor_->BeforeStep(safety_step); !v.ok()) {
+      monitor_->Report(v);
+      return Fault(Outcome::Failed(v.reason, v.message));
+    }
+  }
+  cycle_ms_.push_back(compute_ms);
+  log->set_compute_ms(compute_ms);
+  SetStage(proto::EXECUTIVE_STAGE_DRIVE);
+  StepResult driven;
+  if (back_up) {
+    driven.drive = drive->Backward(safety_step.duration_s);
+    context_.state->ApplyOdometry(driven.drive);
+    log->set_decided(log->decided() + "; backing up instead: a rock inside the turning circle");
+  } else {
+    driven = DriveStep(context_, decision);
+  }
+  last_forward_ = forward && !back_up;
+  if (forward) {
+    result_.set_forwards(result_.forwards() + 1);
+  } else if (!back_up) {
+    result_.set_turns(result_.turns() + 1);
+  }
+  RecordStep(context_, step, driven, [this](const NavigationStepRecord& r) { CountDriveStep(r); }, &result_, record);
+  *log->mutable_pose() = result_.track(result_.track_size() - 1);
+  const std::string moved = back_up ? "backed up" : forward ? Fmt("forward %.2f m", decision.distance_m)
+                                                            : Fmt("turned %.0f deg", RadToDeg(decision.turn_rad));
+  log->set_done(log->done().empty() ? moved : log->done() + "; " + moved);
+  if (auto failure = DriveFailure(driven, step)) {
+    Log(*log);
+    if (failure->state == proto::ACK_CANCELLED) return Stopped(step);
+    return Fault(*failure);
+  }
+  if (!FiniteState(context_.state->Snapshot())) return Fault(NoEstimate());
+  if (monitor_) {
+    const SafetyVerdict v = monitor_->CheckDrive(safety_step, driven.drive);
+    if (v.action == SafetyVerdict::Action::kRecover) {
+      log->set_seen(log->seen() + "; " + v.message);
+      log->set_done(log->done() + "; backing off to try another heading");
+      Log(*log);
+      if (auto end = Recover(v, safety_step.turn)) return *end;
+      last_forward_ = false;
+      return std::nullopt;
+    }
+    if (v.action == SafetyVerdict::Action::kStop) {
+      monitor_->Report(v);
+      Log(*log);
+      return Fault(Outcome::Failed(v.reason, v.message));
+    }
+    last_step_ = safety_step;
+  }
+  Log(*log);
+  return std::nullopt;
+}
+
 Outcome ExecutiveBehavior::Cycle::Run() {
   status_.Clear();
   status_.set_running(true);
@@ -219,10 +299,7 @@ Outcome ExecutiveBehavior::Cycle::Run() {
   *result_.add_track() = MakeTrackPoint(context_.state->Snapshot().T_world_rover, TruePose(context_));
   const double start_s = NowS();
   const std::uint32_t max_steps = request_.max_steps();
-  const double turn_radius_m = RoverRadiusM(planning.rover());
   std::uint32_t empty_maps = 0;
-  std::optional<SafetyStep> last_step;  // the monitored motion since the previous look
-  bool last_forward = false;
   context_.report_progress(0.0);
   Publish();
 
@@ -240,21 +317,21 @@ Outcome ExecutiveBehavior::Cycle::Run() {
     StatusOr<PerceptionService::LookResult> looked =
         context_.perception->Look(*context_.hardware, *context_.state, context_.publisher);
     if (monitor_) {
-      const SafetyVerdict v = monitor_->CheckLook(last_step ? &*last_step : nullptr, looked);
+      const SafetyVerdict v = monitor_->CheckLook(last_step_ ? &*last_step_ : nullptr, looked);
       if (v.action == SafetyVerdict::Action::kStop) {
         monitor_->Report(v);
         return Fault(Outcome::Failed(v.reason, v.message));
       }
       if (v.action == SafetyVerdict::Action::kRecover) {
-        if (auto end = Recover(v, last_step && last_step->turn)) return *end;
-        last_step.reset();
+        if (auto end = Recover(v, last_step_ && last_step_->turn)) return *end;
+        last_step_.reset();
         log.set_seen("the last step did not move the rover as commanded: " + v.message);
         log.set_done("backed off and turned to another heading");
         Log(log);
         continue;
       }
     }
-    last_step.reset();
+    last_step_.reset();
     LookOutcome look = ExamineLook(looked, &empty_maps, setup_.navigation.limits);
     if (look.failure) return Fault(*look.failure);
     SetStage(proto::EXECUTIVE_STAGE_LOCALIZE);
@@ -300,7 +377,7 @@ Outcome ExecutiveBehavior::Cycle::Run() {
         *log.mutable_pose() = MakeTrackPoint(context_.state->Snapshot().T_world_rover, TruePose(context_));
         *result_.add_track() = log.pose();
         Log(log);
-        last_forward = false;
+        last_forward_ = false;
         continue;
       }
       if (context_.cancelled()) return Stopped(step);
@@ -327,72 +404,7 @@ Outcome ExecutiveBehavior::Cycle::Run() {
     }
 
     // One drive step, checked by the safety monitor before (estimate, hazard ahead) and after.
-    const bool forward = decision.action == StepDecision::Action::kForward;
-    DriveInterface* drive = context_.hardware->drive;
-    const bool back_up = !forward && !goal_mode && last_forward && setup_.navigation.limits.back_up_before_blocked_turns &&
-                         RockInsideTurn(*context_.perception, *finder_, s.T_world_rover, turn_radius_m);
-    SafetyStep safety_step;
-    if (back_up) {
-      const double d = planning.reactive().step_m();
-      safety_step = {false, -d, d / drive->NominalSpeedMPerS()};
-    } else if (forward) {
-      safety_step = {false, decision.distance_m, decision.distance_m / drive->NominalSpeedMPerS()};
-    } else {
-      safety_step = {true, decision.turn_rad, std::abs(decision.turn_rad) / drive->NominalTurnRateRadPerS()};
-    }
-    if (monitor_) {
-      if (const SafetyVerdict v = monitor_->BeforeStep(safety_step); !v.ok()) {
-        monitor_->Report(v);
-        return Fault(Outcome::Failed(v.reason, v.message));
-      }
-    }
-    cycle_ms_.push_back(compute_ms);
-    log.set_compute_ms(compute_ms);
-    SetStage(proto::EXECUTIVE_STAGE_DRIVE);
-    StepResult driven;
-    if (back_up) {
-      driven.drive = drive->Backward(safety_step.duration_s);
-      context_.state->ApplyOdometry(driven.drive);
-      log.set_decided(log.decided() + "; backing up instead: a rock inside the turning circle");
-    } else {
-      driven = DriveStep(context_, decision);
-    }
-    last_forward = forward && !back_up;
-    if (forward) {
-      result_.set_forwards(result_.forwards() + 1);
-    } else if (!back_up) {
-      result_.set_turns(result_.turns() + 1);
-    }
-    RecordStep(context_, step, driven, [this](const NavigationStepRecord& r) { CountDriveStep(r); }, &result_, &record);
-    *log.mutable_pose() = result_.track(result_.track_size() - 1);
-    const std::string moved = back_up ? "backed up" : forward ? Fmt("forward %.2f m", decision.distance_m)
-                                                              : Fmt("turned %.0f deg", RadToDeg(decision.turn_rad));
-    log.set_done(log.done().empty() ? moved : log.done() + "; " + moved);
-    if (auto failure = DriveFailure(driven, step)) {
-      Log(log);
-      if (failure->state == proto::ACK_CANCELLED) return Stopped(step);
-      return Fault(*failure);
-    }
-    if (!FiniteState(context_.state->Snapshot())) return Fault(NoEstimate());
-    if (monitor_) {
-      const SafetyVerdict v = monitor_->CheckDrive(safety_step, driven.drive);
-      if (v.action == SafetyVerdict::Action::kRecover) {
-        log.set_seen(log.seen() + "; " + v.message);
-        log.set_done(log.done() + "; backing off to try another heading");
-        Log(log);
-        if (auto end = Recover(v, safety_step.turn)) return *end;
-        last_forward = false;
-        context_.report_progress(static_cast<double>(step + 1) / max_steps);
-        continue;
-      }
-      if (v.action == SafetyVerdict::Action::kStop) {
-        monitor_->Report(v);
-        Log(log);
-        return Fault(Outcome::Failed(v.reason, v.message));
-      }
-      last_step = safety_step;
-    }
-    Log(log);
+    if (auto end = DriveOneStep(step, decision, s, compute_ms, &record, &log)) return *end;
     context_.report_progress(static_cast<double>(step + 1) / max_steps);
   }
   status_.set_step(max_steps);
