@@ -60,9 +60,9 @@ void PrintTable(const SegmentationEvalResult& t) {
 }
 
 void PrintRun(const RoamingAcquisitionRun& r) {
-  std::printf("sample field, seed %llu: %d steps%s, %.2f m, %d oscillation lock(s), %d collision(s), %d fault(s); "
+  std::printf("sample field, seed %llu: %d steps, %.2f m, %d oscillation lock(s), %d collision(s), %d fault(s); "
               "ended %s%s%s\n",
-              static_cast<unsigned long long>(r.seed), r.steps, r.executive ? "" : " (roam + segment: no executive in this build)",
+              static_cast<unsigned long long>(r.seed), r.steps,
               r.distance_m, r.oscillation_locks, r.collisions, r.faults, r.end.c_str(), r.end_message.empty() ? "" : ": ",
               r.end_message.c_str());
   std::printf("  acquired %d (%d really in the cache), attempts %d, successes %d, cache %.1f%% full, "

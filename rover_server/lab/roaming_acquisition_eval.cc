@@ -8,10 +8,14 @@
 #include <optional>
 
 #include "common/options/options_loader.h"
+#include "rover_server/behaviors/arm_behaviors.h"
+#include "rover_server/behaviors/executive.h"
 #include "rover_server/behaviors/navigation_behaviors.h"
+#include "rover_server/behaviors/safety_options.h"
 #include "rover_server/lab/localization_plots.h"
 #include "rover_server/lab/roaming_acquisition_plot.h"
 #include "rover_server/segmentation/sample_segmenter.h"
+#include "rover_server/sim/render_scene.h"
 #include "rover_server/sim/stereo_renderer.h"
 
 namespace rover {
@@ -120,37 +124,70 @@ class RunRecorder {
   std::optional<SegmentationGrade> last_grade_;
 };
 
-// Without the executive: roam (reactive avoidance) and segment every look the routine takes. The
-// same segmenter, on the same frames, as the cycle's segmentation stage; nothing is acquired.
-Status RunRoamAndSegment(Loop& loop, const RoamingAcquisitionOptions& options, RoamingAcquisitionRun* run) {
+// With the executive: section 4.6's cycle itself (ExecutiveBehavior with the acquisition module),
+// the rover's own arm services and cache, the safety monitor as the server configures it.
+Status RunExecutive(Loop& loop, const RoamingAcquisitionOptions& options, RoamingAcquisitionRun* run) {
   RunRecorder recorder(loop, options, run);
-  NavigationSetup setup;
-  setup.planning = options.base.config.planning();
-  setup.services = loop.services.get();
-  Status segment_error = Status::Ok();
-  setup.observer = [&](const NavigationStepRecord& r) {
-    // The observer runs after the step's drive; the latest frame and LastRender are still the
-    // step's look, taken where the rover stood before it moved.
-    double seg_ms = 0.0;
-    StatusOr<PerceptionService::SegmentView> view = loop.perception->SegmentLatest();
-    if (view.ok()) {
-      recorder.Segmented(r.index, *view->segmentation);
-      seg_ms = view->segmentation->time_ms;
-    } else if (segment_error.ok()) {
-      segment_error = view.status();
-    }
-    recorder.Moved(r.estimate_after);
-    recorder.Cycled(r.look_ms + r.decide_ms + seg_ms, std::string(ActionName(r.decision.action)) + "  " + r.decision.why);
+  const proto::RoverConfig& config = options.base.config;
+  auto arm = MakeArmServices(&loop.rover->hardware(), loop.state.get(), config.manipulation());
+  if (!arm.ok()) return arm.status();
+  if (!arm.value()) return Status::Error("the simulated rover has no arm");
+  ExecutiveSetup setup;
+  setup.navigation.planning = config.planning();
+  setup.navigation.services = loop.services.get();
+  setup.arm = arm.value().get();
+  setup.options = ResolveExecutiveOptions(config.executive());
+  setup.hooks.on_segmented = [&](const ExecutiveSegmentedView& view) {
+    if (view.segmentation) recorder.Segmented(view.step, *view.segmentation);
   };
-  RoamBehavior behavior(options.steps, setup);
-  const Outcome outcome = behavior.Run(loop.context);
+  setup.hooks.on_attempt = [&](const ExecutiveSampleAttempt& a) {
+    // The routine may have taken the rock out of the world (cached, or dropped); the cameras'
+    // scene follows only when rebuilt, else the next look sees a ghost sample the truth lacks.
+    loop.rover->scene().RebuildRocks(loop.rover->world());
+    AcquisitionAttempt& out = run->attempt_log.emplace_back();
+    out.step = a.step;
+    out.target_world = a.target_world;
+    out.interest = a.interest;
+    out.success = a.success;
+    out.reason = a.success ? "" : proto::Reason_Name(a.reason);
+    out.message = a.message;
+  };
+  // Every drive step, the cycle's and an approach's: the truth track.
+  setup.hooks.on_drive_step = [&](const NavigationStepRecord& r) { recorder.Moved(r.estimate_after); };
+  setup.hooks.on_step = [&](const proto::ExecutiveStepRecord& r) {
+    recorder.Cycled(r.compute_ms(), r.seen() + " | " + r.decided() + " | " + r.done());
+  };
+  proto::Command command;
+  proto::AutonomyStart* start = command.mutable_autonomy_start();
+  start->set_max_steps(options.steps);
+  start->set_module(proto::SAMPLE_MODULE_ACQUIRE);
+  BehaviorOrRejection made = MakeExecutiveBehavior(command, setup, loop.perception->interest_options());
+  if (!made.behavior) return Status::Error("autonomy_start rejected: " + made.message);
+  const proto::SafetyOptions safety = config.has_safety() ? config.safety() : DefaultSafetyOptions();
+  loop.context.safety = &safety;
+  const Outcome outcome = made.behavior->Run(loop.context);
+  loop.context.safety = nullptr;
   recorder.Finish();
-  run->steps = outcome.has_navigation_result ? static_cast<int>(outcome.navigation_result.steps()) : 0;
-  run->end = outcome.state == proto::ACK_COMPLETED ? "STEPS_DONE" : proto::Reason_Name(outcome.reason);
-  run->end_message = outcome.message;
-  if (!segment_error.ok()) {
-    run->end_message += (run->end_message.empty() ? "" : "; ") + ("segmentation: " + segment_error.message());
+  if (!outcome.has_autonomy_status) return Status::Error("the executive's final ack carries no status: " + outcome.message);
+  const proto::AutonomyStatus& status = outcome.autonomy_status;
+  run->steps = static_cast<int>(status.step());
+  run->acquired = static_cast<int>(status.acquired());
+  run->attempts = static_cast<int>(status.attempts());
+  run->successes = static_cast<int>(status.successes());
+  run->skipped_interesting = static_cast<int>(status.skipped_interesting());
+  run->left_uninteresting = static_cast<int>(status.left_uninteresting());
+  run->cache_fill = status.cache_fill();
+  run->faults = status.end_cause() == proto::AUTONOMY_END_FAULT ? 1 : 0;
+  run->end = proto::AutonomyEndCause_Name(status.end_cause());
+  run->end_message = status.end_message();
+  if (status.end_cause() == proto::AUTONOMY_END_FAULT) {
+    run->end_message += " (" + proto::Reason_Name(static_cast<proto::Reason>(status.end_reason())) + ")";
   }
+  proto::InterestOptions interest = loop.perception->interest_options();
+  if (status.request().interest_threshold() > 0.0) interest.set_threshold(status.request().interest_threshold());
+  if (status.request().beta() > 0.0) interest.set_beta(status.request().beta());
+  run->cache = CheckCacheSignatures(arm.value()->controller->cache().record(), interest);
+  run->acquired_true = static_cast<int>(loop.rover->arm().cache().sample_ids().size());
   return Status::Ok();
 }
 
@@ -167,9 +204,8 @@ void WriteRunFiles(const Loop& loop, const RoamingAcquisitionRun& run, const std
         << a.interest << ") " << a.message << "\n";
   }
   char title[160];
-  std::snprintf(title, sizeof(title), "sample field, seed %llu: %d steps, %d acquired of %d attempts%s",
-                static_cast<unsigned long long>(run.seed), run.steps, run.acquired, run.attempts,
-                run.executive ? "" : " (roam + segment)");
+  std::snprintf(title, sizeof(title), "sample field, seed %llu: %d steps, %d acquired of %d attempts",
+                static_cast<unsigned long long>(run.seed), run.steps, run.acquired, run.attempts);
   if (Status s = WriteAcquisitionPlot(loop.rover->sky(), loop.rover->world(), run, title, (out / "track.png").string());
       !s.ok()) {
     std::fprintf(stderr, "plot: %s\n", s.message().c_str());
@@ -205,7 +241,7 @@ StatusOr<RoamingAcquisitionRun> RunRoamingAcquisition(const proto::World& world,
   Loop& loop = made.value();
   RoamingAcquisitionRun run;
   run.seed = seed;
-  if (Status s = RunRoamAndSegment(loop, options, &run); !s.ok()) return s;
+  if (Status s = RunExecutive(loop, options, &run); !s.ok()) return s;
   if (!options.out_dir.empty()) WriteRunFiles(loop, run, options.out_dir);
   return run;
 }

@@ -51,9 +51,6 @@ CacheCheck CheckCacheSignatures(const proto::SampleCacheRecord& record, const pr
 
 struct RoamingAcquisitionRun {
   std::uint64_t seed = 0;
-  // False: the executive is not in this build and the run is roam (reactive avoidance) with a
-  // segmentation of every look, graded; nothing is acquired.
-  bool executive = false;
   int steps = 0;
   int collisions = 0;        // contacts the drive reported plus steps ending with a wheel over a pit
   int faults = 0;            // runs that ended on a safety stop (0 or 1)

@@ -118,13 +118,13 @@ RoamingAcquisitionSummary SummarizeRoamingAcquisition(const std::vector<RoamingA
 std::string RoamingAcquisitionJson(const RoamingAcquisitionRun& r) {
   char text[1024];
   std::snprintf(text, sizeof(text),
-                "{\"seed\": %llu, \"executive\": %s, \"steps\": %d, \"collisions\": %d, \"faults\": %d, \"end\": %s, "
+                "{\"seed\": %llu, \"steps\": %d, \"collisions\": %d, \"faults\": %d, \"end\": %s, "
                 "\"acquired\": %d, \"acquired_true\": %d, \"attempts\": %d, \"successes\": %d, \"cache_fill\": %s, "
                 "\"skipped_interesting\": %d, \"left_uninteresting\": %d, "
                 "\"cache_check\": {\"samples\": %d, \"violations\": %d, \"min_distance\": %s, \"min_margin\": %s}, "
                 "\"distance_m\": %s, \"oscillation_locks\": %d, \"estimate_max_m\": %s, \"estimate_final_m\": %s, \"cycle_ms_median\": %s, "
                 "\"table_4_2\": ",
-                static_cast<unsigned long long>(r.seed), r.executive ? "true" : "false", r.steps, r.collisions, r.faults,
+                static_cast<unsigned long long>(r.seed), r.steps, r.collisions, r.faults,
                 JsonString(r.end).c_str(), r.acquired, r.acquired_true, r.attempts, r.successes,
                 JsonNumber(r.cache_fill, "%.4f").c_str(), r.skipped_interesting, r.left_uninteresting, r.cache.samples,
                 r.cache.violations, JsonNumber(r.cache.min_distance, "%.4f").c_str(),
