@@ -147,6 +147,14 @@ Status RunExecutive(Loop& loop, const RoamingAcquisitionOptions& options, Roamin
     AcquisitionAttempt& out = run->attempt_log.emplace_back();
     out.step = a.step;
     out.target_world = a.target_world;
+    // Through the rover frame: from the estimate the rover placed it with, to the truth.
+    const Pose2& est = run->estimate.back();
+    const Pose2& truth = run->truth.back();
+    const Eigen::Vector2d d = a.target_world.head<2>() - Eigen::Vector2d(est.x_m, est.y_m);
+    const double back = truth.yaw_rad - est.yaw_rad;
+    out.target_true_xy = Eigen::Vector2d(truth.x_m, truth.y_m) +
+                         Eigen::Vector2d(std::cos(back) * d.x() - std::sin(back) * d.y(),
+                                         std::sin(back) * d.x() + std::cos(back) * d.y());
     out.interest = a.interest;
     out.success = a.success;
     out.reason = a.success ? "" : proto::Reason_Name(a.reason);

@@ -31,6 +31,8 @@ struct RoamingAcquisitionOptions {
 struct AcquisitionAttempt {
   std::uint32_t step = 0;
   Eigen::Vector3d target_world = Eigen::Vector3d::Zero();  // where the rover believed the sample was
+  // The same point in the rover's frame placed by the true pose instead: where it really was.
+  Eigen::Vector2d target_true_xy = Eigen::Vector2d::Zero();
   double interest = 0.0;
   bool success = false;
   std::string reason;   // the routine's reason name when it failed

@@ -50,7 +50,7 @@ Status WriteAcquisitionPlot(const SimSkyCamera& sky, const SimWorld& world, cons
     }
   }
   for (const AcquisitionAttempt& a : run.attempt_log) {
-    auto p = pixel(a.target_world.x(), a.target_world.y());
+    auto p = pixel(a.target_true_xy.x(), a.target_true_xy.y());
     if (!p) continue;
     if (a.success) {
       cv::circle(image, *p, 6, kAcquired, cv::FILLED, cv::LINE_AA);
@@ -61,12 +61,11 @@ Status WriteAcquisitionPlot(const SimSkyCamera& sky, const SimWorld& world, cons
   }
   cv::rectangle(image, {0, 0}, {image.cols, 22}, cv::Scalar(0, 0, 0), cv::FILLED);
   cv::putText(image, title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kTruth, 1, cv::LINE_AA);
-  // Bottom right: the sample field's start is at the bottom left.
-  const int x = image.cols - 290;
-  Legend(image, x, image.rows - 68, kTruth, "true path (simulator), start square", true);
-  Legend(image, x, image.rows - 50, kEstimate, "the rover's estimate", true);
-  Legend(image, x, image.rows - 32, kAcquired, "sample acquired", false);
-  Legend(image, x, image.rows - 14, kFailed, "attempt failed (cross)", false);
+  // Top left, under the title: the sample field's start is at the bottom left.
+  Legend(image, 10, 42, kTruth, "true path (simulator), start square", true);
+  Legend(image, 10, 60, kEstimate, "the rover's estimate", true);
+  Legend(image, 10, 78, kAcquired, "sample acquired", false);
+  Legend(image, 10, 96, kFailed, "attempt failed (cross)", false);
   if (!cv::imwrite(png_path, image)) return Status::Error("cannot write " + png_path);
   return Status::Ok();
 }
