@@ -133,11 +133,11 @@ TEST(RoamingAcquisitionEvalTest, EveryLookIsGradedAgainstTheTruthAtItsCapture) {
   const RoamingAcquisitionOptions options = SmallRun();
   auto run = RunRoamingAcquisition(SmallYard(0.5), options, 7);
   ASSERT_TRUE(run.ok()) << run.status().message();
-  EXPECT_EQ(run->steps, 3);
-  EXPECT_EQ(run->truth.size(), 4u);
+  EXPECT_EQ(run->steps, 3) << run->end << ": " << run->end_message;
+  EXPECT_EQ(run->faults, 0);
   EXPECT_EQ(run->step_log.size(), 3u);
   const SegmentationEvalResult& t = run->table_4_2;
-  ASSERT_EQ(t.images, 3) << "one graded image a step";
+  ASSERT_EQ(t.images, 3) << "one graded image a cycle";
   EXPECT_EQ(t.correct_sample + t.correct_no_sample + t.questionable + t.false_positive + t.false_negative, 3);
   ASSERT_EQ(t.per_image.size(), 3u);
   // The first look, from the start: the sample lies in the workspace and is found where it is.
@@ -145,6 +145,18 @@ TEST(RoamingAcquisitionEvalTest, EveryLookIsGradedAgainstTheTruthAtItsCapture) {
   EXPECT_EQ(t.per_image[0].grade, SegmentationGrade::kCorrectSample) << t.per_image[0].why;
   EXPECT_GE(t.images_with_sample, 1);
   EXPECT_GT(run->cycle_ms_median, 0.0);
+  // The executive takes it at once (an empty cache rates any sample 1.0, the threshold); the yard
+  // has no other sample, so no image may offer one.
+  EXPECT_EQ(run->attempts, 1);
+  EXPECT_EQ(run->successes, 1);
+  EXPECT_EQ(run->acquired, 1);
+  EXPECT_EQ(run->acquired_true, 1) << "the rock really is in the simulated cache";
+  EXPECT_EQ(run->cache.samples, 1);
+  EXPECT_GT(run->cache_fill, 0.0);
+  ASSERT_EQ(run->attempt_log.size(), 1u);
+  EXPECT_NEAR(run->attempt_log[0].target_true_xy.x(), 1.5, 0.05);
+  EXPECT_NEAR(run->attempt_log[0].target_true_xy.y(), 2.0, 0.05);
+  EXPECT_EQ(t.false_positive, 0);
 }
 
 TEST(RoamingAcquisitionEvalTest, AnEmptyYardGivesOnlyCorrectNoSampleAndNoCollision) {
@@ -154,6 +166,8 @@ TEST(RoamingAcquisitionEvalTest, AnEmptyYardGivesOnlyCorrectNoSampleAndNoCollisi
   EXPECT_EQ(run->table_4_2.images_with_sample, 0);
   EXPECT_EQ(run->table_4_2.correct_no_sample, 3);
   EXPECT_EQ(run->collisions, 0);
+  EXPECT_EQ(run->attempts, 0);
+  EXPECT_EQ(run->acquired, 0);
   EXPECT_GT(run->distance_m, 0.0) << "the rover roamed";
 }
 
