@@ -31,6 +31,8 @@ struct RoamingAcquisitionOptions {
 struct AcquisitionAttempt {
   std::uint32_t step = 0;
   Eigen::Vector3d target_world = Eigen::Vector3d::Zero();  // where the rover believed the sample was
+  // The same point in the rover's frame placed by the true pose instead: where it really was.
+  Eigen::Vector2d target_true_xy = Eigen::Vector2d::Zero();
   double interest = 0.0;
   bool success = false;
   std::string reason;   // the routine's reason name when it failed
@@ -51,9 +53,6 @@ CacheCheck CheckCacheSignatures(const proto::SampleCacheRecord& record, const pr
 
 struct RoamingAcquisitionRun {
   std::uint64_t seed = 0;
-  // False: the executive is not in this build and the run is roam (reactive avoidance) with a
-  // segmentation of every look, graded; nothing is acquired.
-  bool executive = false;
   int steps = 0;
   int collisions = 0;        // contacts the drive reported plus steps ending with a wheel over a pit
   int faults = 0;            // runs that ended on a safety stop (0 or 1)
