@@ -13,7 +13,7 @@ namespace rover {
 // Why: a camera frame published to every client at once makes every session encrypt and write
 // ~128 KiB in the same instant; with 33 sessions that takes every I/O thread (and every core) for
 // several milliseconds, and a commander's ack that arrives then waits behind all of them. Through
-// the gate the bulk frames go one (or `slots`) at a time, so a thread and a core stay free for
+// the gate the bulk frames go one (or `slot_count`) at a time, so a thread and a core stay free for
 // acks and commands, which are never gated. A slow consumer cannot hold a slot for long: the
 // channel gives it back after ChannelOptions::bulk_slot_s even if its write has not finished.
 //
@@ -24,7 +24,8 @@ class BulkWriteGate {
   // (its channel closed): the slot then goes to the next waiter.
   using Grant = std::function<bool()>;
 
-  explicit BulkWriteGate(std::size_t slots) : free_(slots == 0 ? 1 : slots) {}
+  // Not `slots`: Qt defines it as a macro, and the console includes this header.
+  explicit BulkWriteGate(std::size_t slot_count) : free_(slot_count == 0 ? 1 : slot_count) {}
 
   // True when a slot was free and is now the caller's. Otherwise `grant` is queued (first come,
   // first served) and runs once a slot is the caller's.
