@@ -15,7 +15,6 @@
 #include "rover_server/lab/localization_plots.h"
 #include "rover_server/lab/roaming_acquisition_plot.h"
 #include "rover_server/segmentation/sample_segmenter.h"
-#include "rover_server/sim/render_scene.h"
 #include "rover_server/sim/stereo_renderer.h"
 
 namespace rover {
@@ -141,9 +140,6 @@ Status RunExecutive(Loop& loop, const RoamingAcquisitionOptions& options, Roamin
     if (view.segmentation) recorder.Segmented(view.step, *view.segmentation);
   };
   setup.hooks.on_attempt = [&](const ExecutiveSampleAttempt& a) {
-    // The routine may have taken the rock out of the world (cached, or dropped); the cameras'
-    // scene follows only when rebuilt, else the next look sees a ghost sample the truth lacks.
-    loop.rover->scene().RebuildRocks(loop.rover->world());
     AcquisitionAttempt& out = run->attempt_log.emplace_back();
     out.step = a.step;
     out.target_world = a.target_world;

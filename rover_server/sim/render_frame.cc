@@ -508,6 +508,7 @@ void RenderScene::Impl::Frame::GeneralPixel(int i, int tile, V3 ray_cam, V3 d, G
 
 void RenderScene::Trace(const RayGrid& grid, const Eigen::Isometry3d& T_world_cam, const Lighting& lighting,
                         const SceneOverlay* overlay, const TraceOutput& out) const {
+  std::shared_lock<std::shared_mutex> lock(rocks_mutex_);
   Impl::Frame(*impl_, grid, T_world_cam, lighting, overlay).Run(out);
 }
 

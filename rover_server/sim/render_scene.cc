@@ -31,7 +31,10 @@ RenderScene::RenderScene(const SimWorld& world) : impl_(std::make_unique<Impl>()
 
 RenderScene::~RenderScene() = default;
 
-void RenderScene::RebuildRocks(const SimWorld& world) { impl_->BuildRocks(world); }
+void RenderScene::RebuildRocks(const SimWorld& world) {
+  std::unique_lock<std::shared_mutex> lock(rocks_mutex_);
+  impl_->BuildRocks(world);
+}
 
 std::optional<double> RenderScene::IntersectGround(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) const {
   float t;
@@ -45,6 +48,7 @@ double RenderScene::RenderedGroundHeight(double x_m, double y_m) const {
 }
 
 double RenderScene::GroundSunFraction(double x_m, double y_m) const {
+  std::shared_lock<std::shared_mutex> lock(rocks_mutex_);
   return impl_->ground_sun.Sample(static_cast<float>(x_m), static_cast<float>(y_m));
 }
 

@@ -4,6 +4,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <shared_mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -105,7 +106,8 @@ struct TraceOutput {
 // kTerrainFadeM into the lab floor around the yard: level (z = 0), lighter than the soil
 // (kLabFloorAlbedo), out to the horizon.
 //
-// Trace is const and thread-compatible; RebuildRocks must not run concurrently with it.
+// Trace is const and thread-safe; RebuildRocks waits for the traces in progress and holds new ones
+// back until it is done (the arm takes a sample while the camera stream renders).
 class RenderScene {
  public:
   static constexpr double kExactTerrainMarginM = 0.3;
@@ -135,6 +137,7 @@ class RenderScene {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  mutable std::shared_mutex rocks_mutex_;  // RebuildRocks exclusive; Trace and GroundSunFraction shared
   Eigen::Vector3d sun_world_;
 };
 

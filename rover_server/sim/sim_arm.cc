@@ -441,7 +441,8 @@ Status SimArm::SetGripperOpen(bool open) {
     // A sample lying in the open mouth is caught as the jaw closes.
     const auto [base, tip] = MouthWorld(target);
     const Eigen::Vector3d middle = 0.5 * (base + tip);
-    std::lock_guard<std::mutex> lock(mutex_);
+    bool removed = false;
+    std::unique_lock<std::mutex> lock(mutex_);
     if (!held_) {
       for (const RockModel* rock : world_->RocksNear(middle.x(), middle.y(), 0.5 * l5)) {
         const double radius = rock->footprint_radius_m();
@@ -451,10 +452,12 @@ Status SimArm::SetGripperOpen(bool open) {
         if (target[4] < needed) continue;  // the jaw was not open wide enough to take it in
         held_ = *rock;
         jaw_floor_rad_ = 0.9 * needed;
-        world_->RemoveRock(rock->id);
+        removed = world_->RemoveRock(rock->id);
         break;
       }
     }
+    lock.unlock();
+    if (removed && on_rock_removed_) on_rock_removed_();
     target[4] = DegToRad(options_.gripper_closed_deg());
   } else {
     std::lock_guard<std::mutex> lock(mutex_);

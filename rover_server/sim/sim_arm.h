@@ -78,6 +78,10 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   SimArm(SimWorld* world, SimClock* clock, RoverPoseProvider T_world_rover,
          const proto::SimArmOptions& options);
 
+  // Called (on the arm's thread, no arm lock held) after a grasp took a sample rock out of the
+  // world, so whoever renders the world can rebuild its scene: SimRover rebuilds the cameras'.
+  void SetOnRockRemoved(std::function<void()> on_rock_removed) { on_rock_removed_ = std::move(on_rock_removed); }
+
   ArmMotionResult MoveTo(const JointAngles& target_rad) override;  // encoder angles
   JointAngles ReadJoints() const override;                         // encoder angles
   void Stop() override;
@@ -164,6 +168,7 @@ class SimArm : public ArmInterface, public StrainGaugeInterface, public HomeSens
   mutable std::mt19937_64 noise_rng_;
   std::mt19937_64 image_rng_;
 
+  std::function<void()> on_rock_removed_;
   std::atomic<unsigned> stop_generation_{0};
   const SimFaults* faults_ = nullptr;
 };

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "rover_server/sim/kinematic_drive.h"
+#include "rover_server/sim/render_scene.h"
 
 namespace rover {
 
@@ -76,6 +77,10 @@ StatusOr<std::unique_ptr<SimRover>> SimRover::Create(const proto::RoverConfig& c
                                   [truth] { return truth->TruePose(); });
   if (!sky.ok()) return Status::Error("sim_sky: " + sky.status().message());
   rover->sky_ = std::move(sky).value();
+  // A sample the arm takes leaves the world; both cameras must stop seeing it.
+  SimWorld* yard = rover->world_.get();
+  std::shared_ptr<RenderScene> scene = rover->renderer_->shared_scene();
+  rover->arm_->SetOnRockRemoved([yard, scene] { scene->RebuildRocks(*yard); });
 
   RoverHardware& hw = rover->hardware_;
   hw.stereo = rover->stereo_.get();

@@ -39,9 +39,6 @@ class SimRover {
   SimArm& arm() { return *arm_; }
   SimStereoCamera& stereo() { return *stereo_; }
   SimSkyCamera& sky() { return *sky_; }
-  // The scene both cameras render. After the arm takes a rock out of the world, whoever drives the
-  // simulator calls scene().RebuildRocks(world()) between captures, or the cameras still see it.
-  RenderScene& scene() { return renderer_->scene(); }
   SimFaults& faults() { return *faults_; }
   // The rig the cameras really have (the simulator's truth; the autonomy uses a calibration).
   const StereoRig& true_rig() const { return stereo_->rig(); }

@@ -21,8 +21,8 @@ class SimWorld;
 // truly is (its Pose2 set on the terrain by PoseOnTerrain), at the subsampled or full resolution
 // the options ask for, stamped with simulated time. The truth behind the last capture (3D points,
 // ranges, rock ids, poses) stays available for evaluation; the autonomy only sees the images.
-// The world is read, not owned: whoever changes it (a sample picked up) does so between captures
-// and then calls RenderScene::RebuildRocks on the renderer's scene.
+// The world is read, not owned: when the arm picks a sample up, SimRover rebuilds the renderer's
+// scene (SimArm::SetOnRockRemoved), so the next capture no longer shows it.
 class SimStereoCamera : public StereoCameraInterface {
  public:
   using PoseSource = std::function<Pose2()>;  // the rover's true pose, e.g. from the sim drive

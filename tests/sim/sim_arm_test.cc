@@ -282,6 +282,13 @@ TEST(SimArmTest, CollectsASampleIntoTheCacheAndTheRockLeavesTheWorld) {
   o.set_cache_y_m(mouth.y());
   o.set_cache_z_m(mouth.z() - 0.05);
   Rig rig(std::move(world), o);
+  // What SimRover hangs its camera-scene rebuild on: called once, after the rock has left the world.
+  int removals = 0;
+  bool gone_when_called = false;
+  rig.arm->SetOnRockRemoved([&] {
+    ++removals;
+    gone_when_called = rig.world->FindRock(id) == nullptr;
+  });
 
   ASSERT_TRUE(rig.arm->SetGripperOpen(true).ok());
   ASSERT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.08, DegToRad(60))).fault.empty());
@@ -291,6 +298,8 @@ TEST(SimArmTest, CollectsASampleIntoTheCacheAndTheRockLeavesTheWorld) {
   ASSERT_EQ(rig.arm->HeldSampleId(), std::optional<std::uint32_t>(id));
   EXPECT_EQ(rig.world->FindRock(id), nullptr);
   EXPECT_GT(rig.arm->TrueJoints()[4], DegToRad(10));  // the jaw closes on the rock, not past it
+  EXPECT_EQ(removals, 1);
+  EXPECT_TRUE(gone_when_called);
 
   ASSERT_TRUE(rig.MoveTrue(rig.ScoopDownAt(0.70, 0.15, rig.arm->TrueJoints()[4])).fault.empty());
   const ArmMotionResult to_cache = rig.MoveTrue({carry[0], carry[1], carry[2], carry[3], rig.arm->TrueJoints()[4]});
