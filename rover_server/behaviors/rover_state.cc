@@ -69,6 +69,7 @@ RegistrationReport RoverStateStore::ApplyTerrainMap(const std::vector<Eigen::Vec
   report.summary = step.summary;
   report.accepted = step.registration.accepted;
   report.correction_too_large = step.registration.correction_too_large;
+  report.underdetermined = step.registration.underdetermined;
   report.measured_motion = step.motion;
   report.odometry_motion = step.predicted;
   state_.registration = report;

@@ -25,6 +25,7 @@ struct RegistrationReport {
   // it measured and the odometry's since the previous map, (dx, dy, dyaw) in the previous frame.
   bool accepted = false;
   bool correction_too_large = false;  // refused as too far from the odometry
+  bool underdetermined = false;       // refused as the maps do not constrain the motion
   Eigen::Vector3d measured_motion = Eigen::Vector3d::Zero();
   Eigen::Vector3d odometry_motion = Eigen::Vector3d::Zero();
 };

@@ -130,7 +130,8 @@ SafetyVerdict SafetyMonitor::CheckLook(const SafetyStep* step, const StatusOr<Pe
 
   const RegistrationReport& r = look->registration;
   if (!r.registered) return SafetyVerdict::Continue();
-  if (!r.accepted && dead_reckon_when_featureless_ && r.iterations == 0 && !r.correction_too_large) {
+  if (!r.accepted && dead_reckon_when_featureless_ && (r.underdetermined || r.iterations == 0) &&
+      !r.correction_too_large) {
     if (!warned_featureless_ && context_->publisher) {
       context_->publisher->PublishEvent(proto::SEVERITY_WARNING_LO, "safety",
                                         "too little terrain to register (" + r.summary +

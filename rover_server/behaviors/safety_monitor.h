@@ -81,10 +81,12 @@ class SafetyMonitor {
   // the next heading). `heading_change_rad` receives the turn made.
   SafetyVerdict Recover(bool turn, const std::string& why, double* heading_change_rad = nullptr);
 
-  // Registrations that could not run for want of terrain-map points (a featureless plain) are not
-  // refusals of a measured correction: with this set, an autonomous routine carries on by dead
-  // reckoning there (thesis 5.3.5), warned once, instead of counting them towards
-  // max_refused_registrations. Refusals of a registration that ran still count.
+  // Registrations that could not run for want of terrain-map points, or whose maps do not
+  // constrain the motion (a featureless plain, degenerate pairs), are not refusals of a measured
+  // correction: with this set, an autonomous routine carries on by dead reckoning there (thesis
+  // 5.3.5), warned once, instead of counting them towards max_refused_registrations. Refusals that
+  // speak against the odometry (residual, a correction too large, too few pairs within reach) still
+  // count.
   void set_dead_reckon_when_featureless(bool on) { dead_reckon_when_featureless_ = on; }
 
   int recoveries() const { return recoveries_; }

@@ -204,6 +204,10 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     result.time_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     return result;
   };
+  auto underdetermined = [&](const std::string& refusal) {
+    result.underdetermined = true;
+    return finish(refusal);
+  };
 
   const bool with_sigma = source_range_sigma_m.size() == source_in.size();
   std::vector<Eigen::Vector3f> source;
@@ -218,7 +222,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
   if (!initial.matrix().allFinite()) return finish("the initial guess is not a number");
   const std::size_t min_pairs = std::max<std::size_t>(3, options_.min_pairs());
   if (source.size() < min_pairs || index_->points.size() < min_pairs) {
-    return finish("too few points to register (" + std::to_string(source.size()) + " and " +
+    return underdetermined("too few points to register (" + std::to_string(source.size()) + " and " +
                   std::to_string(index_->points.size()) + ", need " + std::to_string(min_pairs) + ")");
   }
 
@@ -317,7 +321,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     }
     if (!solved) {
       result.pairs = used;
-      return finish("the pairs do not determine a motion (" + std::to_string(used) + " pairs)");
+      return underdetermined("the pairs do not determine a motion (" + std::to_string(used) + " pairs)");
     }
     current = step.Isometry() * current;
     if (step.T.norm() < options_.converged_translation_m() &&
@@ -393,7 +397,7 @@ RegistrationResult IcpRegistration::Register(const std::vector<Eigen::Vector3f>&
     return finish(std::string("the solution moved the guess by ") + moved + ", beyond the limits");
   }
   if (result.min_information < options_.min_information()) {
-    return finish("the maps constrain the motion in too few directions (information " +
+    return underdetermined("the maps constrain the motion in too few directions (information " +
                   std::to_string(result.min_information) + ", need " + std::to_string(options_.min_information()) + ")");
   }
   return finish("");

@@ -25,6 +25,9 @@ struct RegistrationResult {
   // Refused because it moved the guess beyond max_correction_*: the maps agree on a motion far
   // from the odometry's (a stuck or slipping rover, when the maps are good).
   bool correction_too_large = false;
+  // Refused because the maps do not constrain the motion (too few points, degenerate pairs, too
+  // little information in some direction): no evidence against the odometry, only none for it.
+  bool underdetermined = false;
   double resolution_m = 0.0;       // D, as used
   double max_distance_m = 0.0;     // the last D_max
   // Covariance of the planar motion (x, y, yaw) the pairs support, from the point-to-plane
