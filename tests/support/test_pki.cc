@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 
 #include <openssl/evp.h>
@@ -15,9 +16,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Owns its key and certificate: the PKI is made once per test process, and a sanitizer run
+// reports whatever it leaves behind.
 struct Identity {
-  EVP_PKEY* key = nullptr;
-  X509* cert = nullptr;
+  std::unique_ptr<EVP_PKEY, decltype(&EVP_PKEY_free)> key{nullptr, EVP_PKEY_free};
+  std::unique_ptr<X509, decltype(&X509_free)> cert{nullptr, X509_free};
 };
 
 void Check(bool ok, const char* what) {
@@ -40,40 +43,40 @@ Identity Make(const std::string& cn, const std::string& ou, const Identity* issu
               long not_after_s, bool server) {
   static long serial = 1;
   Identity id;
-  id.key = EVP_PKEY_Q_keygen(nullptr, nullptr, "EC", "P-256");
-  Check(id.key != nullptr, "key");
-  id.cert = X509_new();
-  X509_set_version(id.cert, 2);
-  ASN1_INTEGER_set(X509_get_serialNumber(id.cert), serial++);
-  X509_gmtime_adj(X509_getm_notBefore(id.cert), not_before_s);
-  X509_gmtime_adj(X509_getm_notAfter(id.cert), not_after_s);
-  X509_set_pubkey(id.cert, id.key);
-  X509_NAME* name = X509_get_subject_name(id.cert);
+  id.key.reset(EVP_PKEY_Q_keygen(nullptr, nullptr, "EC", "P-256"));
+  Check(id.key.get() != nullptr, "key");
+  id.cert.reset(X509_new());
+  X509_set_version(id.cert.get(), 2);
+  ASN1_INTEGER_set(X509_get_serialNumber(id.cert.get()), serial++);
+  X509_gmtime_adj(X509_getm_notBefore(id.cert.get()), not_before_s);
+  X509_gmtime_adj(X509_getm_notAfter(id.cert.get()), not_after_s);
+  X509_set_pubkey(id.cert.get(), id.key.get());
+  X509_NAME* name = X509_get_subject_name(id.cert.get());
   X509_NAME_add_entry_by_txt(name, "O", MBSTRING_ASC, reinterpret_cast<const unsigned char*>("LSR rover (test)"), -1, -1, 0);
   if (!ou.empty()) {
     X509_NAME_add_entry_by_txt(name, "OU", MBSTRING_ASC, reinterpret_cast<const unsigned char*>(ou.c_str()), -1, -1, 0);
   }
   X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_ASC, reinterpret_cast<const unsigned char*>(cn.c_str()), -1, -1, 0);
-  X509* issuer_cert = issuer ? issuer->cert : id.cert;
-  X509_set_issuer_name(id.cert, X509_get_subject_name(issuer_cert));
+  X509* issuer_cert = issuer ? issuer->cert.get() : id.cert.get();
+  X509_set_issuer_name(id.cert.get(), X509_get_subject_name(issuer_cert));
   if (!issuer) {
-    AddExtension(id.cert, issuer_cert, NID_basic_constraints, "critical,CA:TRUE");
-    AddExtension(id.cert, issuer_cert, NID_key_usage, "critical,keyCertSign,cRLSign");
+    AddExtension(id.cert.get(), issuer_cert, NID_basic_constraints, "critical,CA:TRUE");
+    AddExtension(id.cert.get(), issuer_cert, NID_key_usage, "critical,keyCertSign,cRLSign");
   } else {
-    AddExtension(id.cert, issuer_cert, NID_basic_constraints, "critical,CA:FALSE");
-    AddExtension(id.cert, issuer_cert, NID_ext_key_usage, server ? "serverAuth" : "clientAuth");
-    if (server) AddExtension(id.cert, issuer_cert, NID_subject_alt_name, "DNS:localhost,IP:127.0.0.1,IP:::1");
+    AddExtension(id.cert.get(), issuer_cert, NID_basic_constraints, "critical,CA:FALSE");
+    AddExtension(id.cert.get(), issuer_cert, NID_ext_key_usage, server ? "serverAuth" : "clientAuth");
+    if (server) AddExtension(id.cert.get(), issuer_cert, NID_subject_alt_name, "DNS:localhost,IP:127.0.0.1,IP:::1");
   }
-  Check(X509_sign(id.cert, issuer ? issuer->key : id.key, EVP_sha256()) > 0, "sign");
+  Check(X509_sign(id.cert.get(), issuer ? issuer->key.get() : id.key.get(), EVP_sha256()) > 0, "sign");
   return id;
 }
 
 void Write(const Identity& id, const fs::path& stem) {
   FILE* cert = std::fopen((stem.string() + ".crt").c_str(), "w");
-  Check(cert && PEM_write_X509(cert, id.cert) == 1, "write certificate");
+  Check(cert && PEM_write_X509(cert, id.cert.get()) == 1, "write certificate");
   std::fclose(cert);
   FILE* key = std::fopen((stem.string() + ".key").c_str(), "w");
-  Check(key && PEM_write_PrivateKey(key, id.key, nullptr, nullptr, 0, nullptr, nullptr) == 1, "write key");
+  Check(key && PEM_write_PrivateKey(key, id.key.get(), nullptr, nullptr, 0, nullptr, nullptr) == 1, "write key");
   std::fclose(key);
 }
 
