@@ -3,6 +3,7 @@
 #include <cmath>
 #include <exception>
 #include <fstream>
+#include <string>
 
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -20,6 +21,22 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
   cv::Mat out;
   cv::eigen2cv(m, out);
   return out;
+}
+
+// OpenCV 4.6's YAML parser loops forever on some damaged document markers (a run of four dashes
+// glued to a key, found by tests/fuzz's calibration_yaml harness), so the lines are read first:
+// a line that begins with "---" must be the marker alone, as every YAML writer makes it.
+Status CheckDocumentMarkers(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.rfind("---", 0) != 0) continue;
+    if (line.find_first_not_of(" \t\r", 3) != std::string::npos) {
+      return Status::Error(path + ": line " + std::to_string(number) +
+                           ": a document marker '---' must stand alone on its line");
+    }
+  }
+  return Status::Ok();
 }
 
 // OpenCV allocates the rows x cols an opencv-matrix node declares before it reads the data, so a
@@ -164,6 +181,7 @@ StatusOr<StereoRig> ReadStereoRigYaml(const std::string& path) {
   try {
     // Checked first so a missing file gets our sentence rather than OpenCV's log line.
     if (!std::ifstream(path).good()) return Status::Error(path + ": cannot open calibration file");
+    if (Status s = CheckDocumentMarkers(path); !s.ok()) return s;
     cv::FileStorage fs(path, cv::FileStorage::READ);
     if (!fs.isOpened()) return Status::Error(path + ": not an OpenCV YAML/XML file");
     int size[2] = {0, 0};

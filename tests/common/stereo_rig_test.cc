@@ -67,6 +67,21 @@ TEST(StereoRigTest, MissingKeyIsNamed) {
   EXPECT_FALSE(ReadStereoRigYaml(path).ok());
 }
 
+// The input on which OpenCV's own parser looped forever (tests/fuzz/corpus/calibration_yaml/
+// glued_document_markers.yml): refused before OpenCV sees it, with the line.
+TEST(StereoRigTest, ADocumentMarkerGluedToAKeyIsRefusedWithItsLine) {
+  const std::string path = TempPath("markers");
+  {
+    std::ofstream out(path);
+    out << "%YAML:1.0\n----imag2_widtAML:1.0\n----imag2_width-ime_widthh-ime_width: ]\n";
+  }
+  StatusOr<StereoRig> read = ReadStereoRigYaml(path);
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.status().message().find("line 2"), std::string::npos) << read.status().message();
+  EXPECT_NE(read.status().message().find("document marker"), std::string::npos) << read.status().message();
+  std::remove(path.c_str());
+}
+
 TEST(StereoRigTest, EpipolarConstraintHoldsForProjectedPoints) {
   StereoRig rig = MakeRig();
   const Eigen::Matrix3d e = rig.Essential(), f = rig.Fundamental();
