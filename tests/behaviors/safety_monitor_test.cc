@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
 
 #include "rover_server/behaviors/arm_behaviors.h"
 #include "rover_server/behaviors/command_factory.h"
@@ -127,6 +128,35 @@ TEST(SafetyMonitorTest, OnAFeaturelessPlainAManualDriveIsWarnedAndAnAutonomousOn
   }
   EXPECT_EQ(v.reason, proto::REASON_REGISTRATION_LOST) << v.message;
   EXPECT_EQ(looks, 3);
+}
+
+// A registration whose maps do not constrain the motion (degenerate pairs, too little information)
+// says nothing against the odometry: with dead_reckon_when_featureless an autonomous run goes on by
+// dead reckoning over any number of them. Refusals that contradict the odometry (a residual above
+// the bound) still stop it after max_refused_registrations running.
+TEST(SafetyMonitorTest, AnAutonomousRunDeadReckonsOverUndeterminedRegistrationsButStopsOnContradictingOnes) {
+  FaultYard yard;
+  auto look_with = [](bool underdetermined) {
+    PerceptionService::LookResult look;
+    look.left = cv::Mat(243, 256, CV_8UC1, cv::Scalar(128));  // a clean camera: no noise to fault on
+    look.registration.registered = true;
+    look.registration.iterations = 4;  // it ran
+    look.registration.underdetermined = underdetermined;
+    look.registration.summary = underdetermined ? "the pairs do not determine a motion (29 pairs)"
+                                                : "residual 40.0 mm above 30.0 mm";
+    return StatusOr<PerceptionService::LookResult>(std::move(look));
+  };
+  SafetyMonitor monitor(yard.safety, &yard.context, /*autonomous=*/true);
+  monitor.set_dead_reckon_when_featureless(true);
+  for (int i = 0; i < 6; ++i) {
+    const SafetyVerdict v = monitor.CheckLook(nullptr, look_with(true));
+    EXPECT_TRUE(v.ok()) << "look " << i << ": " << v.message;
+  }
+  SafetyVerdict v;
+  int looks = 0;
+  for (; looks < 5 && v.ok(); ++looks) v = monitor.CheckLook(nullptr, look_with(false));
+  EXPECT_EQ(v.reason, proto::REASON_REGISTRATION_LOST) << v.message;
+  EXPECT_EQ(looks, static_cast<int>(yard.safety.max_refused_registrations()));
 }
 
 TEST(SafetyMonitorTest, StuckWheelIsCaughtOnTheFirstStepThenRecoveryGivesUpWithTheReason) {
