@@ -19,26 +19,10 @@
 #include "rover_server/sim/sim_rover.h"
 #include "tests/support/flat_arm_yard.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/recording_publisher.h"
 
 namespace rover {
 namespace {
-
-class EventLog : public PublisherInterface {
- public:
-  void PublishData(const proto::Envelope&) override {}
-  void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text) override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    events.push_back({severity, source, text});
-  }
-  struct Seen {
-    proto::Severity severity;
-    std::string source, text;
-  };
-  std::vector<Seen> events;
-
- private:
-  std::mutex mutex_;
-};
 
 // The simulated rover in the thesis 4.6 sample field (deploy/worlds/sample_field.textproto), with
 // the deploy configuration's perception, planning, safety and arm options, the arm homed.
@@ -49,7 +33,7 @@ struct ExecutiveYard {
   std::unique_ptr<RoverStateStore> state;
   std::unique_ptr<ArmServices> arm;
   std::unique_ptr<NavigationServices> services;
-  EventLog events;
+  testing::RecordingPublisher events;
   proto::SafetyOptions safety = DefaultSafetyOptions();
   BehaviorContext context;
 

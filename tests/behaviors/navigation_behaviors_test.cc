@@ -14,6 +14,7 @@
 #include "rover_server/behaviors/perception_service.h"
 #include "rover_server/planning/planning_options.h"
 #include "tests/support/fake_drive.h"
+#include "tests/support/recording_publisher.h"
 
 namespace rover {
 namespace {
@@ -163,18 +164,9 @@ TEST(NavigationServicesTest, OperatorObstaclesAreValidatedAndCounted) {
   EXPECT_EQ(services.yard().ToProto().outline_size(), 4);
 }
 
-class EventRecorder : public PublisherInterface {
- public:
-  void PublishData(const proto::Envelope&) override {}
-  void PublishEvent(proto::Severity severity, const std::string&, const std::string& text) override {
-    events.push_back({severity, text});
-  }
-  std::vector<std::pair<proto::Severity, std::string>> events;
-};
-
 TEST(RegistrationRefusalLogTest, ARunOfRefusalsIsOneWarningThenCountsAndTheRecovery) {
   RegistrationRefusalLog log(/*summary_every=*/10);
-  EventRecorder publisher;
+  testing::RecordingPublisher publisher;
   RegistrationReport refused;
   refused.registered = true;
   refused.summary = "registration refused: 12 pairs, fewer than 50";
@@ -187,22 +179,22 @@ TEST(RegistrationRefusalLogTest, ARunOfRefusalsIsOneWarningThenCountsAndTheRecov
   for (std::uint64_t frame = 3; frame < 3 + 25; ++frame) log.Note(refused, frame, &publisher);
   // 25 refusals: the first, then the 10th and the 20th as counts.
   ASSERT_EQ(publisher.events.size(), 3u);
-  EXPECT_EQ(publisher.events[0].first, proto::SEVERITY_WARNING_LO);
-  EXPECT_NE(publisher.events[0].second.find("frame 3: registration refused: 12 pairs"), std::string::npos);
-  EXPECT_NE(publisher.events[1].second.find("10 registrations refused since frame 3"), std::string::npos)
-      << publisher.events[1].second;
-  EXPECT_NE(publisher.events[2].second.find("20 registrations refused since frame 3"), std::string::npos);
+  EXPECT_EQ(publisher.events[0].severity, proto::SEVERITY_WARNING_LO);
+  EXPECT_NE(publisher.events[0].text.find("frame 3: registration refused: 12 pairs"), std::string::npos);
+  EXPECT_NE(publisher.events[1].text.find("10 registrations refused since frame 3"), std::string::npos)
+      << publisher.events[1].text;
+  EXPECT_NE(publisher.events[2].text.find("20 registrations refused since frame 3"), std::string::npos);
   log.Note(fused, 28, &publisher);
   ASSERT_EQ(publisher.events.size(), 4u);
-  EXPECT_EQ(publisher.events[3].first, proto::SEVERITY_ACTIVITY_LO);
-  EXPECT_NE(publisher.events[3].second.find("fused again after 25 registrations refused since frame 3"),
+  EXPECT_EQ(publisher.events[3].severity, proto::SEVERITY_ACTIVITY_LO);
+  EXPECT_NE(publisher.events[3].text.find("fused again after 25 registrations refused since frame 3"),
             std::string::npos)
-      << publisher.events[3].second;
+      << publisher.events[3].text;
   EXPECT_EQ(log.refused_in_a_row(), 0u);
   // A new run starts a new warning.
   log.Note(refused, 29, &publisher);
   ASSERT_EQ(publisher.events.size(), 5u);
-  EXPECT_NE(publisher.events[4].second.find("frame 29: registration refused"), std::string::npos);
+  EXPECT_NE(publisher.events[4].text.find("frame 29: registration refused"), std::string::npos);
   log.Note(refused, 30, nullptr);  // no publisher: nothing to tell, nothing breaks
 }
 

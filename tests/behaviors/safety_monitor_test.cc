@@ -20,31 +20,12 @@
 #include "rover_server/sim/sim_rover.h"
 #include "tests/support/flat_arm_yard.h"
 #include "tests/support/loopback_server.h"
+#include "tests/support/recording_publisher.h"
 
 namespace rover {
 namespace {
 
 using testing::YardRock;
-
-class RecordingPublisher : public PublisherInterface {
- public:
-  explicit RecordingPublisher(const SimDrive* drive) : drive_(drive) {}
-  void PublishData(const proto::Envelope&) override {}
-  void PublishEvent(proto::Severity severity, const std::string& source, const std::string& text) override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (source == "safety") events.push_back({severity, text, drive_ ? drive_->stats().moves : 0});
-  }
-  struct Seen {
-    proto::Severity severity;
-    std::string text;
-    int moves_before;  // drive motions made when it was published
-  };
-  std::vector<Seen> events;
-
- private:
-  const SimDrive* drive_;
-  std::mutex mutex_;
-};
 
 // The simulated rover on a flat yard with rocks placed around it, the rover's cameras, maps and
 // estimator, and the deploy configuration's safety options.
@@ -53,7 +34,7 @@ struct FaultYard {
   std::unique_ptr<SimRover> sim;
   std::unique_ptr<PerceptionService> perception;
   std::unique_ptr<RoverStateStore> state;
-  std::unique_ptr<RecordingPublisher> publisher;
+  std::unique_ptr<testing::RecordingPublisher> publisher;
   proto::SafetyOptions safety = DefaultSafetyOptions();
   BehaviorContext context;
 
@@ -74,7 +55,7 @@ struct FaultYard {
     EXPECT_TRUE(p.ok()) << p.status().message();
     perception = std::move(p).value();
     state = std::make_unique<RoverStateStore>(sim->start_pose(), config.estimation());
-    publisher = std::make_unique<RecordingPublisher>(dynamic_cast<SimDrive*>(&sim->drive()));
+    publisher = std::make_unique<testing::RecordingPublisher>(dynamic_cast<SimDrive*>(&sim->drive()), "safety");
     context.hardware = &sim->hardware();
     context.state = state.get();
     context.perception = perception.get();
